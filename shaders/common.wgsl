@@ -1,0 +1,154 @@
+// Shared declarations of every cascata pass: GPU structs (mirrored by `src/fluid/buffers.rs`),
+// constants and pure helpers. Bindings are declared by each pass file.
+
+const WG: u32 = 256u;
+const SKIP: u32 = 0xffffffffu;
+const FLAG_ALIVE: f32 = 0.0;
+const FLAG_ESCAPED: f32 = 1.0;
+const FLAG_NON_FINITE: f32 = 2.0;
+const BIG: f32 = 1.0e30;
+const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
+
+// Simulation constants, SI units (uniform, written once).
+struct SimParams {
+    domain_min: vec3<f32>,
+    h: f32,                 // support radius (m)
+    domain_max: vec3<f32>,
+    mass: f32,              // particle mass (kg)
+    gravity: vec3<f32>,     // m/s^2
+    rest_density: f32,      // kg/m^3
+    dims: vec3<u32>,        // grid cells per axis
+    num_cells: u32,
+    inv_cell: f32,          // 1 / cell size (1/m)
+    stiffness: f32,         // k of p = k (rho - rho0) (m^2/s^2)
+    viscosity: f32,         // mu (Pa s)
+    restitution: f32,       // wall restitution e
+    poly6: f32,             // 315 / (64 pi h^9)
+    spiky_grad: f32,        // 45 / (pi h^6)
+    visc_lap: f32,          // 45 / (pi h^6)
+    h2: f32,                // h^2
+    open_mask: u32,         // bit 2a: face -a open, bit 2a+1: face +a open
+    courant: f32,           // lambda
+    sound_speed: f32,       // c = sqrt(k)
+    coincident: f32,        // below this distance a pair pushes along COINCIDENT_DIR (m)
+    negative_scale: f32,    // scale of negative pressures (0: clamped, 1: as is)
+    _p0: f32,
+    _p1: f32,
+    _p2: f32,
+}
+
+// Per-step request (uniform, written by each step call).
+struct FrameParams {
+    dt: f32,                // frame dt (adaptive) or the substep dt (fixed)
+    substeps: u32,          // substeps encoded for this frame
+    serial: u32,            // changes every step call
+    mode: u32,              // 0 adaptive, 1 fixed
+}
+
+// GPU-side counters and reductions (storage, read_write).
+struct SimState {
+    count: atomic<u32>,             // entries in the current particle arrays
+    pending: atomic<u32>,           // of which flagged for removal at the next grid build
+    removed_non_finite: atomic<u32>,
+    removed_escaped: atomic<u32>,
+    v_max_bits: atomic<u32>,        // max |v| of this substep (f32 bits, >= 0)
+    a_max_bits: atomic<u32>,        // max |a| of this substep
+    penetration_bits: atomic<u32>,  // deepest wall penetration this step (m)
+    substeps_left: u32,
+    dt: f32,                        // current substep (s)
+    remaining: f32,                 // simulated time still owed (s)
+    v_max_prev: f32,
+    a_max_prev: f32,
+    serial: u32,
+    substeps_lo: u32,
+    substeps_hi: u32,
+    _pad: u32,
+}
+
+fn linear_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
+    return (wid.y * nwg.x + wid.x) * WG + lid;
+}
+
+// Exponent bits all set: inf or NaN. WGSL may assume NaN never occurs, so test the bits.
+fn finite3(v: vec3<f32>) -> bool {
+    let e = bitcast<vec3<u32>>(v) & vec3<u32>(0x7f800000u);
+    return all(e != vec3<u32>(0x7f800000u));
+}
+
+fn cell_coords(p: vec3<f32>, sp: SimParams) -> vec3<u32> {
+    let g = floor((p - sp.domain_min) * sp.inv_cell);
+    return vec3<u32>(clamp(g, vec3<f32>(0.0), vec3<f32>(sp.dims - vec3<u32>(1u))));
+}
+
+fn cell_index(c: vec3<u32>, sp: SimParams) -> u32 {
+    return c.x + sp.dims.x * (c.y + sp.dims.y * c.z);
+}
+
+// Cells [first, end) of the x-row through cell c offset by (dy, dz); the three cells
+// x-1..x+1 of a row are contiguous in x-fastest order. Empty when the row is off the grid.
+fn row_cells(c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
+    let y = i32(c.y) + dy;
+    let z = i32(c.z) + dz;
+    if y < 0 || z < 0 || y >= i32(sp.dims.y) || z >= i32(sp.dims.z) {
+        return vec2<u32>(0u, 0u);
+    }
+    let row = sp.dims.x * (u32(y) + sp.dims.y * u32(z));
+    let x0 = max(c.x, 1u) - 1u;
+    let x1 = min(c.x + 1u, sp.dims.x - 1u);
+    return vec2<u32>(row + x0, row + x1 + 1u);
+}
+
+// Equation of state p = k (rho - rho0), negative part scaled (Pa).
+fn pressure(rho: f32, sp: SimParams) -> f32 {
+    let q = sp.stiffness * (rho - sp.rest_density);
+    return select(q, q * sp.negative_scale, q < 0.0);
+}
+
+// Closed walls as a virtual fluid at rest density (CPU twin and derivation: src/sph/walls.rs).
+// Phi(d): share of the poly6 kernel behind a wall at distance d.
+fn wall_density_fraction(d: f32, h: f32) -> f32 {
+    if d >= h {
+        return 0.0;
+    }
+    let t = max(d / h, 0.0);
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let f = t3 / 3.0 - 3.0 * t3 * t2 / 5.0 + 3.0 * t3 * t2 * t2 / 7.0 - t3 * t3 * t3 / 9.0;
+    let w = 1.0 - t2;
+    return 315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0);
+}
+
+// -dPhi/dd = 315 / (256 h) (1 - t^2)^4 (1/m).
+fn wall_density_slope(d: f32, h: f32) -> f32 {
+    if d >= h {
+        return 0.0;
+    }
+    let t = max(d / h, 0.0);
+    let w = 1.0 - t * t;
+    return 315.0 / (256.0 * h) * w * w * w * w;
+}
+
+// Over closed faces within h: (sum -dPhi/dd n, 1 - prod (1 - Phi)).
+fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
+    var inside = 1.0;
+    var g = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        var n = vec3<f32>(0.0);
+        n[a] = 1.0;
+        if (sp.open_mask & (1u << (2u * a))) == 0u {
+            let d = x[a] - sp.domain_min[a];
+            if d < sp.h {
+                inside *= 1.0 - wall_density_fraction(d, sp.h);
+                g += wall_density_slope(d, sp.h) * n;
+            }
+        }
+        if (sp.open_mask & (1u << (2u * a + 1u))) == 0u {
+            let d = sp.domain_max[a] - x[a];
+            if d < sp.h {
+                inside *= 1.0 - wall_density_fraction(d, sp.h);
+                g -= wall_density_slope(d, sp.h) * n;
+            }
+        }
+    }
+    return vec4<f32>(g, 1.0 - inside);
+}

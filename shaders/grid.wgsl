@@ -1,0 +1,40 @@
+// Neighbour grid by counting sort: grid_count (cell of each particle, quarantine of
+// non-finite ones, per-cell counts with atomics), then a prefix scan of the counts (scan.wgsl),
+// then grid_scatter (reorder particle data by cell) and grid_commit (new count).
+// CPU twin: `sph::grid::NeighbourGrid::build`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<storage, read_write> state: SimState;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> cellrank: array<vec2<u32>>;
+
+@compute @workgroup_size(256)
+fn grid_count(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if i >= arrayLength(&cellrank) {
+        return;
+    }
+    if i >= atomicLoad(&state.count) {
+        cellrank[i] = vec2<u32>(SKIP, 0u);
+        return;
+    }
+    let x = pos[i];
+    if x.w != FLAG_ALIVE {
+        cellrank[i] = vec2<u32>(SKIP, 0u);
+        return;
+    }
+    if !(finite3(x.xyz) && finite3(vel[i].xyz)) {
+        atomicAdd(&state.removed_non_finite, 1u);
+        cellrank[i] = vec2<u32>(SKIP, 0u);
+        return;
+    }
+    let c = cell_index(cell_coords(x.xyz, P), P);
+    let rank = atomicAdd(&cell_count[c], 1u);
+    cellrank[i] = vec2<u32>(c, rank);
+}

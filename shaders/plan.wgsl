@@ -1,0 +1,37 @@
+// Substep planning (one invocation): reads the previous substep's v_max / a_max, picks
+// dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left)
+// (adaptive) or the requested dt (fixed). CPU twin: `sph::timestep` + `CpuFluid::step`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<uniform> F: FrameParams;
+@group(0) @binding(2) var<storage, read_write> state: SimState;
+
+@compute @workgroup_size(1)
+fn plan() {
+    let v = bitcast<f32>(atomicExchange(&state.v_max_bits, 0u));
+    let a = bitcast<f32>(atomicExchange(&state.a_max_bits, 0u));
+    state.v_max_prev = v;
+    state.a_max_prev = a;
+    if F.serial != state.serial {
+        state.serial = F.serial;
+        state.substeps_left = F.substeps;
+        atomicStore(&state.penetration_bits, 0u);
+        if F.mode == 0u {
+            state.remaining += F.dt;
+        }
+    }
+    var dt = F.dt;
+    if F.mode == 0u {
+        let courant = P.courant * P.h / (P.sound_speed + v);
+        let force = select(BIG, 0.25 * sqrt(P.h / a), a > 0.0);
+        let left = max(state.substeps_left, 1u);
+        dt = min(min(courant, force), state.remaining / f32(left));
+        state.remaining = max(state.remaining - dt, 0.0);
+    }
+    state.substeps_left = max(state.substeps_left, 1u) - 1u;
+    state.dt = dt;
+    state.substeps_lo += 1u;
+    if state.substeps_lo == 0u {
+        state.substeps_hi += 1u;
+    }
+}

@@ -1,0 +1,177 @@
+//! GPU structs (mirrors of `shaders/common.wgsl`) and the buffers of one fluid.
+
+use crate::gpu::{Gpu, GpuArray};
+use crate::params::FluidParams;
+use crate::sph::kernels::Kernels;
+use crate::sph::muller2003::COINCIDENT;
+use bytemuck::{Pod, Zeroable};
+
+/// `SimParams` of common.wgsl: simulation constants (uniform).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct SimParamsGpu {
+    pub domain_min: [f32; 3],
+    pub h: f32,
+    pub domain_max: [f32; 3],
+    pub mass: f32,
+    pub gravity: [f32; 3],
+    pub rest_density: f32,
+    pub dims: [u32; 3],
+    pub num_cells: u32,
+    pub inv_cell: f32,
+    pub stiffness: f32,
+    pub viscosity: f32,
+    pub restitution: f32,
+    pub poly6: f32,
+    pub spiky_grad: f32,
+    pub visc_lap: f32,
+    pub h2: f32,
+    pub open_mask: u32,
+    pub courant: f32,
+    pub sound_speed: f32,
+    pub coincident: f32,
+    pub negative_scale: f32,
+    pub _pad: [f32; 3],
+}
+
+impl SimParamsGpu {
+    /// Packs validated parameters.
+    pub fn new(p: &FluidParams) -> Self {
+        let k = Kernels::new(p.h);
+        let dims = p.grid_dims();
+        Self {
+            domain_min: p.domain.min.into(),
+            h: p.h,
+            domain_max: p.domain.max.into(),
+            mass: p.particle_mass(),
+            gravity: p.gravity.into(),
+            rest_density: p.rest_density,
+            dims,
+            num_cells: dims[0] * dims[1] * dims[2],
+            inv_cell: 1.0 / p.cell_size(),
+            stiffness: p.stiffness,
+            viscosity: p.viscosity,
+            restitution: p.wall_restitution,
+            poly6: k.poly6,
+            spiky_grad: k.spiky_grad,
+            visc_lap: k.visc_lap,
+            h2: p.h * p.h,
+            open_mask: p.open.mask(),
+            courant: p.courant,
+            sound_speed: p.sound_speed(),
+            coincident: COINCIDENT * p.h,
+            negative_scale: p.negative_pressure_scale,
+            _pad: [0.0; 3],
+        }
+    }
+}
+
+/// `FrameParams` of common.wgsl: what one step call asks for (uniform).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, Default)]
+pub struct FrameGpu {
+    pub dt: f32,
+    pub substeps: u32,
+    pub serial: u32,
+    /// 0 adaptive, 1 fixed.
+    pub mode: u32,
+}
+
+/// `SimState` of common.wgsl: counters and reductions kept on the GPU.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, Default, PartialEq)]
+pub struct StateGpu {
+    pub count: u32,
+    pub pending: u32,
+    pub removed_non_finite: u32,
+    pub removed_escaped: u32,
+    pub v_max: f32,
+    pub a_max: f32,
+    pub penetration: f32,
+    pub substeps_left: u32,
+    pub dt: f32,
+    pub remaining: f32,
+    pub v_max_prev: f32,
+    pub a_max_prev: f32,
+    pub serial: u32,
+    pub substeps_lo: u32,
+    pub substeps_hi: u32,
+    pub _pad: u32,
+}
+
+impl StateGpu {
+    /// As the public statistics.
+    pub fn stats(&self) -> crate::FluidStats {
+        crate::FluidStats {
+            alive: self.count.saturating_sub(self.pending),
+            removed_non_finite: self.removed_non_finite,
+            removed_escaped: self.removed_escaped,
+            v_max: self.v_max,
+            a_max: self.a_max,
+            max_wall_penetration: self.penetration,
+            last_dt: self.dt,
+            substeps: ((self.substeps_hi as u64) << 32) | self.substeps_lo as u64,
+            time_debt: self.remaining,
+        }
+    }
+}
+
+/// Every buffer of one fluid. Particle arrays are double-buffered: the grid pass scatters
+/// `[cur]` into `[1 - cur]` in cell order.
+pub struct FluidBuffers {
+    pub params: GpuArray<SimParamsGpu>,
+    pub frame: GpuArray<FrameGpu>,
+    pub state: GpuArray<StateGpu>,
+    /// xyz position (m), w flag.
+    pub pos: [GpuArray<[f32; 4]>; 2],
+    /// xyz velocity (m/s).
+    pub vel: [GpuArray<[f32; 4]>; 2],
+    /// Stable particle ids.
+    pub ids: [GpuArray<u32>; 2],
+    /// Density (kg/m^3) in sorted order.
+    pub density: GpuArray<f32>,
+    /// Neighbour count (r < h, self included) in sorted order.
+    pub neighbours: GpuArray<u32>,
+    /// Acceleration (m/s^2) in sorted order.
+    pub accel: GpuArray<[f32; 4]>,
+    /// (cell, rank in cell) of each unsorted particle.
+    pub cellrank: GpuArray<[u32; 2]>,
+    /// Cell counts, scanned in place into cell starts (num_cells + 1 entries).
+    pub cells: GpuArray<u32>,
+}
+
+impl FluidBuffers {
+    /// Allocates for `p.capacity` particles.
+    pub fn new(gpu: &Gpu, p: &FluidParams) -> Self {
+        let cap = p.capacity as u64;
+        let none = wgpu::BufferUsages::empty();
+        let sp = SimParamsGpu::new(p);
+        let vec4 = |l: &str| GpuArray::<[f32; 4]>::new(gpu, l, cap, none);
+        let state = StateGpu {
+            a_max: p.gravity.length(),
+            ..Default::default()
+        };
+        Self {
+            params: GpuArray::from_slice(gpu, "params", &[sp], wgpu::BufferUsages::UNIFORM),
+            frame: GpuArray::from_slice(gpu, "frame", &[FrameGpu::default()], wgpu::BufferUsages::UNIFORM),
+            state: GpuArray::from_slice(gpu, "state", &[state], none),
+            pos: [vec4("pos a"), vec4("pos b")],
+            vel: [vec4("vel a"), vec4("vel b")],
+            ids: [
+                GpuArray::new(gpu, "ids a", cap, none),
+                GpuArray::new(gpu, "ids b", cap, none),
+            ],
+            density: GpuArray::new(gpu, "density", cap, none),
+            neighbours: GpuArray::new(gpu, "neighbours", cap, none),
+            accel: vec4("accel"),
+            cellrank: GpuArray::new(gpu, "cellrank", cap, none),
+            cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
+        }
+    }
+
+    /// Largest single binding (bytes), for the device-limit check.
+    pub fn largest_binding(p: &FluidParams) -> u64 {
+        let cap = p.capacity as u64 * 16;
+        cap.max((p.grid_cells() + 1) * 4)
+    }
+}

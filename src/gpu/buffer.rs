@@ -1,0 +1,125 @@
+//! Typed storage buffers and blocking read-back.
+
+use super::Gpu;
+use crate::error::{CascataError, Result};
+use bytemuck::Pod;
+use std::marker::PhantomData;
+
+/// A GPU buffer holding `len` elements of a `#[repr(C)]` [`Pod`] type.
+#[derive(Debug)]
+pub struct GpuArray<T: Pod> {
+    /// The buffer (STORAGE | COPY_SRC | COPY_DST, plus any extra usage asked for).
+    pub buffer: wgpu::Buffer,
+    len: u64,
+    _t: PhantomData<T>,
+}
+
+impl<T: Pod> GpuArray<T> {
+    /// Allocates `len` elements (at least one, so bindings are never empty).
+    pub fn new(gpu: &Gpu, label: &str, len: u64, extra: wgpu::BufferUsages) -> Self {
+        let len = len.max(1);
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: Self::bytes_for(len),
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST
+                | extra,
+            mapped_at_creation: false,
+        });
+        Self {
+            buffer,
+            len,
+            _t: PhantomData,
+        }
+    }
+
+    /// Allocates and fills from `data`.
+    pub fn from_slice(gpu: &Gpu, label: &str, data: &[T], extra: wgpu::BufferUsages) -> Self {
+        let a = Self::new(gpu, label, data.len() as u64, extra);
+        if !data.is_empty() {
+            gpu.queue
+                .write_buffer(&a.buffer, 0, bytemuck::cast_slice(data));
+        }
+        a
+    }
+
+    /// Size in bytes of `len` elements, rounded up to 4.
+    pub fn bytes_for(len: u64) -> u64 {
+        (len * std::mem::size_of::<T>() as u64).div_ceil(4) * 4
+    }
+
+    /// Element count.
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    /// True when it holds no element (never: at least one is allocated).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Writes `data` starting at element `first` (queued; applied before the next submit).
+    pub fn write(&self, gpu: &Gpu, first: u64, data: &[T]) {
+        if !data.is_empty() {
+            gpu.queue.write_buffer(
+                &self.buffer,
+                first * std::mem::size_of::<T>() as u64,
+                bytemuck::cast_slice(data),
+            );
+        }
+    }
+
+    /// Reads elements `[0, n)` back to the CPU, blocking until the GPU is done.
+    pub fn read(&self, gpu: &Gpu, n: u64) -> Result<Vec<T>> {
+        let n = n.min(self.len);
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let bytes = read_buffer(gpu, &self.buffer, 0, n * std::mem::size_of::<T>() as u64)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}
+
+/// Copies `size` bytes at `offset` of `buffer` into a staging buffer and maps it (blocking).
+pub fn read_buffer(gpu: &Gpu, buffer: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+    let padded = size.div_ceil(4) * 4;
+    let scope = gpu.scope();
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cascata readback"),
+        size: padded,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+    enc.copy_buffer_to_buffer(buffer, offset, &staging, 0, padded);
+    gpu.queue.submit([enc.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    staging
+        .slice(..)
+        .map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+    gpu.wait()?;
+    scope.finish("read back")?;
+    match rx.recv() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => {
+            return Err(CascataError::Gpu {
+                context: "map read back",
+                message: e.to_string(),
+            });
+        }
+        Err(_) => {
+            return Err(CascataError::Gpu {
+                context: "map read back",
+                message: "map callback never ran".into(),
+            });
+        }
+    }
+    let data = staging.slice(..).get_mapped_range()[..size as usize].to_vec();
+    staging.unmap();
+    Ok(data)
+}

@@ -1,0 +1,248 @@
+//! GPU context: owns or borrows a wgpu device, checks its limits, turns wgpu errors into
+//! [`CascataError`]s.
+
+mod buffer;
+mod kernel;
+mod scan;
+mod timer;
+
+pub use buffer::{GpuArray, read_buffer};
+pub use kernel::{Binding, ComputeKernel, dispatch_grid};
+pub use scan::PrefixScan;
+pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
+pub use kernel::shader_module;
+
+use crate::error::{CascataError, Result};
+use std::sync::{Arc, Mutex};
+
+/// Workgroup size of every 1-D compute pass.
+pub const WORKGROUP: u32 = 256;
+
+/// What the simulation needs from a device, checked against its actual `limits()`.
+#[derive(Debug, Clone, Copy)]
+pub struct Requirements {
+    /// Largest storage binding in bytes.
+    pub storage_binding: u64,
+    /// Storage buffers bound in one stage.
+    pub storage_buffers_per_stage: u32,
+}
+
+/// A wgpu device and queue, created headless or borrowed from the caller (e.g. bevy's).
+#[derive(Clone)]
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    info: Option<wgpu::AdapterInfo>,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+impl std::fmt::Debug for Gpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Gpu").field("adapter", &self.info).finish()
+    }
+}
+
+fn adapter_rank(info: &wgpu::AdapterInfo) -> u32 {
+    match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+impl Gpu {
+    /// Creates a headless device: a discrete GPU if there is one, else any adapter (lavapipe
+    /// included). `CASCATA_ADAPTER=<substring>` picks an adapter by name. Requests the
+    /// adapter's own limits and `TIMESTAMP_QUERY` where available.
+    pub fn new() -> Result<Self> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        if adapters.is_empty() {
+            return Err(CascataError::NoDevice("no wgpu adapter found".into()));
+        }
+        let wanted = std::env::var("CASCATA_ADAPTER").ok().map(|s| s.to_lowercase());
+        adapters.sort_by_key(|a| {
+            let info = a.get_info();
+            let name_miss = match &wanted {
+                Some(w) => !info.name.to_lowercase().contains(w.as_str()) as u32,
+                None => 0,
+            };
+            // Vulkan first: it is the backend tested here.
+            let backend = (info.backend != wgpu::Backend::Vulkan) as u32;
+            (name_miss, adapter_rank(&info), backend)
+        });
+        let adapter = adapters.swap_remove(0);
+        let info = adapter.get_info();
+        log::info!(
+            "cascata: adapter {} ({:?}, {:?}, driver {} {})",
+            info.name,
+            info.device_type,
+            info.backend,
+            info.driver,
+            info.driver_info
+        );
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("cascata"),
+            required_features: features,
+            required_limits: adapter.limits(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| CascataError::NoDevice(e.to_string()))?;
+        let lost = Arc::new(Mutex::new(None));
+        let l = lost.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            log::error!("cascata: device lost ({reason:?}): {msg}");
+            *l.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
+        });
+        device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
+            log::error!("cascata: uncaptured wgpu error: {e}");
+        }));
+        Ok(Self {
+            device,
+            queue,
+            info: Some(info),
+            lost,
+        })
+    }
+
+    /// Wraps a device the caller already has (bevy's, say). Its features and limits are
+    /// whatever the caller requested; [`Gpu::check`] compares them with what is needed.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue) -> Self {
+        Self {
+            device,
+            queue,
+            info: None,
+            lost: Arc::new(Mutex::new(None)),
+        }
+    }
+
+    /// Adapter description, when this context created the device.
+    pub fn adapter_info(&self) -> Option<&wgpu::AdapterInfo> {
+        self.info.as_ref()
+    }
+
+    /// Short adapter name for logs and benchmark tables.
+    pub fn adapter_name(&self) -> String {
+        self.info
+            .as_ref()
+            .map(|i| format!("{} ({:?})", i.name, i.backend))
+            .unwrap_or_else(|| "shared device".into())
+    }
+
+    /// True when GPU timestamps can be recorded.
+    pub fn has_timestamps(&self) -> bool {
+        self.device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+    }
+
+    /// Checks the device's actual limits against `req` and the crate's fixed needs.
+    pub fn check(&self, req: &Requirements) -> Result<()> {
+        let l = self.device.limits();
+        let checks: [(&'static str, u64, u64); 6] = [
+            (
+                "max_storage_buffer_binding_size",
+                req.storage_binding,
+                l.max_storage_buffer_binding_size as u64,
+            ),
+            ("max_buffer_size", req.storage_binding, l.max_buffer_size),
+            (
+                "max_storage_buffers_per_shader_stage",
+                req.storage_buffers_per_stage as u64,
+                l.max_storage_buffers_per_shader_stage as u64,
+            ),
+            (
+                "max_compute_invocations_per_workgroup",
+                WORKGROUP as u64,
+                l.max_compute_invocations_per_workgroup as u64,
+            ),
+            (
+                "max_compute_workgroup_size_x",
+                WORKGROUP as u64,
+                l.max_compute_workgroup_size_x as u64,
+            ),
+            (
+                "max_compute_workgroup_storage_size",
+                4 * 4 * WORKGROUP as u64,
+                l.max_compute_workgroup_storage_size as u64,
+            ),
+        ];
+        for (limit, required, available) in checks {
+            if required > available {
+                return Err(CascataError::DeviceLimit {
+                    limit,
+                    required,
+                    available,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Starts capturing wgpu errors; [`ErrorScope::finish`] returns the first as an `Err`.
+    pub fn scope(&self) -> ErrorScope {
+        ErrorScope {
+            oom: Some(self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory)),
+            validation: Some(self.device.push_error_scope(wgpu::ErrorFilter::Validation)),
+            lost: self.lost.clone(),
+        }
+    }
+
+    /// Blocks until the queue is idle.
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| self.poll_error(e))
+    }
+
+    /// Processes finished work without blocking (map callbacks).
+    pub fn poll(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Poll)
+            .map(|_| ())
+            .map_err(|e| self.poll_error(e))
+    }
+
+    fn poll_error(&self, e: wgpu::PollError) -> CascataError {
+        match self.lost.lock().unwrap().clone() {
+            Some(m) => CascataError::DeviceLost(m),
+            None => CascataError::Gpu {
+                context: "poll",
+                message: e.to_string(),
+            },
+        }
+    }
+}
+
+/// Error scopes pushed by [`Gpu::scope`].
+pub struct ErrorScope {
+    oom: Option<wgpu::ErrorScopeGuard>,
+    validation: Option<wgpu::ErrorScopeGuard>,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+impl ErrorScope {
+    /// Pops the scopes; the first captured error (or a lost device) becomes an `Err`.
+    pub fn finish(mut self, context: &'static str) -> Result<()> {
+        let v = self.validation.take().map(|g| pollster::block_on(g.pop()));
+        let o = self.oom.take().map(|g| pollster::block_on(g.pop()));
+        if let Some(m) = self.lost.lock().unwrap().clone() {
+            return Err(CascataError::DeviceLost(m));
+        }
+        match v.flatten().or(o.flatten()) {
+            Some(e) => Err(CascataError::Gpu {
+                context,
+                message: e.to_string(),
+            }),
+            None => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,33 @@
+//! # cascata
+//!
+//! Real-time GPU water for rapier3d games: SPH (Müller et al. 2003) on wgpu compute shaders,
+//! following the method of `paper.md` (GraphiCon 2012). This release has the solver:
+//! [`GpuFluid`] on the GPU and its CPU twin [`CpuFluid`], with the same stages:
+//! neighbour grid (counting sort) -> density (poly6) -> forces (spiky pressure, viscosity
+//! Laplacian, gravity) -> symplectic Euler + walls. Units are SI (m, kg, s); Y is up.
+//!
+//! ```no_run
+//! use cascata::{FluidParams, Gpu, GpuFluid};
+//! let gpu = Gpu::new()?;
+//! let mut water = GpuFluid::new(&gpu, FluidParams::default())?;
+//! water.spawn_block(glam::Vec3::new(0.1, 0.1, 0.1), [10, 20, 10])?;
+//! for _ in 0..60 {
+//!     water.step(1.0 / 60.0)?;
+//! }
+//! println!("{:?}", water.stats_sync()?);
+//! # Ok::<(), cascata::CascataError>(())
+//! ```
+
+pub mod error;
+pub mod fluid;
+pub mod gpu;
+pub mod params;
+pub mod particles;
+pub mod sph;
+
+pub use error::{CascataError, Result};
+pub use fluid::GpuFluid;
+pub use gpu::Gpu;
+pub use params::{Domain, FluidParams, OpenSides};
+pub use particles::{FluidStats, Particles, block_positions};
+pub use sph::cpu::CpuFluid;

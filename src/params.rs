@@ -1,0 +1,268 @@
+//! Simulation parameters in SI units (m, kg, s) and their validation.
+
+use crate::error::{CascataError, Result};
+use glam::Vec3;
+
+/// Upper bound on the number of neighbour-grid cells (2^26, 256 MiB of cell offsets).
+pub const MAX_GRID_CELLS: u64 = 1 << 26;
+/// Upper bound on the particle capacity (2^26 particles, about 2.5 GiB of GPU memory).
+pub const MAX_CAPACITY: u64 = 1 << 26;
+
+/// Axis-aligned simulation domain in metres. Y is up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Domain {
+    /// Lower corner (m).
+    pub min: Vec3,
+    /// Upper corner (m).
+    pub max: Vec3,
+}
+
+impl Domain {
+    /// Box from two corners.
+    pub fn new(min: Vec3, max: Vec3) -> Self {
+        Self { min, max }
+    }
+    /// Size of the box (m).
+    pub fn extent(&self) -> Vec3 {
+        self.max - self.min
+    }
+    /// True when `p` lies inside the closed box.
+    pub fn contains(&self, p: Vec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+}
+
+/// Which faces of the domain box are open: particles crossing an open face are removed and
+/// counted ([`crate::FluidStats::removed_escaped`]); closed faces reflect them with
+/// [`FluidParams::wall_restitution`]. All faces are closed by default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct OpenSides {
+    pub neg_x: bool,
+    pub pos_x: bool,
+    pub neg_y: bool,
+    pub pos_y: bool,
+    pub neg_z: bool,
+    pub pos_z: bool,
+}
+
+impl OpenSides {
+    /// Bit mask: bit 2*axis for the negative face, bit 2*axis+1 for the positive one.
+    pub fn mask(&self) -> u32 {
+        [
+            self.neg_x, self.pos_x, self.neg_y, self.pos_y, self.neg_z, self.pos_z,
+        ]
+        .iter()
+        .enumerate()
+        .map(|(i, &o)| (o as u32) << i)
+        .sum()
+    }
+}
+
+/// Parameters of the Müller 2003 SPH model. All SI: m, kg, s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FluidParams {
+    /// Rest spacing of the particles s (m): blocks spawn on a lattice of this pitch.
+    pub spacing: f32,
+    /// Smoothing (support) radius h (m): kernels vanish for r >= h. Must be >= `spacing`;
+    /// h = 2 s gives about 30 neighbours.
+    pub h: f32,
+    /// Rest density rho0 (kg/m^3).
+    pub rest_density: f32,
+    /// Particle mass m (kg); `None` means rho0 * s^3.
+    pub mass: Option<f32>,
+    /// Stiffness k of p = k (rho - rho0) (m^2/s^2): the speed of sound is c = sqrt(k).
+    pub stiffness: f32,
+    /// Scale of negative pressures, in [0, 1]: 1 is the paper's p = k (rho - rho0) as is;
+    /// 0 (the default) clamps p at 0. Free-surface and wall particles have a deficient kernel
+    /// sum, so unscaled negative pressure pulls them together with a force of order k rho0 / h
+    /// and a stiff fluid (k = 1600 m^2/s^2) explodes from its first step.
+    pub negative_pressure_scale: f32,
+    /// Dynamic viscosity mu of the symmetrised viscosity force (Pa s = kg/(m s)). It is the
+    /// model's only damping: keep mu >= about 0.0125 rho0 c h (an artificial viscosity of
+    /// alpha ~ 0.1), 20 Pa s for the defaults, or a stiff fluid boils.
+    pub viscosity: f32,
+    /// Gravity (m/s^2).
+    pub gravity: Vec3,
+    /// Restitution e in [0, 1] of the domain walls: the reflection uses c = 1 + e.
+    pub wall_restitution: f32,
+    /// Simulation box; it is also the extent of the neighbour grid.
+    pub domain: Domain,
+    /// Open faces of the box.
+    pub open: OpenSides,
+    /// Maximum number of particles, fixed at creation.
+    pub capacity: u32,
+    /// Courant factor lambda of dt <= lambda h / (c + v_max), in (0, 1]. Default 0.2: with
+    /// h = 2 s this is the classic 0.4 of the particle spacing.
+    pub courant: f32,
+    /// Most substeps one `step(dt)` may take (the remainder is carried to the next call).
+    pub max_substeps: u32,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            spacing: 0.02,
+            h: 0.04,
+            rest_density: 1000.0,
+            mass: None,
+            stiffness: 1600.0,
+            negative_pressure_scale: 0.0,
+            viscosity: 20.0,
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            wall_restitution: 0.0,
+            domain: Domain::new(Vec3::ZERO, Vec3::ONE),
+            open: OpenSides::default(),
+            capacity: 65536,
+            courant: 0.2,
+            max_substeps: 256,
+        }
+    }
+}
+
+fn finite(field: &'static str, v: f32) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(CascataError::NotFinite {
+            field,
+            value: v as f64,
+        })
+    }
+}
+
+fn positive(field: &'static str, v: f32) -> Result<()> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(CascataError::NotPositive {
+            field,
+            value: v as f64,
+        })
+    }
+}
+
+fn in_range(field: &'static str, v: f32, min: f32, max: f32) -> Result<()> {
+    finite(field, v)?;
+    if (min..=max).contains(&v) {
+        Ok(())
+    } else {
+        Err(CascataError::OutOfRange {
+            field,
+            value: v as f64,
+            min: min as f64,
+            max: max as f64,
+        })
+    }
+}
+
+impl FluidParams {
+    /// Particle mass m (kg).
+    pub fn particle_mass(&self) -> f32 {
+        self.mass
+            .unwrap_or(self.rest_density * self.spacing.powi(3))
+    }
+
+    /// Speed of sound c = sqrt(k) (m/s) of the equation of state p = k (rho - rho0).
+    pub fn sound_speed(&self) -> f32 {
+        self.stiffness.sqrt()
+    }
+
+    /// Neighbour-grid cell size (m): h enlarged by 1e-4 relative, so that two particles closer
+    /// than h are always in adjacent cells despite rounding of the cell index.
+    pub fn cell_size(&self) -> f32 {
+        self.h * (1.0 + 1e-4)
+    }
+
+    /// Neighbour-grid dimensions (cells per axis).
+    pub fn grid_dims(&self) -> [u32; 3] {
+        let e = self.domain.extent() / self.cell_size();
+        [
+            (e.x.ceil() as u32).max(1),
+            (e.y.ceil() as u32).max(1),
+            (e.z.ceil() as u32).max(1),
+        ]
+    }
+
+    /// Number of grid cells.
+    pub fn grid_cells(&self) -> u64 {
+        self.grid_dims().iter().map(|&d| d as u64).product()
+    }
+
+    /// Checks every field; called before any allocation.
+    pub fn validate(&self) -> Result<()> {
+        positive("spacing", self.spacing)?;
+        positive("h", self.h)?;
+        if self.h < self.spacing {
+            return Err(CascataError::SmoothingBelowSpacing {
+                h: self.h as f64,
+                spacing: self.spacing as f64,
+            });
+        }
+        positive("rest_density", self.rest_density)?;
+        if let Some(m) = self.mass {
+            positive("mass", m)?;
+        }
+        positive("stiffness", self.stiffness)?;
+        in_range("negative_pressure_scale", self.negative_pressure_scale, 0.0, 1.0)?;
+        finite("viscosity", self.viscosity)?;
+        if self.viscosity < 0.0 {
+            return Err(CascataError::OutOfRange {
+                field: "viscosity",
+                value: self.viscosity as f64,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
+        for (i, name) in ["gravity.x", "gravity.y", "gravity.z"].iter().enumerate() {
+            finite(name, self.gravity[i])?;
+        }
+        in_range("wall_restitution", self.wall_restitution, 0.0, 1.0)?;
+        in_range("courant", self.courant, 1e-3, 1.0)?;
+        if self.max_substeps == 0 {
+            return Err(CascataError::NotPositive {
+                field: "max_substeps",
+                value: 0.0,
+            });
+        }
+        let names = [
+            ["domain.min.x", "domain.min.y", "domain.min.z"],
+            ["domain.max.x", "domain.max.y", "domain.max.z"],
+        ];
+        for a in 0..3 {
+            finite(names[0][a], self.domain.min[a])?;
+            finite(names[1][a], self.domain.max[a])?;
+            if self.domain.min[a] >= self.domain.max[a] {
+                return Err(CascataError::EmptyDomain {
+                    axis: ['x', 'y', 'z'][a],
+                    min: self.domain.min[a] as f64,
+                    max: self.domain.max[a] as f64,
+                });
+            }
+        }
+        let e = self.domain.extent() / self.cell_size();
+        let cells = e.x.ceil() as f64 * e.y.ceil() as f64 * e.z.ceil() as f64;
+        if cells > MAX_GRID_CELLS as f64 {
+            return Err(CascataError::GridTooLarge {
+                cells: cells as u64,
+                limit: MAX_GRID_CELLS,
+            });
+        }
+        if self.capacity == 0 || self.capacity as u64 > MAX_CAPACITY {
+            return Err(CascataError::Capacity {
+                requested: self.capacity as u64,
+                max: MAX_CAPACITY,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Checks a time step: finite and > 0.
+pub fn validate_dt(dt: f32) -> Result<()> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(CascataError::BadTimeStep { dt: dt as f64 })
+    }
+}
