@@ -7,24 +7,24 @@ use thiserror::Error;
 pub enum CascataError {
     /// A parameter is NaN or infinite.
     #[error("parameter `{field}` must be finite, got {value}")]
-    NotFinite { field: &'static str, value: f64 },
+    NotFinite { field: &'static str, value: f32 },
     /// A parameter that must be strictly positive is zero or negative.
     #[error("parameter `{field}` must be > 0, got {value}")]
-    NotPositive { field: &'static str, value: f64 },
+    NotPositive { field: &'static str, value: f32 },
     /// A parameter is outside its documented range.
     #[error("parameter `{field}` = {value} is outside [{min}, {max}]")]
     OutOfRange {
         field: &'static str,
-        value: f64,
-        min: f64,
-        max: f64,
+        value: f32,
+        min: f32,
+        max: f32,
     },
     /// The smoothing radius is smaller than the particle spacing.
     #[error("smoothing radius h = {h} m must be >= particle spacing s = {spacing} m")]
-    SmoothingBelowSpacing { h: f64, spacing: f64 },
+    SmoothingBelowSpacing { h: f32, spacing: f32 },
     /// The domain box has no volume along some axis.
     #[error("domain is empty along {axis}: min {min} m >= max {max} m")]
-    EmptyDomain { axis: char, min: f64, max: f64 },
+    EmptyDomain { axis: char, min: f32, max: f32 },
     /// The neighbour grid would have too many cells.
     #[error("neighbour grid of {cells} cells exceeds the limit of {limit} cells (domain / h too large)")]
     GridTooLarge { cells: u64, limit: u64 },
@@ -39,7 +39,7 @@ pub enum CascataError {
     BadParticle { index: usize, x: f32, y: f32, z: f32 },
     /// Time step is zero, negative or not finite.
     #[error("time step dt = {dt} s must be finite and > 0")]
-    BadTimeStep { dt: f64 },
+    BadTimeStep { dt: f32 },
     /// The device cannot hold what the simulation needs.
     #[error("device limit `{limit}` is {available}, the simulation needs {required}")]
     DeviceLimit {

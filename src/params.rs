@@ -125,7 +125,7 @@ fn finite(field: &'static str, v: f32) -> Result<()> {
     } else {
         Err(CascataError::NotFinite {
             field,
-            value: v as f64,
+            value: v,
         })
     }
 }
@@ -137,7 +137,7 @@ fn positive(field: &'static str, v: f32) -> Result<()> {
     } else {
         Err(CascataError::NotPositive {
             field,
-            value: v as f64,
+            value: v,
         })
     }
 }
@@ -149,9 +149,9 @@ fn in_range(field: &'static str, v: f32, min: f32, max: f32) -> Result<()> {
     } else {
         Err(CascataError::OutOfRange {
             field,
-            value: v as f64,
-            min: min as f64,
-            max: max as f64,
+            value: v,
+            min,
+            max,
         })
     }
 }
@@ -195,8 +195,8 @@ impl FluidParams {
         positive("h", self.h)?;
         if self.h < self.spacing {
             return Err(CascataError::SmoothingBelowSpacing {
-                h: self.h as f64,
-                spacing: self.spacing as f64,
+                h: self.h,
+                spacing: self.spacing,
             });
         }
         positive("rest_density", self.rest_density)?;
@@ -209,9 +209,9 @@ impl FluidParams {
         if self.viscosity < 0.0 {
             return Err(CascataError::OutOfRange {
                 field: "viscosity",
-                value: self.viscosity as f64,
+                value: self.viscosity,
                 min: 0.0,
-                max: f64::INFINITY,
+                max: f32::INFINITY,
             });
         }
         for (i, name) in ["gravity.x", "gravity.y", "gravity.z"].iter().enumerate() {
@@ -235,8 +235,8 @@ impl FluidParams {
             if self.domain.min[a] >= self.domain.max[a] {
                 return Err(CascataError::EmptyDomain {
                     axis: ['x', 'y', 'z'][a],
-                    min: self.domain.min[a] as f64,
-                    max: self.domain.max[a] as f64,
+                    min: self.domain.min[a],
+                    max: self.domain.max[a],
                 });
             }
         }
@@ -263,6 +263,6 @@ pub fn validate_dt(dt: f32) -> Result<()> {
     if dt.is_finite() && dt > 0.0 {
         Ok(())
     } else {
-        Err(CascataError::BadTimeStep { dt: dt as f64 })
+        Err(CascataError::BadTimeStep { dt })
     }
 }

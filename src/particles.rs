@@ -96,9 +96,9 @@ pub(crate) fn check_spawn(
     if positions.len() != velocities.len() {
         return Err(crate::CascataError::OutOfRange {
             field: "velocities.len()",
-            value: velocities.len() as f64,
-            min: positions.len() as f64,
-            max: positions.len() as f64,
+            value: velocities.len() as f32,
+            min: positions.len() as f32,
+            max: positions.len() as f32,
         });
     }
     for (i, (x, v)) in positions.iter().zip(velocities).enumerate() {

@@ -189,7 +189,15 @@ impl GpuFluid {
         self.run(dt, 1, 1, None)
     }
 
-    /// Substeps the next `step(1/60)` would take, from the latest statistics.
+    /// Advances `n` substeps of `dt` seconds each in one submission, with no stability limit
+    /// (benchmarks: amortises the per-submit cost).
+    pub fn step_substeps(&mut self, dt: f32, n: u32) -> Result<()> {
+        validate_dt(dt)?;
+        self.harvest()?;
+        self.run(dt, n, 1, None)
+    }
+
+    /// Substeps the next `step(dt)` would take, from the latest statistics.
     pub fn planned_substeps(&self, dt: f32) -> u32 {
         let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
         substeps_for(dt + self.known.remaining, limit, self.params.max_substeps)

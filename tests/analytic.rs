@@ -1,0 +1,66 @@
+//! Checks the CPU twin cannot share an error with: direct lattice sums and Newton's third law.
+
+mod common;
+use cascata::sph::grid::{GridSpec, NeighbourGrid};
+use cascata::sph::muller2003;
+use cascata::{Domain, FluidParams};
+use glam::Vec3;
+
+#[test]
+fn lattice_density_equals_direct_summation() {
+    let s = 0.02f32;
+    let p = FluidParams {
+        spacing: s,
+        h: 2.0 * s,
+        domain: Domain::new(Vec3::splat(-1.0), Vec3::splat(1.0)),
+        capacity: 10_000,
+        ..Default::default()
+    };
+    // Direct sum in f64 over the infinite lattice: m sum_{|n s| < h} 315/(64 pi h^9) (h^2 - r^2)^3.
+    let h = p.h as f64;
+    let m = p.rest_density as f64 * (s as f64).powi(3);
+    let mut direct = 0.0;
+    for x in -3i32..=3 {
+        for y in -3i32..=3 {
+            for z in -3i32..=3 {
+                let r2 = ((x * x + y * y + z * z) as f64) * (s as f64).powi(2);
+                if r2 < h * h {
+                    direct += m * 315.0 / (64.0 * std::f64::consts::PI * h.powi(9)) * (h * h - r2).powi(3);
+                }
+            }
+        }
+    }
+    assert!((direct / p.rest_density as f64 - 1.0098).abs() < 5e-4, "direct sum {direct}");
+    let pos = cascata::block_positions(Vec3::splat(-0.1), [10, 10, 10], s);
+    let grid = NeighbourGrid::build(GridSpec::new(&p), &pos);
+    let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+    let (rho, _) = muller2003::density(&grid, &sorted, &p);
+    let centre = Vec3::splat(-0.1 + 5.0 * s + 0.5 * s);
+    let i = sorted.iter().position(|&x| (x - centre).length() < 1e-6).unwrap();
+    let rel = (rho[i] as f64 - direct).abs() / direct;
+    assert!(rel < 1e-4, "solver {} vs direct {direct}", rho[i]);
+}
+
+#[test]
+fn internal_forces_sum_to_zero() {
+    let mut r = common::rng("internal_forces_sum_to_zero");
+    let p = FluidParams {
+        gravity: Vec3::ZERO,
+        domain: Domain::new(Vec3::ZERO, Vec3::ONE),
+        capacity: 4096,
+        ..Default::default()
+    };
+    // A compressed jittered blob far from the walls (no wall terms).
+    let pos = common::jittered_block(&mut r, Vec3::splat(0.4), [10, 10, 10], 0.9 * p.spacing, 0.3);
+    let vel = common::random_velocities(&mut r, pos.len(), 1.0);
+    let grid = NeighbourGrid::build(GridSpec::new(&p), &pos);
+    let sp: Vec<Vec3> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+    let sv: Vec<Vec3> = grid.order.iter().map(|&i| vel[i as usize]).collect();
+    let (rho, _) = muller2003::density(&grid, &sp, &p);
+    let (acc, scale) = muller2003::accelerations(&grid, &sp, &sv, &rho, &p);
+    let m = p.particle_mass();
+    let total: glam::DVec3 = acc.iter().map(|a| (*a * m).as_dvec3()).sum();
+    let mag: f64 = scale.iter().map(|&s| (s * m) as f64).sum();
+    assert!(mag > 0.0);
+    assert!(total.length() / mag < 1e-5, "net internal force {total} vs sum |f_ij| {mag}");
+}

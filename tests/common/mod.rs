@@ -1,0 +1,80 @@
+//! Shared test helpers: one GPU per test binary, seeded random inputs (seeds are printed).
+#![allow(dead_code)]
+
+use cascata::{Domain, FluidParams, Gpu};
+use glam::Vec3;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::sync::OnceLock;
+
+/// The test binary's GPU (lavapipe in CI).
+pub fn gpu() -> Gpu {
+    static GPU: OnceLock<Gpu> = OnceLock::new();
+    GPU.get_or_init(|| {
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+            // SAFETY: set once, before any other thread reads the environment here.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
+        }
+        let g = Gpu::new().expect("a wgpu adapter (lavapipe in CI)");
+        eprintln!("test GPU: {}", g.adapter_name());
+        g
+    })
+    .clone()
+}
+
+/// A fresh RNG; the seed comes from `CASCATA_SEED` or the clock and is printed.
+pub fn rng(test: &str) -> StdRng {
+    let seed = std::env::var("CASCATA_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as u64
+        });
+    eprintln!("{test}: seed {seed} (rerun with CASCATA_SEED={seed})");
+    StdRng::seed_from_u64(seed)
+}
+
+/// Unit-ish box params with a small capacity.
+pub fn box_params(extent: Vec3, capacity: u32) -> FluidParams {
+    FluidParams {
+        domain: Domain::new(Vec3::ZERO, extent),
+        capacity,
+        ..Default::default()
+    }
+}
+
+/// `n` random points in [lo, hi].
+pub fn random_points(r: &mut StdRng, n: usize, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
+    (0..n)
+        .map(|_| {
+            Vec3::new(
+                r.random_range(lo.x..=hi.x),
+                r.random_range(lo.y..=hi.y),
+                r.random_range(lo.z..=hi.z),
+            )
+        })
+        .collect()
+}
+
+/// A jittered lattice blob: spacing `s` with jitter up to `jitter * s`, so densities vary
+/// around rho0 like a real fluid's.
+pub fn jittered_block(r: &mut StdRng, min: Vec3, counts: [u32; 3], s: f32, jitter: f32) -> Vec<Vec3> {
+    cascata::block_positions(min, counts, s)
+        .into_iter()
+        .map(|p| {
+            p + Vec3::new(
+                r.random_range(-jitter..=jitter),
+                r.random_range(-jitter..=jitter),
+                r.random_range(-jitter..=jitter),
+            ) * s
+        })
+        .collect()
+}
+
+/// Random velocities with components in [-v, v].
+pub fn random_velocities(r: &mut StdRng, n: usize, v: f32) -> Vec<Vec3> {
+    random_points(r, n, Vec3::splat(-v), Vec3::splat(v))
+}
