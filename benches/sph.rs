@@ -53,7 +53,11 @@ fn bench(gpu: &Gpu, target: u32) -> Result<Row, cascata::CascataError> {
             f.step_fixed(dt)?;
         }
         let t = f.timings();
-        passes = t.passes.iter().map(|p| (p.name, p.total_ms / 10.0)).collect();
+        passes = t
+            .passes
+            .iter()
+            .map(|p| (p.name, p.total_ms / 10.0))
+            .collect();
         println!("{t}");
         f.set_profiling(false);
     }

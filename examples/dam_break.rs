@@ -17,7 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let params = FluidParams {
         domain: Domain::new(
             Vec3::ZERO,
-            Vec3::new(4.0 * side as f32 * s, 5.0 * side as f32 * s, side as f32 * s),
+            Vec3::new(
+                4.0 * side as f32 * s,
+                5.0 * side as f32 * s,
+                side as f32 * s,
+            ),
         ),
         capacity: side * side * side * 4,
         ..Default::default()
@@ -27,7 +31,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut water = GpuFluid::new(&gpu, params)?;
     water.spawn_block(Vec3::ZERO, [side, 4 * side, side])?;
     let mass = params.particle_mass();
-    println!("{:>6} {:>8} {:>12} {:>10} {:>9} {:>10}", "frame", "count", "KE (J)", "vmax m/s", "substeps", "ms/frame");
+    println!(
+        "{:>6} {:>8} {:>12} {:>10} {:>9} {:>10}",
+        "frame", "count", "KE (J)", "vmax m/s", "substeps", "ms/frame"
+    );
     let mut last_substeps = 0;
     for f in 0..frames {
         let t = Instant::now();

@@ -26,7 +26,9 @@ pub enum CascataError {
     #[error("domain is empty along {axis}: min {min} m >= max {max} m")]
     EmptyDomain { axis: char, min: f32, max: f32 },
     /// The neighbour grid would have too many cells.
-    #[error("neighbour grid of {cells} cells exceeds the limit of {limit} cells (domain / h too large)")]
+    #[error(
+        "neighbour grid of {cells} cells exceeds the limit of {limit} cells (domain / h too large)"
+    )]
     GridTooLarge { cells: u64, limit: u64 },
     /// Capacity is zero or larger than the crate supports.
     #[error("capacity {requested} is outside [1, {max}]")]
@@ -36,7 +38,12 @@ pub enum CascataError {
     CapacityExceeded { requested: u64, available: u64 },
     /// A spawned particle is non-finite or outside the domain.
     #[error("spawned particle {index} at ({x}, {y}, {z}) is non-finite or outside the domain")]
-    BadParticle { index: usize, x: f32, y: f32, z: f32 },
+    BadParticle {
+        index: usize,
+        x: f32,
+        y: f32,
+        z: f32,
+    },
     /// Time step is zero, negative or not finite.
     #[error("time step dt = {dt} s must be finite and > 0")]
     BadTimeStep { dt: f32 },

@@ -123,10 +123,7 @@ fn finite(field: &'static str, v: f32) -> Result<()> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(CascataError::NotFinite {
-            field,
-            value: v,
-        })
+        Err(CascataError::NotFinite { field, value: v })
     }
 }
 
@@ -135,10 +132,7 @@ fn positive(field: &'static str, v: f32) -> Result<()> {
     if v > 0.0 {
         Ok(())
     } else {
-        Err(CascataError::NotPositive {
-            field,
-            value: v,
-        })
+        Err(CascataError::NotPositive { field, value: v })
     }
 }
 
@@ -204,7 +198,12 @@ impl FluidParams {
             positive("mass", m)?;
         }
         positive("stiffness", self.stiffness)?;
-        in_range("negative_pressure_scale", self.negative_pressure_scale, 0.0, 1.0)?;
+        in_range(
+            "negative_pressure_scale",
+            self.negative_pressure_scale,
+            0.0,
+            1.0,
+        )?;
         finite("viscosity", self.viscosity)?;
         if self.viscosity < 0.0 {
             return Err(CascataError::OutOfRange {

@@ -34,7 +34,10 @@ impl Particles {
     }
     /// Largest speed (m/s).
     pub fn max_speed(&self) -> f32 {
-        self.velocities.iter().map(|v| v.length()).fold(0.0, f32::max)
+        self.velocities
+            .iter()
+            .map(|v| v.length())
+            .fold(0.0, f32::max)
     }
 
     /// Sorts the parallel arrays by id.

@@ -25,18 +25,25 @@ fn lattice_density_equals_direct_summation() {
             for z in -3i32..=3 {
                 let r2 = ((x * x + y * y + z * z) as f64) * (s as f64).powi(2);
                 if r2 < h * h {
-                    direct += m * 315.0 / (64.0 * std::f64::consts::PI * h.powi(9)) * (h * h - r2).powi(3);
+                    direct += m * 315.0 / (64.0 * std::f64::consts::PI * h.powi(9))
+                        * (h * h - r2).powi(3);
                 }
             }
         }
     }
-    assert!((direct / p.rest_density as f64 - 1.0098).abs() < 5e-4, "direct sum {direct}");
+    assert!(
+        (direct / p.rest_density as f64 - 1.0098).abs() < 5e-4,
+        "direct sum {direct}"
+    );
     let pos = cascata::block_positions(Vec3::splat(-0.1), [10, 10, 10], s);
     let grid = NeighbourGrid::build(GridSpec::new(&p), &pos);
     let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pos[i as usize]).collect();
     let (rho, _) = muller2003::density(&grid, &sorted, &p);
     let centre = Vec3::splat(-0.1 + 5.0 * s + 0.5 * s);
-    let i = sorted.iter().position(|&x| (x - centre).length() < 1e-6).unwrap();
+    let i = sorted
+        .iter()
+        .position(|&x| (x - centre).length() < 1e-6)
+        .unwrap();
     let rel = (rho[i] as f64 - direct).abs() / direct;
     assert!(rel < 1e-4, "solver {} vs direct {direct}", rho[i]);
 }
@@ -62,5 +69,8 @@ fn internal_forces_sum_to_zero() {
     let total: glam::DVec3 = acc.iter().map(|a| (*a * m).as_dvec3()).sum();
     let mag: f64 = scale.iter().map(|&s| (s * m) as f64).sum();
     assert!(mag > 0.0);
-    assert!(total.length() / mag < 1e-5, "net internal force {total} vs sum |f_ij| {mag}");
+    assert!(
+        total.length() / mag < 1e-5,
+        "net internal force {total} vs sum |f_ij| {mag}"
+    );
 }

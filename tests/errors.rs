@@ -8,31 +8,112 @@ use glam::Vec3;
 fn rejects(p: FluidParams, field: &str) {
     let e = p.validate().expect_err(field);
     let text = e.to_string();
-    assert!(text.contains(field), "error for {field} does not name it: {text}");
+    assert!(
+        text.contains(field),
+        "error for {field} does not name it: {text}"
+    );
     assert_eq!(CpuFluid::new(p).unwrap_err().to_string(), text);
 }
 
 #[test]
 fn every_parameter_is_validated() {
     let d = FluidParams::default();
-    rejects(FluidParams { spacing: f32::NAN, ..d }, "spacing");
+    rejects(
+        FluidParams {
+            spacing: f32::NAN,
+            ..d
+        },
+        "spacing",
+    );
     rejects(FluidParams { spacing: 0.0, ..d }, "spacing");
     rejects(FluidParams { h: -1.0, ..d }, "`h`");
     rejects(FluidParams { h: 0.01, ..d }, "h = 0.01");
-    rejects(FluidParams { rest_density: 0.0, ..d }, "rest_density");
-    rejects(FluidParams { mass: Some(-1.0), ..d }, "mass");
-    rejects(FluidParams { stiffness: f32::INFINITY, ..d }, "stiffness");
-    rejects(FluidParams { negative_pressure_scale: 2.0, ..d }, "negative_pressure_scale");
-    rejects(FluidParams { viscosity: -1.0, ..d }, "viscosity");
-    rejects(FluidParams { gravity: Vec3::new(0.0, f32::NAN, 0.0), ..d }, "gravity.y");
-    rejects(FluidParams { wall_restitution: 1.5, ..d }, "wall_restitution");
+    rejects(
+        FluidParams {
+            rest_density: 0.0,
+            ..d
+        },
+        "rest_density",
+    );
+    rejects(
+        FluidParams {
+            mass: Some(-1.0),
+            ..d
+        },
+        "mass",
+    );
+    rejects(
+        FluidParams {
+            stiffness: f32::INFINITY,
+            ..d
+        },
+        "stiffness",
+    );
+    rejects(
+        FluidParams {
+            negative_pressure_scale: 2.0,
+            ..d
+        },
+        "negative_pressure_scale",
+    );
+    rejects(
+        FluidParams {
+            viscosity: -1.0,
+            ..d
+        },
+        "viscosity",
+    );
+    rejects(
+        FluidParams {
+            gravity: Vec3::new(0.0, f32::NAN, 0.0),
+            ..d
+        },
+        "gravity.y",
+    );
+    rejects(
+        FluidParams {
+            wall_restitution: 1.5,
+            ..d
+        },
+        "wall_restitution",
+    );
     rejects(FluidParams { courant: 0.0, ..d }, "courant");
-    rejects(FluidParams { max_substeps: 0, ..d }, "max_substeps");
-    rejects(FluidParams { domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.0, 1.0)), ..d }, "along y");
-    rejects(FluidParams { domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 1.0, f32::NAN)), ..d }, "domain.max.z");
-    rejects(FluidParams { domain: Domain::new(Vec3::ZERO, Vec3::splat(100.0)), ..d }, "cells");
+    rejects(
+        FluidParams {
+            max_substeps: 0,
+            ..d
+        },
+        "max_substeps",
+    );
+    rejects(
+        FluidParams {
+            domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.0, 1.0)),
+            ..d
+        },
+        "along y",
+    );
+    rejects(
+        FluidParams {
+            domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 1.0, f32::NAN)),
+            ..d
+        },
+        "domain.max.z",
+    );
+    rejects(
+        FluidParams {
+            domain: Domain::new(Vec3::ZERO, Vec3::splat(100.0)),
+            ..d
+        },
+        "cells",
+    );
     rejects(FluidParams { capacity: 0, ..d }, "capacity 0");
-    rejects(FluidParams { capacity: u32::MAX, ..d }, "capacity 4294967295");
+    rejects(
+        FluidParams {
+            capacity: u32::MAX,
+            ..d
+        },
+        "capacity 4294967295",
+    );
     assert!(FluidParams::default().validate().is_ok());
 }
 
@@ -53,7 +134,10 @@ fn spawning_past_capacity_is_an_error() {
     assert_eq!(g.stats_sync().unwrap().alive, 64);
     // Outside the domain, or non-finite.
     let bad = [Vec3::new(0.1, 0.6, 0.1)];
-    assert!(matches!(g.spawn(&bad, &[Vec3::ZERO]), Err(CascataError::BadParticle { index: 0, .. })));
+    assert!(matches!(
+        g.spawn(&bad, &[Vec3::ZERO]),
+        Err(CascataError::BadParticle { index: 0, .. })
+    ));
     assert!(matches!(
         c.spawn(&[Vec3::splat(0.1)], &[Vec3::new(f32::NAN, 0.0, 0.0)]),
         Err(CascataError::BadParticle { .. })
@@ -67,7 +151,7 @@ fn bad_time_steps_are_errors() {
     let mut g = GpuFluid::new(&gpu, p).unwrap();
     let mut c = CpuFluid::new(p).unwrap();
     for dt in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-        let want = CascataError::BadTimeStep { dt: dt };
+        let want = CascataError::BadTimeStep { dt };
         let same = |e: CascataError| e.to_string() == want.to_string();
         assert!(same(g.step(dt).unwrap_err()), "gpu step({dt})");
         assert!(same(g.step_fixed(dt).unwrap_err()), "gpu step_fixed({dt})");
@@ -82,7 +166,13 @@ fn device_limits_and_gpu_errors_surface_as_err() {
         storage_binding: u64::MAX,
         storage_buffers_per_stage: 8,
     };
-    assert!(matches!(gpu.check(&too_big), Err(CascataError::DeviceLimit { required: u64::MAX, .. })));
+    assert!(matches!(
+        gpu.check(&too_big),
+        Err(CascataError::DeviceLimit {
+            required: u64::MAX,
+            ..
+        })
+    ));
     // A wgpu validation error (MAP_READ may only pair with COPY_DST) becomes an Err.
     let scope = gpu.scope();
     let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -91,5 +181,11 @@ fn device_limits_and_gpu_errors_surface_as_err() {
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
         mapped_at_creation: false,
     });
-    assert!(matches!(scope.finish("test"), Err(CascataError::Gpu { context: "test", .. })));
+    assert!(matches!(
+        scope.finish("test"),
+        Err(CascataError::Gpu {
+            context: "test",
+            ..
+        })
+    ));
 }

@@ -33,7 +33,11 @@ fn prefix_scan_matches_cpu() {
 }
 
 /// Random particles in a small box, some near the walls, with velocities.
-fn random_fluid(test: &str, n: usize, open: OpenSides) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
+fn random_fluid(
+    test: &str,
+    n: usize,
+    open: OpenSides,
+) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
     let gpu = common::gpu();
     let mut r = common::rng(test);
     let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), n as u32 + 16);
@@ -43,7 +47,12 @@ fn random_fluid(test: &str, n: usize, open: OpenSides) -> (GpuFluid, FluidParams
     let mut pos = common::jittered_block(&mut r, Vec3::splat(0.005), [12, 10, 8], s, 0.35);
     pos.truncate(n);
     let extra = n - pos.len();
-    pos.extend(common::random_points(&mut r, extra, Vec3::ZERO, p.domain.max));
+    pos.extend(common::random_points(
+        &mut r,
+        extra,
+        Vec3::ZERO,
+        p.domain.max,
+    ));
     for x in &mut pos {
         *x = x.clamp(p.domain.min, p.domain.max);
     }
@@ -55,7 +64,8 @@ fn random_fluid(test: &str, n: usize, open: OpenSides) -> (GpuFluid, FluidParams
 
 #[test]
 fn grid_matches_cpu_counting_sort() {
-    let (mut f, p, pos, _) = random_fluid("grid_matches_cpu_counting_sort", 1200, OpenSides::default());
+    let (mut f, p, pos, _) =
+        random_fluid("grid_matches_cpu_counting_sort", 1200, OpenSides::default());
     f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
     let d = f.debug_read().unwrap();
     let cpu = NeighbourGrid::build(GridSpec::new(&p), &pos);
@@ -78,8 +88,13 @@ fn grid_matches_cpu_counting_sort() {
 
 #[test]
 fn density_and_neighbour_counts_match_cpu() {
-    let (mut f, p, _, _) = random_fluid("density_and_neighbour_counts_match_cpu", 1500, OpenSides::default());
-    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density]).unwrap();
+    let (mut f, p, _, _) = random_fluid(
+        "density_and_neighbour_counts_match_cpu",
+        1500,
+        OpenSides::default(),
+    );
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
     let d = f.debug_read().unwrap();
     let sorted: Vec<Vec3> = d.pos.iter().map(v3).collect();
     let grid = NeighbourGrid::build(GridSpec::new(&p), &sorted);
@@ -91,7 +106,12 @@ fn density_and_neighbour_counts_match_cpu() {
     for (k, &i) in grid.order.iter().enumerate() {
         let i = i as usize;
         let rel = (d.density[i] - rho[k]).abs() / rho[k];
-        assert!(rel < 1e-4, "particle {i}: gpu {} cpu {}", d.density[i], rho[k]);
+        assert!(
+            rel < 1e-4,
+            "particle {i}: gpu {} cpu {}",
+            d.density[i],
+            rho[k]
+        );
         let near_h = sorted
             .iter()
             .any(|&x| ((x - sorted[i]).length_squared() / h2 - 1.0).abs() < 2e-5);
@@ -100,7 +120,10 @@ fn density_and_neighbour_counts_match_cpu() {
             checked += 1;
         }
     }
-    assert!(checked > pos_len_fraction(sorted.len()), "too few particles outside the guard band");
+    assert!(
+        checked > pos_len_fraction(sorted.len()),
+        "too few particles outside the guard band"
+    );
 }
 
 fn pos_len_fraction(n: usize) -> usize {
@@ -110,7 +133,8 @@ fn pos_len_fraction(n: usize) -> usize {
 #[test]
 fn forces_match_cpu() {
     let (mut f, p, _, _) = random_fluid("forces_match_cpu", 1500, OpenSides::default());
-    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces])
+        .unwrap();
     let d = f.debug_read().unwrap();
     let sorted: Vec<Vec3> = d.pos.iter().map(v3).collect();
     let vel: Vec<Vec3> = d.vel.iter().map(v3).collect();
@@ -128,7 +152,11 @@ fn forces_match_cpu() {
     }
     assert!(worst < 1e-4, "worst normalised force error {worst}");
     let amax = acc.iter().map(|a| a.length()).fold(0.0, f32::max);
-    assert!((d.state.a_max - amax).abs() <= 1e-4 * amax, "a_max {} vs {amax}", d.state.a_max);
+    assert!(
+        (d.state.a_max - amax).abs() <= 1e-4 * amax,
+        "a_max {} vs {amax}",
+        d.state.a_max
+    );
 }
 
 #[test]
@@ -139,7 +167,8 @@ fn integrate_and_walls_match_cpu() {
         ..Default::default()
     };
     let (mut f, p, _, _) = random_fluid("integrate_and_walls_match_cpu", 1500, open);
-    f.debug_stages(2e-3, &[Stage::Grid, Stage::Density, Stage::Forces]).unwrap();
+    f.debug_stages(2e-3, &[Stage::Grid, Stage::Density, Stage::Forces])
+        .unwrap();
     let before = f.debug_read().unwrap();
     f.debug_stages(2e-3, &[Stage::Integrate]).unwrap();
     let after = f.debug_read().unwrap();
@@ -148,11 +177,17 @@ fn integrate_and_walls_match_cpu() {
     let acc: Vec<Vec3> = before.accel.iter().map(v3).collect();
     let mut flags = vec![flag::ALIVE; pos.len()];
     let rep = muller2003::integrate(&mut pos, &mut vel, &mut flags, &acc, 2e-3, &p);
-    assert!(rep.escaped > 0 && rep.max_penetration > 0.0, "input should hit walls: {rep:?}");
+    assert!(
+        rep.escaped > 0 && rep.max_penetration > 0.0,
+        "input should hit walls: {rep:?}"
+    );
     for i in 0..pos.len() {
         assert_eq!(after.pos[i][3], flags[i], "flag of {i}");
         assert!((v3(&after.pos[i]) - pos[i]).length() < 1e-5, "pos {i}");
-        assert!((v3(&after.vel[i]) - vel[i]).length() < 1e-4 * (1.0 + vel[i].length()), "vel {i}");
+        assert!(
+            (v3(&after.vel[i]) - vel[i]).length() < 1e-4 * (1.0 + vel[i].length()),
+            "vel {i}"
+        );
     }
     assert_eq!(after.state.removed_escaped, rep.escaped);
     assert_eq!(after.state.pending, rep.escaped);
@@ -177,7 +212,8 @@ fn neighbour_search_at_exactly_h() {
             let pos = [c, c + dir * (h * scale)];
             let mut f = GpuFluid::new(&gpu, p).unwrap();
             f.spawn(&pos, &[Vec3::ZERO; 2]).unwrap();
-            f.debug_stages(1e-4, &[Stage::Grid, Stage::Density]).unwrap();
+            f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+                .unwrap();
             let d = f.debug_read().unwrap();
             assert_eq!(d.neighbours, vec![want; 2], "r = h * {scale} along {dir}");
             let grid = NeighbourGrid::build(GridSpec::new(&p), &pos);

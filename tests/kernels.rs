@@ -102,11 +102,18 @@ fn wall_density_fraction_is_the_half_space_integral() {
             }
         }
         let phi = walls::density_fraction(d, H) as f64;
-        assert!((phi - sum).abs() < 2e-4, "d {d}: closed form {phi}, numeric {sum}");
+        assert!(
+            (phi - sum).abs() < 2e-4,
+            "d {d}: closed form {phi}, numeric {sum}"
+        );
         let e = 1e-3 * H;
-        let slope = (walls::density_fraction(d + e, H) - walls::density_fraction((d - e).max(0.0), H))
+        let slope = (walls::density_fraction(d + e, H)
+            - walls::density_fraction((d - e).max(0.0), H))
             / (d + e - (d - e).max(0.0));
         let an = -walls::density_fraction_slope(d, H);
-        assert!((slope - an).abs() < 2e-2 / H, "d {d}: slope fd {slope}, analytic {an}");
+        assert!(
+            (slope - an).abs() < 2e-2 / H,
+            "d {d}: slope fd {slope}, analytic {an}"
+        );
     }
 }

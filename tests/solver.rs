@@ -36,7 +36,10 @@ fn closed_box_run_keeps_every_particle_inside() {
         }
     }
     assert!(worst_pen > 0.0, "the fluid should touch the walls");
-    assert!(worst_pen < 0.1 * p.h, "penetration {worst_pen} m before the wall response");
+    assert!(
+        worst_pen < 0.1 * p.h,
+        "penetration {worst_pen} m before the wall response"
+    );
 }
 
 /// Settles a column filling the box floor for `seconds`; returns (height / expected,
@@ -93,7 +96,10 @@ fn resting_column_settles_to_hydrostatic_height_and_density() {
     let (h, rho, decay, ke) = settle_column(1600.0, 1.5);
     assert!((h - 1.0).abs() < 0.03, "height ratio {h}");
     assert!((rho - 1.0).abs() < 0.03, "density ratio {rho}");
-    assert!(decay < 0.2, "kinetic energy did not decay: final / peak = {decay}");
+    assert!(
+        decay < 0.2,
+        "kinetic energy did not decay: final / peak = {decay}"
+    );
     assert!(ke < 3e-3, "kinetic energy {ke} of M g H still");
     // Negative control: without pressure the same criteria must fail.
     let (h, rho, _, _) = settle_column(1.0, 0.5);
@@ -160,7 +166,12 @@ fn open_sides_remove_and_count_leaving_particles() {
     assert_eq!(ps.len() as u32, st.alive);
     assert!(ps.positions.iter().all(|x| p.domain.contains(*x)));
     // Freed capacity can be used again.
-    let again = common::random_points(&mut r, st.removed_escaped as usize, Vec3::splat(0.05), Vec3::splat(0.15));
+    let again = common::random_points(
+        &mut r,
+        st.removed_escaped as usize,
+        Vec3::splat(0.05),
+        Vec3::splat(0.15),
+    );
     f.spawn(&again, &vec![Vec3::ZERO; again.len()]).unwrap();
     assert_eq!(f.stats_sync().unwrap().alive, 800);
 }

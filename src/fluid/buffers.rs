@@ -153,7 +153,12 @@ impl FluidBuffers {
         };
         Self {
             params: GpuArray::from_slice(gpu, "params", &[sp], wgpu::BufferUsages::UNIFORM),
-            frame: GpuArray::from_slice(gpu, "frame", &[FrameGpu::default()], wgpu::BufferUsages::UNIFORM),
+            frame: GpuArray::from_slice(
+                gpu,
+                "frame",
+                &[FrameGpu::default()],
+                wgpu::BufferUsages::UNIFORM,
+            ),
             state: GpuArray::from_slice(gpu, "state", &[state], none),
             pos: [vec4("pos a"), vec4("pos b")],
             vel: [vec4("vel a"), vec4("vel b")],

@@ -148,13 +148,15 @@ impl GpuFluid {
             });
         }
         let first = self.next_id;
-        let pos: Vec<[f32; 4]> = positions.iter().map(|p| [p.x, p.y, p.z, 0.0]).collect();
-        let vel: Vec<[f32; 4]> = velocities.iter().map(|v| [v.x, v.y, v.z, 0.0]).collect();
-        let ids: Vec<u32> = (first..first + n as u32).collect();
+        let batch = SpawnBatch {
+            pos: positions.iter().map(|p| [p.x, p.y, p.z, 0.0]).collect(),
+            vel: velocities.iter().map(|v| [v.x, v.y, v.z, 0.0]).collect(),
+            ids: (first..first + n as u32).collect(),
+        };
         let scope = self.gpu.scope();
         let mut enc = self.encoder();
         self.spawner
-            .encode(&self.gpu, &mut enc, &self.bufs, self.cur, &pos, &vel, &ids);
+            .encode(&self.gpu, &mut enc, &self.bufs, self.cur, &batch);
         self.gpu.queue.submit([enc.finish()]);
         scope.finish("spawn")?;
         self.next_id += n as u32;

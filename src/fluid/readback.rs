@@ -47,7 +47,11 @@ impl StatsRing {
     }
 
     /// Records a copy of `state` into a free slot; returns the slot to map after submit.
-    pub fn record(&mut self, enc: &mut wgpu::CommandEncoder, state: &wgpu::Buffer) -> Option<usize> {
+    pub fn record(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        state: &wgpu::Buffer,
+    ) -> Option<usize> {
         let i = self
             .slots
             .iter()
@@ -77,7 +81,8 @@ impl StatsRing {
             if s.status.load(Ordering::Acquire) != READY {
                 continue;
             }
-            let v: StateGpu = bytemuck::pod_read_unaligned(&s.buffer.slice(..).get_mapped_range()[..]);
+            let v: StateGpu =
+                bytemuck::pod_read_unaligned(&s.buffer.slice(..).get_mapped_range()[..]);
             s.buffer.unmap();
             s.status.store(FREE, Ordering::Release);
             if s.serial > self.newest && best.is_none_or(|(b, _)| s.serial > b) {

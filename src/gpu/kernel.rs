@@ -41,12 +41,8 @@ impl ComputeKernel {
                 ty: wgpu::BindingType::Buffer {
                     ty: match b {
                         Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                        Binding::ReadOnly => {
-                            wgpu::BufferBindingType::Storage { read_only: true }
-                        }
-                        Binding::ReadWrite => {
-                            wgpu::BufferBindingType::Storage { read_only: false }
-                        }
+                        Binding::ReadOnly => wgpu::BufferBindingType::Storage { read_only: true },
+                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
                     },
                     has_dynamic_offset: false,
                     min_binding_size: None,
@@ -103,7 +99,12 @@ impl ComputeKernel {
 
     /// Records one dispatch of `threads` invocations (1-D, [`WORKGROUP`] per group, spread over
     /// a 2-D grid when more than 65535 groups are needed).
-    pub fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, group: &wgpu::BindGroup, threads: u32) {
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        group: &wgpu::BindGroup,
+        threads: u32,
+    ) {
         let (x, y) = dispatch_grid(threads.div_ceil(WORKGROUP));
         if x == 0 {
             return;

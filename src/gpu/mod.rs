@@ -7,10 +7,10 @@ mod scan;
 mod timer;
 
 pub use buffer::{GpuArray, read_buffer};
+pub use kernel::shader_module;
 pub use kernel::{Binding, ComputeKernel, dispatch_grid};
 pub use scan::PrefixScan;
 pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
-pub use kernel::shader_module;
 
 use crate::error::{CascataError, Result};
 use std::sync::{Arc, Mutex};
@@ -59,12 +59,15 @@ impl Gpu {
     /// included). `CASCATA_ADAPTER=<substring>` picks an adapter by name. Requests the
     /// adapter's own limits and `TIMESTAMP_QUERY` where available.
     pub fn new() -> Result<Self> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
         if adapters.is_empty() {
             return Err(CascataError::NoDevice("no wgpu adapter found".into()));
         }
-        let wanted = std::env::var("CASCATA_ADAPTER").ok().map(|s| s.to_lowercase());
+        let wanted = std::env::var("CASCATA_ADAPTER")
+            .ok()
+            .map(|s| s.to_lowercase());
         adapters.sort_by_key(|a| {
             let info = a.get_info();
             let name_miss = match &wanted {
@@ -150,7 +153,7 @@ impl Gpu {
             (
                 "max_storage_buffer_binding_size",
                 req.storage_binding,
-                l.max_storage_buffer_binding_size as u64,
+                l.max_storage_buffer_binding_size,
             ),
             ("max_buffer_size", req.storage_binding, l.max_buffer_size),
             (

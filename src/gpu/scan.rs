@@ -19,7 +19,7 @@ struct Level {
     _params: wgpu::Buffer,
 }
 
-/// In-place exclusive scan of the first `n` elements of a buffer: out[i] = sum_{j<i} in[j].
+/// In-place exclusive scan of the first `n` elements of a buffer: `out[i] = sum_{j<i} in[j]`.
 /// Sums wrap modulo 2^32 (callers keep totals below that).
 pub struct PrefixScan {
     scan_blocks: ComputeKernel,
@@ -42,7 +42,14 @@ impl PrefixScan {
         // sums[i] holds the block totals of level i; the top level's go to a 1-element sink.
         let sums: Vec<GpuArray<u32>> = sizes
             .iter()
-            .map(|&s| GpuArray::new(gpu, "scan sums", s.div_ceil(BLOCK), wgpu::BufferUsages::empty()))
+            .map(|&s| {
+                GpuArray::new(
+                    gpu,
+                    "scan sums",
+                    s.div_ceil(BLOCK),
+                    wgpu::BufferUsages::empty(),
+                )
+            })
             .collect();
         let mut levels = Vec::new();
         for (i, &s) in sizes.iter().enumerate() {

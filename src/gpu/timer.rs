@@ -53,7 +53,11 @@ impl TimingTable {
 impl fmt::Display for TimingTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let steps = self.steps.max(1) as f64;
-        writeln!(f, "{:<16} {:>8} {:>12} {:>12}", "pass", "calls", "total ms", "ms/step")?;
+        writeln!(
+            f,
+            "{:<16} {:>8} {:>12} {:>12}",
+            "pass", "calls", "total ms", "ms/step"
+        )?;
         for p in &self.passes {
             writeln!(
                 f,

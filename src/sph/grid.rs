@@ -36,7 +36,11 @@ impl GridSpec {
     pub fn coords(&self, p: Vec3) -> [u32; 3] {
         let g = (p - self.min) * self.inv_cell;
         let c = |v: f32, n: u32| (v.floor().max(0.0) as u32).min(n - 1);
-        [c(g.x, self.dims[0]), c(g.y, self.dims[1]), c(g.z, self.dims[2])]
+        [
+            c(g.x, self.dims[0]),
+            c(g.y, self.dims[1]),
+            c(g.z, self.dims[2]),
+        ]
     }
 
     /// Linear cell index of `p`.

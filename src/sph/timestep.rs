@@ -16,7 +16,7 @@ pub fn substep_limit(p: &FluidParams, v_max: f32, a_max: f32) -> f32 {
 
 /// Substeps needed for `dt` seconds at a constant limit `limit` (capped by `max_substeps`).
 pub fn substeps_for(dt: f32, limit: f32, max_substeps: u32) -> u32 {
-    if !(limit > 0.0) {
+    if limit.is_nan() || limit <= 0.0 {
         return max_substeps;
     }
     // A small margin so a limit that shrinks a little during the frame still fits.

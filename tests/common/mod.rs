@@ -61,7 +61,13 @@ pub fn random_points(r: &mut StdRng, n: usize, lo: Vec3, hi: Vec3) -> Vec<Vec3> 
 
 /// A jittered lattice blob: spacing `s` with jitter up to `jitter * s`, so densities vary
 /// around rho0 like a real fluid's.
-pub fn jittered_block(r: &mut StdRng, min: Vec3, counts: [u32; 3], s: f32, jitter: f32) -> Vec<Vec3> {
+pub fn jittered_block(
+    r: &mut StdRng,
+    min: Vec3,
+    counts: [u32; 3],
+    s: f32,
+    jitter: f32,
+) -> Vec<Vec3> {
     cascata::block_positions(min, counts, s)
         .into_iter()
         .map(|p| {

@@ -10,7 +10,11 @@ pub struct DensityPass {
 impl DensityPass {
     pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
         use Binding::*;
-        let m = shader_module(gpu, "density", include_str!("../../../shaders/density.wgsl"));
+        let m = shader_module(
+            gpu,
+            "density",
+            include_str!("../../../shaders/density.wgsl"),
+        );
         let kernel = ComputeKernel::new(
             gpu,
             &m,

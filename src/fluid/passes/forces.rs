@@ -15,7 +15,9 @@ impl ForcesPass {
             gpu,
             &m,
             "forces_pass",
-            &[Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite],
+            &[
+                Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
+            ],
         );
         let groups = [0, 1].map(|c| {
             kernel.bind(

@@ -23,14 +23,24 @@ impl GridPass {
             "grid_count",
             &[Uniform, ReadWrite, ReadOnly, ReadOnly, ReadWrite, ReadWrite],
         );
-        let m = shader_module(gpu, "grid_scatter", include_str!("../../../shaders/grid_scatter.wgsl"));
+        let m = shader_module(
+            gpu,
+            "grid_scatter",
+            include_str!("../../../shaders/grid_scatter.wgsl"),
+        );
         let scatter = ComputeKernel::new(
             gpu,
             &m,
             "grid_scatter",
-            &[ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite, ReadWrite, ReadWrite],
+            &[
+                ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite, ReadWrite, ReadWrite,
+            ],
         );
-        let m = shader_module(gpu, "grid_commit", include_str!("../../../shaders/grid_commit.wgsl"));
+        let m = shader_module(
+            gpu,
+            "grid_commit",
+            include_str!("../../../shaders/grid_commit.wgsl"),
+        );
         let commit = ComputeKernel::new(gpu, &m, "grid_commit", &[ReadWrite, ReadOnly]);
         let count_groups = [0, 1].map(|c| {
             count.bind(
@@ -80,7 +90,8 @@ impl GridPass {
 
     /// Reorder into `[1 - cur]` and store the new count.
     pub fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.scatter.dispatch(pass, &self.scatter_groups[cur], upper);
+        self.scatter
+            .dispatch(pass, &self.scatter_groups[cur], upper);
         pass.set_pipeline(&self.commit.pipeline);
         pass.set_bind_group(0, &self.commit_group, &[]);
         pass.dispatch_workgroups(1, 1, 1);

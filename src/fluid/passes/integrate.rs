@@ -10,7 +10,11 @@ pub struct IntegratePass {
 impl IntegratePass {
     pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
         use Binding::*;
-        let m = shader_module(gpu, "integrate", include_str!("../../../shaders/integrate.wgsl"));
+        let m = shader_module(
+            gpu,
+            "integrate",
+            include_str!("../../../shaders/integrate.wgsl"),
+        );
         let kernel = ComputeKernel::new(
             gpu,
             &m,

@@ -13,4 +13,4 @@ pub use forces::ForcesPass;
 pub use grid::GridPass;
 pub use integrate::IntegratePass;
 pub use plan::PlanPass;
-pub use spawn::SpawnPass;
+pub use spawn::{SpawnBatch, SpawnPass};

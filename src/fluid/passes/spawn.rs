@@ -1,6 +1,13 @@
 use crate::fluid::buffers::FluidBuffers;
 use crate::gpu::{Binding, ComputeKernel, Gpu, GpuArray, shader_module};
 
+/// Particles to append: position (m), velocity (m/s), stable id.
+pub struct SpawnBatch {
+    pub pos: Vec<[f32; 4]>,
+    pub vel: Vec<[f32; 4]>,
+    pub ids: Vec<u32>,
+}
+
 /// `spawn.wgsl`: appends uploaded particles to `[cur]`.
 pub struct SpawnPass {
     kernel: ComputeKernel,
@@ -14,7 +21,9 @@ impl SpawnPass {
             gpu,
             &m,
             "spawn",
-            &[ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+            &[
+                ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadWrite, ReadWrite, ReadWrite, ReadWrite,
+            ],
         );
         Self { kernel }
     }
@@ -26,10 +35,9 @@ impl SpawnPass {
         enc: &mut wgpu::CommandEncoder,
         b: &FluidBuffers,
         cur: usize,
-        pos: &[[f32; 4]],
-        vel: &[[f32; 4]],
-        ids: &[u32],
+        batch: &SpawnBatch,
     ) {
+        let (pos, vel, ids) = (&batch.pos[..], &batch.vel[..], &batch.ids[..]);
         let none = wgpu::BufferUsages::empty();
         let sp = GpuArray::from_slice(gpu, "spawn pos", pos, none);
         let sv = GpuArray::from_slice(gpu, "spawn vel", vel, none);

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Prepares a fresh Debian machine (as root) for cascata: installs Mesa's lavapipe (a Vulkan
+# driver on the CPU) when no Vulkan driver is present, and sets the build cache and runtime
+# directory. Sourced by scripts/demo.sh and scripts/test.sh.
+set -euo pipefail
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/cascata-target}"
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+have_icd() {
+    ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json /usr/local/share/vulkan/icd.d/*.json \
+        >/dev/null 2>&1 && ldconfig -p | grep -q libvulkan.so.1
+}
+if ! have_icd; then
+    echo "setup: no Vulkan driver found, installing lavapipe (mesa-vulkan-drivers)"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+fi
+command -v cargo >/dev/null || { echo "setup: cargo (Rust 1.95) is required"; exit 1; }
