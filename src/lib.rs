@@ -24,6 +24,7 @@ pub mod gpu;
 pub mod params;
 pub mod particles;
 pub mod sph;
+pub mod surface;
 
 pub use error::{CascataError, Result};
 pub use fluid::GpuFluid;

@@ -1,0 +1,157 @@
+//! The water surface: a scalar field gathered from the particles, marching cubes over it, a
+//! welded indexed mesh. [`GpuSurface`] builds it on the GPU every frame into buffers a renderer
+//! draws directly; [`cpu::extract`] is its CPU twin.
+
+pub mod cpu;
+pub mod export;
+// mod gpu;
+pub mod tables;
+
+// pub use gpu::GpuSurface;
+
+use crate::error::{CascataError, Result};
+use glam::Vec3;
+
+/// Surface extraction settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceParams {
+    /// Marching-cubes cell size as a multiple of the particle spacing (paper: 0.7).
+    pub cell_factor: f32,
+    /// Iso-level of the field phi(x) = sum_j (m_j / rho_j) W_poly6(|x - x_j|, h), the fluid's
+    /// volume fraction (1 inside, 0 outside); default 0.5.
+    pub iso: f32,
+    /// Initial capacity of the field grid (nodes); grows when a frame needs more.
+    pub max_nodes: u32,
+    /// Initial vertex capacity; grows when a frame needs more.
+    pub max_vertices: u32,
+    /// Initial triangle capacity; grows when a frame needs more.
+    pub max_triangles: u32,
+}
+
+impl Default for SurfaceParams {
+    fn default() -> Self {
+        Self {
+            cell_factor: 0.7,
+            iso: 0.5,
+            max_nodes: 1 << 20,
+            max_vertices: 1 << 18,
+            max_triangles: 1 << 19,
+        }
+    }
+}
+
+impl SurfaceParams {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<()> {
+        for (field, v, min, max) in [
+            ("cell_factor", self.cell_factor, 0.1, 10.0),
+            ("iso", self.iso, 1e-3, 10.0),
+        ] {
+            if !v.is_finite() || !(min..=max).contains(&v) {
+                return Err(CascataError::OutOfRange {
+                    field,
+                    value: v,
+                    min,
+                    max,
+                });
+            }
+        }
+        for (field, v) in [
+            ("max_nodes", self.max_nodes),
+            ("max_vertices", self.max_vertices),
+            ("max_triangles", self.max_triangles),
+        ] {
+            if v == 0 || v > 1 << 28 {
+                return Err(CascataError::OutOfRange {
+                    field,
+                    value: v as f32,
+                    min: 1.0,
+                    max: (1u32 << 28) as f32,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A welded triangle mesh (counter-clockwise seen from outside the water).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SurfaceMesh {
+    /// Vertex positions (m).
+    pub positions: Vec<Vec3>,
+    /// Unit normals pointing out of the water.
+    pub normals: Vec<Vec3>,
+    /// Three vertex indices per triangle.
+    pub indices: Vec<u32>,
+}
+
+impl SurfaceMesh {
+    /// Triangle count.
+    pub fn triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// Enclosed volume by the divergence theorem (m^3); meaningful for a closed mesh.
+    pub fn volume(&self) -> f64 {
+        self.indices
+            .chunks_exact(3)
+            .map(|t| {
+                let [a, b, c] = [0, 1, 2].map(|k| self.positions[t[k] as usize].as_dvec3());
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Every edge is shared by exactly two triangles, traversed once in each direction
+    /// (closed, manifold, consistently oriented). Returns the first offending edge if not.
+    pub fn check_closed_manifold(&self) -> std::result::Result<(), (u32, u32)> {
+        let mut half = std::collections::HashMap::new();
+        for t in self.indices.chunks_exact(3) {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b {
+                    return Err((a, b));
+                }
+                *half.entry((a, b)).or_insert(0u32) += 1;
+            }
+        }
+        for (&(a, b), &n) in &half {
+            if n != 1 || half.get(&(b, a)) != Some(&1) {
+                return Err((a, b));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The field grid: nodes at origin + cell * (i, j, k), snapped to a global lattice of pitch
+/// `cell` so that it does not swim as the fluid moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldGrid {
+    /// Node (0, 0, 0) (m).
+    pub origin: Vec3,
+    /// Node pitch (m).
+    pub cell: f32,
+    /// Nodes per axis.
+    pub dims: [u32; 3],
+}
+
+impl FieldGrid {
+    /// Grid over particles in [lo, hi], padded by h + cell so the field is zero on its
+    /// border and the mesh closes.
+    pub fn around(lo: Vec3, hi: Vec3, h: f32, cell: f32) -> Self {
+        let pad = h + cell;
+        let origin = ((lo - pad) / cell).floor() * cell;
+        let n = ((hi + pad - origin) / cell).ceil() + 1.0;
+        Self {
+            origin,
+            cell,
+            dims: [n.x as u32, n.y as u32, n.z as u32],
+        }
+    }
+
+    /// Node count.
+    pub fn nodes(&self) -> u64 {
+        self.dims.iter().map(|&d| d as u64).product()
+    }
+}
