@@ -152,3 +152,48 @@ fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
     }
     return vec4<f32>(g, 1.0 - inside);
 }
+
+// ---- surface (marching cubes) ----
+
+// Surface settings (uniform).
+struct SurfaceParams {
+    cell: f32,              // field node pitch (m)
+    iso: f32,               // iso-level of the volume-fraction field
+    max_nodes: u32,         // capacity of the field grid
+    max_vertices: u32,
+    max_triangles: u32,
+    _s0: u32,
+    _s1: u32,
+    _s2: u32,
+}
+
+// Surface grid and counts of this frame (storage).
+struct SurfaceState {
+    origin: vec3<f32>,      // node (0, 0, 0) (m)
+    node_count: u32,
+    dims: vec3<u32>,        // nodes per axis
+    overflow: u32,          // bit 0 nodes, bit 1 vertices, bit 2 triangles
+    vertices: u32,          // vertices this frame needs
+    triangles: u32,         // triangles this frame needs
+    needed_nodes: u32,
+    _pad: u32,
+}
+
+// Order-preserving map of f32 to u32, for atomicMin / atomicMax on floats.
+fn float_to_ordered(f: f32) -> u32 {
+    let b = bitcast<u32>(f);
+    return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
+}
+
+fn ordered_to_float(u: u32) -> f32 {
+    return bitcast<f32>(select(~u, u & 0x7fffffffu, (u & 0x80000000u) != 0u));
+}
+
+fn node_coords(n: u32, dims: vec3<u32>) -> vec3<u32> {
+    return vec3<u32>(n % dims.x, (n / dims.x) % dims.y, n / (dims.x * dims.y));
+}
+
+fn node_id(c: vec3<u32>, dims: vec3<u32>) -> u32 {
+    return c.x + dims.x * (c.y + dims.y * c.z);
+}
+const MC_ROW: u32 = 18u;

@@ -7,14 +7,22 @@ use crate::sph::grid::{GridSpec, NeighbourGrid};
 use crate::sph::kernels::Kernels;
 use glam::Vec3;
 
-/// phi at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h), x-fastest order.
+/// phi at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h), x-fastest order;
+/// particles with rho = 0 (not yet through a density pass) are left out.
 pub fn field(grid: &FieldGrid, pos: &[Vec3], density: &[f32], p: &FluidParams) -> Vec<f32> {
     let ng = NeighbourGrid::build(GridSpec::new(p), pos);
     let sorted: Vec<Vec3> = ng.order.iter().map(|&i| pos[i as usize]).collect();
     let vol: Vec<f32> = ng
         .order
         .iter()
-        .map(|&i| p.particle_mass() / density[i as usize])
+        .map(|&i| {
+            let rho = density[i as usize];
+            if rho > 0.0 {
+                p.particle_mass() / rho
+            } else {
+                0.0
+            }
+        })
         .collect();
     let k = Kernels::new(p.h);
     let h2 = p.h * p.h;

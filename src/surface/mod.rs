@@ -4,10 +4,10 @@
 
 pub mod cpu;
 pub mod export;
-// mod gpu;
+mod gpu;
 pub mod tables;
 
-// pub use gpu::GpuSurface;
+pub use gpu::{GpuSurface, SurfaceState, VERTEX_STRIDE};
 
 use crate::error::{CascataError, Result};
 use glam::Vec3;

@@ -1,0 +1,45 @@
+// Volume-fraction field at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h),
+// gathered through the SPH neighbour grid (no float atomics); particles spawned since the
+// last density pass (rho = 0) are left out. CPU twin: `surface::cpu::field`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<uniform> S: SurfaceParams;
+@group(0) @binding(2) var<storage, read> st: SurfaceState;
+@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(4) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> density: array<f32>;
+@group(0) @binding(6) var<storage, read_write> phi: array<f32>;
+
+@compute @workgroup_size(256)
+fn surface_field(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let n = linear_id(wid, nwg, lid);
+    if n >= st.node_count {
+        return;
+    }
+    let q = st.origin + vec3<f32>(node_coords(n, st.dims)) * S.cell;
+    let c = cell_coords(q, P);
+    var sum = 0.0;
+    for (var dz = -1; dz <= 1; dz++) {
+        for (var dy = -1; dy <= 1; dy++) {
+            let r = row_cells(c, dy, dz, P);
+            if r.x == r.y {
+                continue;
+            }
+            let b = cell_start[r.y];
+            for (var j = cell_start[r.x]; j < b; j++) {
+                let d = q - pos[j].xyz;
+                let r2 = dot(d, d);
+                let rho = density[j];
+                if r2 < P.h2 && rho > 0.0 {
+                    let w = P.h2 - r2;
+                    sum += w * w * w / rho;
+                }
+            }
+        }
+    }
+    phi[n] = P.mass * P.poly6 * sum;
+}

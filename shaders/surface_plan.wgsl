@@ -1,0 +1,40 @@
+// One invocation: the field grid around the bounds, padded by h + cell and snapped to the
+// global lattice of pitch `cell`; indirect dispatch arguments over its nodes. A grid larger
+// than the capacity is reported (overflow bit 0) and skipped this frame.
+// CPU twin: `surface::FieldGrid::around`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<uniform> S: SurfaceParams;
+@group(0) @binding(2) var<storage, read> bounds: array<u32, 6>;
+@group(0) @binding(3) var<storage, read_write> st: SurfaceState;
+@group(0) @binding(4) var<storage, read_write> dispatch: array<u32, 3>;
+
+@compute @workgroup_size(1)
+fn surface_plan() {
+    let lo = vec3<f32>(ordered_to_float(bounds[0]), ordered_to_float(bounds[1]), ordered_to_float(bounds[2]));
+    let hi = vec3<f32>(ordered_to_float(bounds[3]), ordered_to_float(bounds[4]), ordered_to_float(bounds[5]));
+    st.overflow = 0u;
+    st.node_count = 0u;
+    st.needed_nodes = 0u;
+    st.dims = vec3<u32>(0u);
+    if bounds[0] <= bounds[3] {
+        let pad = P.h + S.cell;
+        let origin = floor((lo - pad) / S.cell) * S.cell;
+        let n = vec3<u32>(ceil((hi + pad - origin) / S.cell) + 1.0);
+        let total = f32(n.x) * f32(n.y) * f32(n.z);
+        st.origin = origin;
+        if total > f32(S.max_nodes) {
+            st.overflow = 1u;
+            st.needed_nodes = u32(min(total, 4.0e9));
+        } else {
+            st.dims = n;
+            st.node_count = n.x * n.y * n.z;
+            st.needed_nodes = st.node_count;
+        }
+    }
+    let groups = (st.node_count + WG - 1u) / WG;
+    let x = min(groups, 65535u);
+    dispatch[0] = x;
+    dispatch[1] = select(1u, (groups + x - 1u) / x, x > 0u);
+    dispatch[2] = 1u;
+}

@@ -1,0 +1,202 @@
+//! GPU surface against its CPU twin, closed meshes, empty input and buffer growth.
+
+mod common;
+use cascata::fluid::Stage;
+use cascata::surface::{GpuSurface, SurfaceParams, cpu};
+use cascata::{FluidParams, GpuFluid};
+use glam::Vec3;
+use rand::Rng;
+
+fn fluid_with(pos: &[Vec3], capacity: u32) -> (GpuFluid, FluidParams) {
+    let p = common::box_params(Vec3::splat(0.6), capacity);
+    let mut f = GpuFluid::new(&common::gpu(), p).unwrap();
+    f.spawn(pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    // Densities for the field: grid + density, no motion.
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
+    (f, p)
+}
+
+fn random_clusters(r: &mut rand::rngs::StdRng) -> Vec<Vec3> {
+    let mut pos = Vec::new();
+    for _ in 0..r.random_range(2..5) {
+        let c = Vec3::new(
+            r.random_range(0.15..0.45),
+            r.random_range(0.1..0.45),
+            r.random_range(0.15..0.45),
+        );
+        let rad = r.random_range(0.02..0.08);
+        let n = r.random_range(20..400);
+        pos.extend(common::random_points(r, n, c - rad, c + rad));
+    }
+    pos
+}
+
+#[test]
+fn field_and_marching_cubes_match_cpu() {
+    let mut r = common::rng("field_and_marching_cubes_match_cpu");
+    for _ in 0..3 {
+        let pos = random_clusters(&mut r);
+        let (mut f, p) = fluid_with(&pos, pos.len() as u32);
+        let iso = r.random_range(0.3..0.7);
+        let mut s = GpuSurface::new(
+            &f,
+            SurfaceParams {
+                iso,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        s.update(&f).unwrap();
+        let (grid, phi_gpu) = s.read_field().unwrap();
+        let gm = s.read_mesh().unwrap();
+        let ps = f.particles().unwrap();
+        // Field pass: same grid, node values within 1e-4 of the field's scale (f32 sums).
+        let cpu_grid = {
+            let (lo, hi) = ps
+                .positions
+                .iter()
+                .fold((Vec3::MAX, Vec3::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+            cascata::surface::FieldGrid::around(lo, hi, p.h, 0.7 * p.spacing)
+        };
+        assert_eq!(grid.dims, cpu_grid.dims);
+        assert!((grid.origin - cpu_grid.origin).length() < 1e-5);
+        let phi_cpu = cpu::field(&grid, &ps.positions, &ps.densities, &p);
+        let scale = phi_cpu.iter().cloned().fold(0.0, f32::max);
+        for (i, (a, b)) in phi_gpu.iter().zip(&phi_cpu).enumerate() {
+            assert!((a - b).abs() <= 1e-4 * scale, "node {i}: gpu {a} cpu {b}");
+        }
+        // Classification, scan and emission: exactly the CPU mesh of the GPU's field.
+        let cm = cpu::marching_cubes(&grid, &phi_gpu, iso);
+        assert_eq!(gm.indices, cm.indices);
+        assert_eq!(gm.positions.len(), cm.positions.len());
+        for (a, b) in gm.positions.iter().zip(&cm.positions) {
+            assert!((*a - *b).length() < 1e-5, "vertex {a} vs {b}");
+        }
+        for (a, b) in gm.normals.iter().zip(&cm.normals) {
+            assert!((*a - *b).length() < 1e-3, "normal {a} vs {b}");
+        }
+        // Whole pipeline against the all-CPU mesh: equal unless a node sits in the guard band
+        // |phi - iso| < 1e-4 scale, where the two fields may classify it differently.
+        let full = cpu::marching_cubes(&grid, &phi_cpu, iso);
+        let guard = phi_cpu
+            .iter()
+            .filter(|&&v| (v - iso).abs() < 1e-4 * scale)
+            .count();
+        if guard == 0 {
+            assert_eq!(full.indices, gm.indices);
+        } else {
+            let diff = full.triangles().abs_diff(gm.triangles());
+            assert!(
+                diff <= 12 * guard,
+                "{diff} triangles differ with {guard} guard-band nodes"
+            );
+        }
+        gm.check_closed_manifold()
+            .expect("GPU mesh closed and manifold");
+    }
+}
+
+#[test]
+fn gpu_ball_is_closed_with_the_right_volume() {
+    let p = common::box_params(Vec3::splat(0.6), 20_000);
+    let c = Vec3::splat(0.3);
+    let rad = 8.0 * p.spacing;
+    let n = 9;
+    let mut pos = Vec::new();
+    for x in -n..=n {
+        for y in -n..=n {
+            for z in -n..=n {
+                let o = Vec3::new(x as f32, y as f32, z as f32) * p.spacing;
+                if o.length() <= rad {
+                    pos.push(c + o);
+                }
+            }
+        }
+    }
+    let (f, _) = fluid_with(&pos, pos.len() as u32);
+    let mut s = GpuSurface::new(&f, SurfaceParams::default()).unwrap();
+    s.update(&f).unwrap();
+    let m = s.read_mesh().unwrap();
+    m.check_closed_manifold().expect("closed manifold");
+    let v_ref = pos.len() as f64 * (p.spacing as f64).powi(3);
+    let r_ref = (v_ref * 3.0 / (4.0 * std::f64::consts::PI)).cbrt();
+    let r_mean = m
+        .positions
+        .iter()
+        .map(|x| (*x - c).length() as f64)
+        .sum::<f64>()
+        / m.positions.len() as f64;
+    assert!(
+        (m.volume() / v_ref - 1.0).abs() < 0.10,
+        "volume {} vs {v_ref}",
+        m.volume()
+    );
+    assert!(
+        (r_mean / r_ref - 1.0).abs() < 0.05,
+        "radius {r_mean} vs {r_ref}"
+    );
+}
+
+#[test]
+fn no_fluid_gives_an_empty_mesh_and_no_error() {
+    let p = common::box_params(Vec3::splat(0.6), 100);
+    let f = GpuFluid::new(&common::gpu(), p).unwrap();
+    let mut s = GpuSurface::new(&f, SurfaceParams::default()).unwrap();
+    s.update(&f).unwrap();
+    let st = s.state_sync().unwrap();
+    assert_eq!((st.node_count, st.triangles, st.overflow), (0, 0, 0));
+    assert_eq!(s.read_mesh().unwrap().triangles(), 0);
+}
+
+#[test]
+fn overflow_is_reported_and_the_next_frame_holds_the_whole_mesh() {
+    let mut r = common::rng("overflow_is_reported_and_the_next_frame_holds_the_whole_mesh");
+    let pos = random_clusters(&mut r);
+    let (f, _) = fluid_with(&pos, pos.len() as u32);
+    // Output buffers far too small: reported, nothing drawn, whole mesh the next frame.
+    let small = SurfaceParams {
+        max_vertices: 16,
+        max_triangles: 16,
+        ..Default::default()
+    };
+    let mut s = GpuSurface::new(&f, small).unwrap();
+    s.update(&f).unwrap();
+    let st = s.state_sync().unwrap();
+    assert_eq!(st.overflow, 6, "{st:?}");
+    assert_eq!(
+        s.read_mesh().unwrap().triangles(),
+        0,
+        "nothing drawn on overflow"
+    );
+    s.update(&f).unwrap();
+    let st = s.state_sync().unwrap();
+    assert_eq!(
+        st.overflow,
+        0,
+        "{st:?} with capacities {:?}",
+        s.capacities()
+    );
+    let (grid, phi) = s.read_field().unwrap();
+    let want = cpu::marching_cubes(&grid, &phi, 0.5);
+    assert!(want.triangles() > 16);
+    assert_eq!(s.read_mesh().unwrap().indices, want.indices);
+    assert_eq!(s.overflows(), 1);
+    // A field grid too small: reported; nodes grow the next frame, then the output buffers.
+    let mut s = GpuSurface::new(
+        &f,
+        SurfaceParams {
+            max_nodes: 64,
+            max_vertices: 16,
+            max_triangles: 16,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for frame in 0..3 {
+        s.update(&f).unwrap();
+        let st = s.state_sync().unwrap();
+        assert_eq!(st.overflow == 0, frame == 2, "frame {frame}: {st:?}");
+    }
+    assert_eq!(s.read_mesh().unwrap().indices, want.indices);
+}
