@@ -412,11 +412,9 @@ impl GpuSurface {
         enc.clear_buffer(&s.tcount.buffer, 0, None);
         let mut p = compute_pass(enc, None, "surface");
         self.k.bounds.dispatch(&mut p, &s.groups[c], upper);
-        for (kernel, group) in [(&self.k.plan, &s.plan)] {
-            p.set_pipeline(&kernel.pipeline);
-            p.set_bind_group(0, group, &[]);
-            p.dispatch_workgroups(1, 1, 1);
-        }
+        p.set_pipeline(&self.k.plan.pipeline);
+        p.set_bind_group(0, &s.plan, &[]);
+        p.dispatch_workgroups(1, 1, 1);
         for (kernel, group) in [
             (&self.k.field, &s.field[c]),
             (&self.k.classify, &s.classify),
