@@ -7,7 +7,9 @@ use super::tables::{MAX_TRIANGLES, triangle_table};
 use super::{FieldGrid, SurfaceMesh, SurfaceParams};
 use crate::error::Result;
 use crate::fluid::GpuFluid;
-use crate::gpu::{Binding, ComputeKernel, Gpu, GpuArray, PrefixScan, compute_pass, shader_module};
+use crate::gpu::{
+    Binding, ComputeKernel, Gpu, GpuArray, PrefixScan, Profiler, TimingTable, compute_pass, shader_module,
+};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use std::sync::Arc;
@@ -92,6 +94,8 @@ pub struct GpuSurface {
     frame: u64,
     readback_frame: u64,
     counted_frame: u64,
+    profiler: Option<Profiler>,
+    profiled: u64,
 }
 
 const INIT_BOUNDS: [u32; 6] = [u32::MAX, u32::MAX, u32::MAX, 0, 0, 0];
@@ -216,6 +220,8 @@ impl GpuSurface {
             frame: 0,
             readback_frame: 0,
             counted_frame: 0,
+            profiler: None,
+            profiled: 0,
         })
     }
 
@@ -389,6 +395,10 @@ impl GpuSurface {
             enc.copy_buffer_to_buffer(&self.state.buffer, 0, &self.readback, 0, None);
         }
         self.gpu.queue.submit([enc.finish()]);
+        if let Some(p) = &mut self.profiler {
+            p.collect(&self.gpu)?;
+            self.profiled += 1;
+        }
         self.frame += 1;
         if !self.in_flight {
             self.in_flight = true;
@@ -403,34 +413,65 @@ impl GpuSurface {
         scope.finish("surface update")
     }
 
-    /// Records the surface passes into `enc` (the bounds must have been reset).
-    fn encode(&self, enc: &mut wgpu::CommandEncoder, fluid: &GpuFluid) {
+    /// Records the surface passes into `enc` (the bounds must have been reset), one compute
+    /// pass per stage: bounds -> plan -> field -> classify -> scan -> emit -> finish.
+    fn encode(&mut self, enc: &mut wgpu::CommandEncoder, fluid: &GpuFluid) {
         let s = &self.sized;
         let c = fluid.current();
         let upper = fluid.params().capacity;
+        let mut prof = self.profiler.as_mut();
         enc.clear_buffer(&s.vcount.buffer, 0, None);
         enc.clear_buffer(&s.tcount.buffer, 0, None);
-        let mut p = compute_pass(enc, None, "surface");
-        self.k.bounds.dispatch(&mut p, &s.groups[c], upper);
-        p.set_pipeline(&self.k.plan.pipeline);
-        p.set_bind_group(0, &s.plan, &[]);
-        p.dispatch_workgroups(1, 1, 1);
-        for (kernel, group) in [
-            (&self.k.field, &s.field[c]),
-            (&self.k.classify, &s.classify),
+        {
+            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_bounds");
+            self.k.bounds.dispatch(&mut p, &s.groups[c], upper);
+        }
+        single(&mut compute_pass(enc, prof.as_deref_mut(), "surface_plan"), &self.k.plan, &s.plan);
+        for (name, kernel, group) in [
+            ("surface_field", &self.k.field, &s.field[c]),
+            ("surface_classify", &self.k.classify, &s.classify),
         ] {
+            let mut p = compute_pass(enc, prof.as_deref_mut(), name);
             p.set_pipeline(&kernel.pipeline);
             p.set_bind_group(0, group, &[]);
             p.dispatch_workgroups_indirect(&self.dispatch, 0);
         }
-        s.vscan.encode(&mut p);
-        s.tscan.encode(&mut p);
-        p.set_pipeline(&self.k.emit.pipeline);
-        p.set_bind_group(0, &s.emit, &[]);
-        p.dispatch_workgroups_indirect(&self.dispatch, 0);
-        p.set_pipeline(&self.k.finish.pipeline);
-        p.set_bind_group(0, &s.finish, &[]);
-        p.dispatch_workgroups(1, 1, 1);
+        {
+            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_scan");
+            s.vscan.encode(&mut p);
+            s.tscan.encode(&mut p);
+        }
+        {
+            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_emit");
+            p.set_pipeline(&self.k.emit.pipeline);
+            p.set_bind_group(0, &s.emit, &[]);
+            p.dispatch_workgroups_indirect(&self.dispatch, 0);
+        }
+        single(&mut compute_pass(enc, prof.as_deref_mut(), "surface_finish"), &self.k.finish, &s.finish);
+        if let Some(p) = prof {
+            p.resolve(enc);
+        }
+    }
+
+    /// Turns per-stage GPU timestamps on or off (false when the device has none). While on,
+    /// each update waits for its timestamps.
+    pub fn set_profiling(&mut self, on: bool) -> bool {
+        if on && self.profiler.is_none() {
+            self.profiler = Profiler::new(&self.gpu, 64);
+        }
+        if !on {
+            self.profiler = None;
+        }
+        self.profiled = 0;
+        self.profiler.is_some()
+    }
+
+    /// Per-stage GPU times accumulated while profiling.
+    pub fn timings(&self) -> TimingTable {
+        self.profiler
+            .as_ref()
+            .map(|p| p.table(self.profiled))
+            .unwrap_or_default()
     }
 
     fn collect(&mut self) -> Result<()> {
@@ -552,4 +593,10 @@ impl GpuSurface {
     pub fn overflows(&self) -> u64 {
         self.overflows
     }
+}
+
+fn single(p: &mut wgpu::ComputePass<'_>, k: &ComputeKernel, g: &wgpu::BindGroup) {
+    p.set_pipeline(&k.pipeline);
+    p.set_bind_group(0, g, &[]);
+    p.dispatch_workgroups(1, 1, 1);
 }

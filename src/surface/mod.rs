@@ -33,9 +33,9 @@ impl Default for SurfaceParams {
         Self {
             cell_factor: 0.7,
             iso: 0.5,
-            max_nodes: 1 << 20,
-            max_vertices: 1 << 18,
-            max_triangles: 1 << 19,
+            max_nodes: 1 << 16,
+            max_vertices: 1 << 15,
+            max_triangles: 1 << 16,
         }
     }
 }
