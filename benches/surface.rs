@@ -67,9 +67,16 @@ fn main() {
     let cpu_adapter = gpu
         .adapter_info()
         .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu);
-    let mut sizes: Vec<u32> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let mut sizes: Vec<u32> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     if sizes.is_empty() {
-        sizes = if cpu_adapter { vec![8192] } else { vec![65536, 262144, 1048576] };
+        sizes = if cpu_adapter {
+            vec![8192]
+        } else {
+            vec![65536, 262144, 1048576]
+        };
     }
     println!("adapter: {}", gpu.adapter_name());
     for n in sizes {

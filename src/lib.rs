@@ -23,6 +23,7 @@ pub mod fluid;
 pub mod gpu;
 pub mod params;
 pub mod particles;
+pub mod render;
 pub mod sph;
 pub mod surface;
 

@@ -8,7 +8,8 @@ use super::{FieldGrid, SurfaceMesh, SurfaceParams};
 use crate::error::Result;
 use crate::fluid::GpuFluid;
 use crate::gpu::{
-    Binding, ComputeKernel, Gpu, GpuArray, PrefixScan, Profiler, TimingTable, compute_pass, shader_module,
+    Binding, ComputeKernel, Gpu, GpuArray, PrefixScan, Profiler, TimingTable, compute_pass,
+    shader_module,
 };
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
@@ -426,7 +427,11 @@ impl GpuSurface {
             let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_bounds");
             self.k.bounds.dispatch(&mut p, &s.groups[c], upper);
         }
-        single(&mut compute_pass(enc, prof.as_deref_mut(), "surface_plan"), &self.k.plan, &s.plan);
+        single(
+            &mut compute_pass(enc, prof.as_deref_mut(), "surface_plan"),
+            &self.k.plan,
+            &s.plan,
+        );
         for (name, kernel, group) in [
             ("surface_field", &self.k.field, &s.field[c]),
             ("surface_classify", &self.k.classify, &s.classify),
@@ -447,7 +452,11 @@ impl GpuSurface {
             p.set_bind_group(0, &s.emit, &[]);
             p.dispatch_workgroups_indirect(&self.dispatch, 0);
         }
-        single(&mut compute_pass(enc, prof.as_deref_mut(), "surface_finish"), &self.k.finish, &s.finish);
+        single(
+            &mut compute_pass(enc, prof.as_deref_mut(), "surface_finish"),
+            &self.k.finish,
+            &s.finish,
+        );
         if let Some(p) = prof {
             p.resolve(enc);
         }
