@@ -83,7 +83,7 @@ fn ball_gives_closed_manifold_with_right_volume_and_radius() {
 fn irregular_inputs_give_closed_manifolds() {
     let p = params();
     let mut r = common::rng("irregular_inputs_give_closed_manifolds");
-    for trial in 0..6 {
+    for trial in 0..12 {
         let mut pos = Vec::new();
         // Random clusters of random size ...
         for _ in 0..r.random_range(1..6) {
@@ -123,4 +123,36 @@ fn no_fluid_gives_an_empty_mesh() {
     let p = params();
     let m = cpu::extract(&[], &[], &p, &SurfaceParams::default());
     assert_eq!(m.triangles(), 0);
+}
+
+#[test]
+fn random_fields_give_closed_manifolds() {
+    // Independent random node values hit every case and every ambiguous face.
+    let mut r = common::rng("random_fields_give_closed_manifolds");
+    let grid = cascata::surface::FieldGrid {
+        origin: Vec3::ZERO,
+        cell: 0.01,
+        dims: [9, 8, 7],
+    };
+    for trial in 0..200 {
+        let [nx, ny, nz] = grid.dims;
+        let mut phi = Vec::new();
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let border =
+                        x == 0 || y == 0 || z == 0 || x == nx - 1 || y == ny - 1 || z == nz - 1;
+                    phi.push(if border {
+                        0.0
+                    } else {
+                        r.random_range(0.0..1.0f32)
+                    });
+                }
+            }
+        }
+        let m = cpu::marching_cubes(&grid, &phi, 0.5);
+        if let Err(e) = m.check_closed_manifold() {
+            panic!("trial {trial}: open or non-manifold edge {e:?}");
+        }
+    }
 }

@@ -69,6 +69,51 @@ fn faces() -> [[usize; 4]; 6] {
     out
 }
 
+/// True when cube edges a and b lie on a common face.
+fn share_face(a: usize, b: usize, faces: &[[usize; 4]; 6]) -> bool {
+    faces.iter().any(|f| {
+        let on = |e: usize| (0..4).any(|i| edge_between(f[i], f[(i + 1) % 4]) == e);
+        on(a) && on(b)
+    })
+}
+
+/// Triangulates a loop of edges keeping its winding, with no diagonal between two edges on a
+/// common cube face: such a diagonal could also be made by the neighbouring cell across that
+/// face, and the mesh edge would then have four triangles (non-manifold). Polygon DP over
+/// sub-chains; falls back to a fan if no such triangulation exists (never, for this table:
+/// see the tests).
+fn triangulate(lp: &[usize], faces: &[[usize; 4]; 6]) -> Vec<[usize; 3]> {
+    let n = lp.len();
+    let ok = |i: usize, j: usize| {
+        j == i + 1 || (i == 0 && j == n - 1) || !share_face(lp[i], lp[j], faces)
+    };
+    // best[i][j]: a triangulation of the chain i..=j closed by the chord (i, j), if any.
+    let mut best: Vec<Vec<Option<Vec<[usize; 3]>>>> = vec![vec![None; n]; n];
+    for i in 0..n - 1 {
+        best[i][i + 1] = Some(Vec::new());
+    }
+    for len in 2..n {
+        for i in 0..n - len {
+            let j = i + len;
+            if !ok(i, j) {
+                continue;
+            }
+            for k in i + 1..j {
+                if let (Some(a), Some(b)) = (&best[i][k], &best[k][j]) {
+                    let mut t = a.clone();
+                    t.extend(b.iter().copied());
+                    t.push([lp[i], lp[k], lp[j]]);
+                    best[i][j] = Some(t);
+                    break;
+                }
+            }
+        }
+    }
+    best[0][n - 1]
+        .clone()
+        .unwrap_or_else(|| (1..n - 1).map(|k| [lp[0], lp[k], lp[k + 1]]).collect())
+}
+
 /// Most triangles any case emits.
 pub const MAX_TRIANGLES: usize = 6;
 
@@ -113,12 +158,12 @@ pub fn triangle_table() -> Vec<[u8; 3 * MAX_TRIANGLES]> {
                     lp.push(e);
                     e = next[e];
                 }
-                for k in 1..lp.len() - 1 {
-                    // Loop order winds counter-clockwise seen from outside the water
-                    // (checked by the volume sign in tests/surface_cpu.rs).
-                    row[n * 3] = lp[0] as u8;
-                    row[n * 3 + 1] = lp[k] as u8;
-                    row[n * 3 + 2] = lp[k + 1] as u8;
+                // Loop order winds counter-clockwise seen from outside the water
+                // (checked by the volume sign in tests/surface_cpu.rs).
+                for [a, b, c] in triangulate(&lp, &faces) {
+                    row[n * 3] = a as u8;
+                    row[n * 3 + 1] = b as u8;
+                    row[n * 3 + 2] = c as u8;
                     n += 1;
                 }
             }
@@ -137,6 +182,31 @@ mod tests {
             let (a, c) = edge(e);
             assert_eq!(c & (1 << a), 0);
             assert_eq!(edge_between(c, edge_end(e)), e);
+        }
+    }
+
+    #[test]
+    fn no_triangle_joins_two_edges_of_one_face_unless_the_face_does() {
+        let faces = faces();
+        for (case, row) in triangle_table().iter().enumerate() {
+            for t in row.chunks(3).filter(|t| t[0] != u8::MAX) {
+                for k in 0..3 {
+                    let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                    if share_face(a, b, &faces) {
+                        // Must be a segment of that face: both cells across it make it.
+                        let inside = |c: usize| case & (1 << c) != 0;
+                        let crossing_face = faces.iter().any(|f| {
+                            let es: Vec<usize> =
+                                (0..4).map(|i| edge_between(f[i], f[(i + 1) % 4])).collect();
+                            es.contains(&a)
+                                && es.contains(&b)
+                                && f.iter().any(|&c| inside(c))
+                                && !f.iter().all(|&c| inside(c))
+                        });
+                        assert!(crossing_face, "case {case}: triangle edge {a}-{b}");
+                    }
+                }
+            }
         }
     }
 
