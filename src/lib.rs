@@ -18,6 +18,7 @@
 //! # Ok::<(), cascata::CascataError>(())
 //! ```
 
+pub mod coupling;
 pub mod error;
 pub mod fluid;
 pub mod gpu;

@@ -1,0 +1,64 @@
+// Heightmap rasterizer (paper: render the world top-down into a height map + normal map).
+// Orthographic over the domain's XZ footprint; the depth test keeps the highest surface
+// (mode 0: ground, 1: moving bodies' tops) or the lowest (mode 2: moving bodies' bottoms).
+// Out: rgba = (world normal oriented up (0, 1) or down (2), world height), owner = body id + 1.
+
+struct RasterParams {
+    min_xz: vec2<f32>,   // domain min x, z (m)
+    inv_size: vec2<f32>, // 1 / domain extent in x, z
+    y_lo: f32,           // depth range, wider than the domain
+    y_hi: f32,
+    mode: u32,
+    _p: u32,
+}
+
+@group(0) @binding(0) var<uniform> R: RasterParams;
+
+struct VIn {
+    @location(0) pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) m0: vec4<f32>,
+    @location(3) m1: vec4<f32>,
+    @location(4) m2: vec4<f32>,
+    @location(5) m3: vec4<f32>,
+    @location(6) owner: u32,
+}
+
+struct VOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) y: f32,
+    @location(1) @interpolate(flat) normal: vec3<f32>,
+    @location(2) @interpolate(flat) owner: u32,
+}
+
+@vertex
+fn raster_vs(v: VIn) -> VOut {
+    let m = mat4x4<f32>(v.m0, v.m1, v.m2, v.m3);
+    let w = (m * vec4<f32>(v.pos, 1.0)).xyz;
+    let uv = (w.xz - R.min_xz) * R.inv_size; // 0..1
+    let t = (w.y - R.y_lo) / (R.y_hi - R.y_lo);
+    var o: VOut;
+    // Row 0 of the image is min z: NDC y = 1 - 2 v.
+    o.clip = vec4<f32>(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0, select(1.0 - t, t, R.mode == 2u), 1.0);
+    o.y = w.y;
+    o.normal = normalize((m * vec4<f32>(v.normal, 0.0)).xyz);
+    o.owner = v.owner;
+    return o;
+}
+
+struct FOut {
+    @location(0) surface: vec4<f32>,
+    @location(1) owner: u32,
+}
+
+@fragment
+fn raster_fs(i: VOut) -> FOut {
+    var n = i.normal;
+    if (R.mode == 2u) != (n.y < 0.0) {
+        n = -n;
+    }
+    var o: FOut;
+    o.surface = vec4<f32>(n, i.y);
+    o.owner = i.owner;
+    return o;
+}

@@ -1,0 +1,4 @@
+//! Two-way coupling of the water with a rapier3d world through a GPU heightmap.
+
+pub mod heightmap;
+pub mod shapes;

@@ -1,0 +1,204 @@
+//! GPU heightmap against parry ray casts, for every shape type, rotated.
+
+mod common;
+use cascata::coupling::heightmap::*;
+use cascata::params::Domain;
+use glam::{Quat, Vec3};
+use rand::Rng;
+use rapier3d::prelude::*;
+
+fn scene(r: &mut rand::rngs::StdRng) -> (RigidBodySet, ColliderSet) {
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let shapes: Vec<SharedShape> = vec![
+        SharedShape::ball(0.12),
+        SharedShape::cuboid(0.12, 0.06, 0.09),
+        SharedShape::capsule_y(0.06, 0.07),
+        SharedShape::cylinder(0.07, 0.1),
+        SharedShape::cone(0.08, 0.1),
+        SharedShape::round_cuboid(0.08, 0.05, 0.07, 0.03),
+        SharedShape::round_cylinder(0.06, 0.08, 0.02),
+        SharedShape::round_cone(0.06, 0.08, 0.02),
+        SharedShape::convex_hull(&[
+            Vector::new(0.0, 0.1, 0.0),
+            Vector::new(0.1, -0.05, 0.0),
+            Vector::new(-0.08, -0.05, 0.08),
+            Vector::new(-0.05, -0.05, -0.1),
+        ])
+        .unwrap(),
+        SharedShape::round_convex_hull(
+            &[
+                Vector::new(0.0, 0.08, 0.0),
+                Vector::new(0.08, -0.04, 0.0),
+                Vector::new(-0.06, -0.04, 0.06),
+                Vector::new(-0.04, -0.04, -0.08),
+            ],
+            0.02,
+        )
+        .unwrap(),
+        SharedShape::triangle(
+            Vector::new(-0.1, 0.0, -0.1),
+            Vector::new(0.1, 0.05, -0.1),
+            Vector::new(0.0, 0.1, 0.1),
+        ),
+        SharedShape::round_triangle(
+            Vector::new(-0.08, 0.0, -0.08),
+            Vector::new(0.08, 0.04, -0.08),
+            Vector::new(0.0, 0.08, 0.08),
+            0.02,
+        ),
+        SharedShape::trimesh(
+            vec![
+                Vector::new(-0.12, 0.0, -0.1),
+                Vector::new(0.12, 0.1, -0.1),
+                Vector::new(0.12, 0.1, 0.1),
+                Vector::new(-0.12, 0.0, 0.1),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap(),
+        SharedShape::compound(vec![
+            (
+                Pose::from_translation(Vector::new(-0.05, 0.0, 0.0)),
+                SharedShape::ball(0.06),
+            ),
+            (
+                Pose::from_translation(Vector::new(0.06, 0.0, 0.0)),
+                SharedShape::cuboid(0.05, 0.05, 0.05),
+            ),
+        ]),
+    ];
+    // A 4 x 4 layout on a 2 x 2 m domain; odd slots are dynamic bodies, even ones fixed.
+    for (k, s) in shapes.into_iter().enumerate() {
+        let c = Vector::new(
+            0.25 + 0.5 * (k % 4) as f32,
+            r.random_range(0.3..0.6),
+            0.25 + 0.5 * (k / 4) as f32,
+        );
+        let rot = Quat::from_euler(
+            glam::EulerRot::XYZ,
+            r.random_range(-1.0..1.0),
+            r.random_range(-3.0..3.0),
+            r.random_range(-1.0..1.0),
+        );
+        let body = if k % 2 == 1 {
+            RigidBodyBuilder::dynamic()
+        } else {
+            RigidBodyBuilder::fixed()
+        };
+        let b = bodies.insert(body.pose(Pose::from_parts(c, rot)));
+        colliders.insert_with_parent(ColliderBuilder::new(s), b, &mut bodies);
+    }
+    // Static terrain and a tilted ground plane (no body), and a sensor the water must not see.
+    let hf = Array2::from_fn(9, 9, |i, j| {
+        0.05 * ((i as f32 * 0.7).sin() + (j as f32 * 0.5).cos())
+    });
+    colliders.insert(
+        ColliderBuilder::heightfield(hf, Vector::new(0.4, 1.0, 0.4))
+            .translation(Vector::new(1.75, 0.2, 1.75)),
+    );
+    colliders.insert(
+        ColliderBuilder::new(SharedShape::halfspace(
+            Vector::new(0.1, 1.0, 0.05).normalize(),
+        ))
+        .translation(Vector::new(0.0, 0.05, 0.0)),
+    );
+    colliders.insert(
+        ColliderBuilder::ball(0.3)
+            .sensor(true)
+            .translation(Vector::new(1.0, 0.5, 1.0)),
+    );
+    (bodies, colliders)
+}
+
+#[test]
+fn gpu_heightmap_matches_ray_casts_for_every_shape() {
+    let gpu = common::gpu();
+    let mut r = common::rng("gpu_heightmap_matches_ray_casts_for_every_shape");
+    let (bodies, colliders) = scene(&mut r);
+    let spec = HeightmapSpec {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(2.0, 1.0, 2.0)),
+        resolution: [256, 256],
+        y_margin: 1.0,
+    };
+    let mut table = BodyTable::default();
+    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
+    assert_eq!(visible.len(), 16, "the sensor is left out");
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let scope = gpu.scope();
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    raster.encode(&mut enc, &colliders, &visible);
+    gpu.queue.submit([enc.finish()]);
+    scope.finish("raster").unwrap();
+    assert!(raster.skipped().is_empty());
+    let [nx, nz] = spec.resolution;
+    for layer in [Layer::Ground, Layer::MovingTop, Layer::MovingBottom] {
+        let g = raster.read_layer(layer).unwrap();
+        let c = cpu_heightmap(&spec, &colliders, &visible, layer);
+        let mut compared = 0;
+        let mut worst: Vec<f32> = Vec::new();
+        for k in 0..nz as i32 {
+            for i in 0..nx as i32 {
+                let at = |i: i32, k: i32| {
+                    (k.clamp(0, nz as i32 - 1) * nx as i32 + i.clamp(0, nx as i32 - 1)) as usize
+                };
+                let t = at(i, k);
+                // Excluded: the silhouette band, 2 texels around an owner change; near-vertical
+                // surfaces (|n_y| < 0.25), where a tessellation offset of a fraction of a
+                // texel moves the height a lot.
+                let edge =
+                    (-2..=2).any(|dk| (-2..=2).any(|di| c[at(i + di, k + dk)].owner != c[t].owner));
+                // Creases (a cylinder's rim, a box edge): the normal jumps between texels there
+                // and either side's normal is right; skip texels whose neighbours' normals
+                // differ by more than 20 degrees.
+                let crease = (-1..=1).any(|dk| {
+                    (-1..=1).any(|di| c[at(i + di, k + dk)].normal.dot(c[t].normal) < 0.94)
+                });
+                if edge
+                    || crease
+                    || c[t].owner == 0 && c[t].height.abs() > 1e29
+                    || c[t].normal.y.abs() < 0.25
+                {
+                    continue;
+                }
+                assert_eq!(g[t].owner, c[t].owner, "{layer:?} texel ({i}, {k})");
+                if std::env::var("HM_DEBUG").is_ok() {
+                    let e = (g[t].height - c[t].height).abs();
+                    let o = c[t].owner as usize;
+                    if worst.len() <= o {
+                        worst.resize(o + 1, 0.0f32);
+                    }
+                    worst[o] = worst[o].max(e);
+                    continue;
+                }
+                assert!(
+                    (g[t].height - c[t].height).abs() < 1e-3,
+                    "{layer:?} texel ({i}, {k}): gpu {} cpu {}",
+                    g[t].height,
+                    c[t].height
+                );
+                let ang = g[t]
+                    .normal
+                    .normalize()
+                    .dot(c[t].normal)
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees();
+                assert!(
+                    ang < 5.0,
+                    "{layer:?} texel ({i}, {k}): normals {} vs {} ({ang} deg)",
+                    g[t].normal,
+                    c[t].normal
+                );
+                compared += 1;
+            }
+        }
+        if std::env::var("HM_DEBUG").is_ok() {
+            eprintln!("{layer:?} worst per owner {worst:?}");
+        }
+        assert!(
+            compared > 1500,
+            "{layer:?}: only {compared} texels compared"
+        );
+    }
+}
