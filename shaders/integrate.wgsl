@@ -9,6 +9,7 @@
 @group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> accel: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> prev: array<vec4<f32>>;
 
 var<workgroup> wg_vmax: atomic<u32>;
 var<workgroup> wg_pen: atomic<u32>;
@@ -24,6 +25,7 @@ fn integrate_pass(
     var pen = 0.0;
     if i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE {
         let dt = state.dt;
+        prev[i] = vec4<f32>(pos[i].xyz, 0.0);
         var v = vel[i].xyz + accel[i].xyz * dt;
         var x = pos[i].xyz + v * dt;
         var escaped = false;

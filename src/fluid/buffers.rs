@@ -134,6 +134,9 @@ pub struct FluidBuffers {
     pub neighbours: GpuArray<u32>,
     /// Acceleration (m/s^2) in sorted order.
     pub accel: GpuArray<[f32; 4]>,
+    /// Position before the last integrate (m): the start A of each particle's segment A -> B
+    /// for the contact search.
+    pub prev: GpuArray<[f32; 4]>,
     /// (cell, rank in cell) of each unsorted particle.
     pub cellrank: GpuArray<[u32; 2]>,
     /// Cell counts, scanned in place into cell starts (num_cells + 1 entries).
@@ -169,6 +172,7 @@ impl FluidBuffers {
             density: GpuArray::new(gpu, "density", cap, none),
             neighbours: GpuArray::new(gpu, "neighbours", cap, none),
             accel: vec4("accel"),
+            prev: vec4("prev"),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
         }

@@ -23,6 +23,14 @@ pub enum Stage {
     Density,
     Forces,
     Integrate,
+    Contact,
+}
+
+/// Work a coupling adds to every substep, after integrate (the contact search against the
+/// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
+pub trait SubstepHook {
+    /// Records the hook's passes.
+    fn encode(&self, enc: &mut wgpu::CommandEncoder, cur: usize, upper: u32);
 }
 
 /// Raw sorted GPU arrays, for tests that compare passes with their CPU twins.
@@ -36,6 +44,7 @@ pub struct DebugArrays {
     pub density: Vec<f32>,
     pub neighbours: Vec<u32>,
     pub accel: Vec<[f32; 4]>,
+    pub prev: Vec<[f32; 4]>,
     pub cell_start: Vec<u32>,
     pub state: StateGpu,
 }
@@ -63,6 +72,7 @@ pub struct GpuFluid {
     profiler: Option<Profiler>,
     profiling: bool,
     profiled_steps: u64,
+    hook: Option<std::sync::Arc<dyn SubstepHook>>,
 }
 
 impl GpuFluid {
@@ -97,6 +107,7 @@ impl GpuFluid {
             },
             profiling: false,
             profiled_steps: 0,
+            hook: None,
         };
         scope.finish("creating the fluid")?;
         Ok(fluid)
@@ -105,6 +116,16 @@ impl GpuFluid {
     /// Parameters.
     pub fn params(&self) -> &FluidParams {
         &self.params
+    }
+
+    /// Sets the work run after integrate in every substep (a coupling's contact search).
+    pub fn set_hook(&mut self, hook: Option<std::sync::Arc<dyn SubstepHook>>) {
+        self.hook = hook;
+    }
+
+    /// Upper bound on the particle count used for dispatch sizes.
+    pub fn dispatch_bound(&self) -> u32 {
+        self.upper
     }
 
     /// The GPU context.
@@ -256,7 +277,7 @@ impl GpuFluid {
         prof: &mut Option<Profiler>,
         stages: Option<&[Stage]>,
     ) {
-        let all = [Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate];
+        let all = [Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate, Stage::Contact];
         let upper = self.upper;
         compute_pass(enc, prof.as_mut(), "plan").pipeline_and(|p| self.plan.encode(p));
         for &stage in stages.unwrap_or(&all) {
@@ -277,6 +298,11 @@ impl GpuFluid {
                     .pipeline_and(|p| self.forces.encode(p, self.cur, upper)),
                 Stage::Integrate => compute_pass(enc, prof.as_mut(), "integrate")
                     .pipeline_and(|p| self.integrate.encode(p, self.cur, upper)),
+                Stage::Contact => {
+                    if let Some(h) = &self.hook {
+                        h.encode(enc, self.cur, upper);
+                    }
+                }
             }
         }
     }
@@ -398,6 +424,7 @@ impl GpuFluid {
             density: self.bufs.density.read(g, n)?,
             neighbours: self.bufs.neighbours.read(g, n)?,
             accel: self.bufs.accel.read(g, n)?,
+            prev: self.bufs.prev.read(g, n)?,
             cell_start: self.bufs.cells.read(g, self.bufs.cells.len())?,
             state: self.known,
         })

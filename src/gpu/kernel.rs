@@ -11,6 +11,10 @@ pub enum Binding {
     ReadOnly,
     /// `var<storage, read_write>`.
     ReadWrite,
+    /// `texture_2d<f32>` (unfilterable, read with `textureLoad`).
+    FloatTexture,
+    /// `texture_2d<u32>`.
+    UintTexture,
 }
 
 /// A compute pipeline and its bind-group layout (group 0, bindings 0..n in order).
@@ -38,14 +42,25 @@ impl ComputeKernel {
             .map(|(i, b)| wgpu::BindGroupLayoutEntry {
                 binding: i as u32,
                 visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: match b {
-                        Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                        Binding::ReadOnly => wgpu::BufferBindingType::Storage { read_only: true },
-                        Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                ty: match b {
+                    Binding::FloatTexture | Binding::UintTexture => wgpu::BindingType::Texture {
+                        sample_type: if *b == Binding::UintTexture {
+                            wgpu::TextureSampleType::Uint
+                        } else {
+                            wgpu::TextureSampleType::Float { filterable: false }
+                        },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
                     },
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
+                    _ => wgpu::BindingType::Buffer {
+                        ty: match b {
+                            Binding::Uniform => wgpu::BufferBindingType::Uniform,
+                            Binding::ReadOnly => wgpu::BufferBindingType::Storage { read_only: true },
+                            _ => wgpu::BufferBindingType::Storage { read_only: false },
+                        },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
                 },
                 count: None,
             })
@@ -88,6 +103,23 @@ impl ComputeKernel {
             .map(|(i, b)| wgpu::BindGroupEntry {
                 binding: i as u32,
                 resource: b.as_entire_binding(),
+            })
+            .collect();
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.label),
+            layout: &self.layout,
+            entries: &entries,
+        })
+    }
+
+    /// Bind group over arbitrary resources, in binding order.
+    pub fn bind_resources(&self, gpu: &Gpu, resources: Vec<wgpu::BindingResource<'_>>) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = resources
+            .into_iter()
+            .enumerate()
+            .map(|(i, resource)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource,
             })
             .collect();
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {

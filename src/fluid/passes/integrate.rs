@@ -19,7 +19,7 @@ impl IntegratePass {
             gpu,
             &m,
             "integrate_pass",
-            &[Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite, ReadOnly],
+            &[Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite, ReadOnly, ReadWrite],
         );
         let groups = [0, 1].map(|c| {
             kernel.bind(
@@ -31,6 +31,7 @@ impl IntegratePass {
                     &b.pos[c].buffer,
                     &b.vel[c].buffer,
                     &b.accel.buffer,
+                    &b.prev.buffer,
                 ],
             )
         });

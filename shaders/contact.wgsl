@@ -1,0 +1,198 @@
+// Contact search against the heightmap (paper: "Collision with the height map"), per particle
+// after integrate. The segment A (before integrate) -> B (after) is marched in steps of at most
+// one texel horizontally until the first point inside a solid, then bisected; at the crossing
+// C the particle is reflected, D = B + c ((C - B) . n) n with c = 1 + e, and its velocity
+// relative to the body at C loses -(1 + e) of its normal part when it points into the surface.
+// Height jumps between texels are side faces with horizontal normals. A particle already inside
+// at A (the body moved into it) is pushed out through the nearer of the body's top and bottom
+// and takes the body's velocity along the normal. The momentum the particle gains goes, with
+// the opposite sign, to the body as impulse and angular impulse about its centre of mass,
+// summed in 64-bit fixed point (order-independent). CPU twin: `coupling::contact::contact_cpu`.
+
+struct ContactParams {
+    min_xz: vec2<f32>,
+    texel: vec2<f32>,
+    res: vec2<u32>,
+    restitution: f32,
+    skin: f32,
+    mass: f32,
+    scale: f32,          // fixed-point units per N s
+    bisect: u32,
+    max_steps: u32,
+}
+
+struct Body {
+    linvel: vec4<f32>,
+    angvel: vec4<f32>,
+    com: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<uniform> C: ContactParams;
+@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> vel: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> bodies: array<Body>;
+@group(0) @binding(7) var<storage, read_write> accum: array<atomic<u32>>;
+@group(0) @binding(8) var ground_s: texture_2d<f32>;
+@group(0) @binding(9) var top_s: texture_2d<f32>;
+@group(0) @binding(10) var bot_s: texture_2d<f32>;
+@group(0) @binding(11) var ground_o: texture_2d<u32>;
+@group(0) @binding(12) var top_o: texture_2d<u32>;
+
+fn texel_of(p: vec3<f32>) -> vec2<i32> {
+    let t = floor((p.xz - C.min_xz) / C.texel);
+    return vec2<i32>(clamp(t, vec2<f32>(0.0), vec2<f32>(C.res - vec2<u32>(1u))));
+}
+
+// 0: free, 1: below the ground, 2: inside a moving body.
+fn solid_at(p: vec3<f32>) -> u32 {
+    let t = texel_of(p);
+    if p.y < textureLoad(ground_s, t, 0).w {
+        return 1u;
+    }
+    if textureLoad(top_o, t, 0).x != 0u && p.y <= textureLoad(top_s, t, 0).w && p.y >= textureLoad(bot_s, t, 0).w {
+        return 2u;
+    }
+    return 0u;
+}
+
+fn add64(slot: u32, x: f32) {
+    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+    let u = bitcast<u32>(v);
+    let old = atomicAdd(&accum[slot], u);
+    let carry = select(0u, 1u, old + u < old);
+    let hi = select(0u, 0xffffffffu, v < 0) + carry;
+    if hi != 0u {
+        atomicAdd(&accum[slot + 1u], hi);
+    }
+}
+
+@compute @workgroup_size(256)
+fn contact_pass(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if i >= cell_start[P.num_cells] || pos[i].w != FLAG_ALIVE {
+        return;
+    }
+    let b = pos[i].xyz;
+    let kind_b = solid_at(b);
+    if kind_b == 0u {
+        return;
+    }
+    let a = prev[i].xyz;
+    let v0 = vel[i].xyz;
+    var n = vec3<f32>(0.0, 1.0, 0.0);
+    var cpt = b;
+    var owner = 0u;
+    var d = b;
+    let big = max(C.texel.x, C.texel.y);
+    if solid_at(a) == 0u {
+        // Linear march, then bisection.
+        let seg = b - a;
+        let steps = clamp(u32(ceil(length(seg.xz) / min(C.texel.x, C.texel.y))) + 1u, 1u, C.max_steps);
+        var t0 = 0.0;
+        var t1 = 1.0;
+        for (var k = 1u; k <= steps; k++) {
+            let t = f32(k) / f32(steps);
+            if solid_at(a + seg * t) != 0u {
+                t1 = t;
+                break;
+            }
+            t0 = t;
+        }
+        for (var k = 0u; k < C.bisect; k++) {
+            let m = 0.5 * (t0 + t1);
+            if solid_at(a + seg * m) != 0u {
+                t1 = m;
+            } else {
+                t0 = m;
+            }
+        }
+        cpt = a + seg * t0;
+        let pin = a + seg * t1;
+        let ti = texel_of(pin);
+        let tc = texel_of(cpt);
+        let side = vec3<f32>(f32(tc.x - ti.x), 0.0, f32(tc.y - ti.y));
+        let tol = length(seg) + 1e-4;
+        if solid_at(pin) == 1u {
+            let g = textureLoad(ground_s, ti, 0);
+            n = g.xyz;
+            owner = textureLoad(ground_o, ti, 0).x;
+            if any(tc != ti) && g.w - textureLoad(ground_s, tc, 0).w > big && cpt.y < g.w - tol {
+                n = normalize(side);
+            }
+        } else {
+            let top = textureLoad(top_s, ti, 0);
+            let bot = textureLoad(bot_s, ti, 0);
+            owner = textureLoad(top_o, ti, 0).x;
+            if cpt.y >= top.w - tol {
+                n = top.xyz;
+            } else if cpt.y <= bot.w + tol {
+                n = bot.xyz;
+            } else if any(tc != ti) {
+                n = normalize(side);
+            } else {
+                n = select(bot.xyz, top.xyz, top.w - cpt.y < cpt.y - bot.w);
+            }
+        }
+        n = normalize(n);
+        d = b + (1.0 + C.restitution) * dot(cpt - b, n) * n + C.skin * n;
+        if solid_at(d) != 0u {
+            d = cpt + C.skin * n;
+        }
+    } else {
+        // Inside at A as well: pushed out through the nearer face.
+        let t = texel_of(b);
+        if kind_b == 1u {
+            let g = textureLoad(ground_s, t, 0);
+            n = select(vec3<f32>(0.0, 1.0, 0.0), normalize(g.xyz), dot(g.xyz, g.xyz) > 0.0);
+            owner = textureLoad(ground_o, t, 0).x;
+            d = vec3<f32>(b.x, g.w + C.skin, b.z);
+        } else {
+            let top = textureLoad(top_s, t, 0);
+            let bot = textureLoad(bot_s, t, 0);
+            owner = textureLoad(top_o, t, 0).x;
+            if top.w - b.y <= b.y - bot.w {
+                n = top.xyz;
+                d = vec3<f32>(b.x, top.w + C.skin, b.z);
+            } else {
+                n = bot.xyz;
+                d = vec3<f32>(b.x, bot.w - C.skin, b.z);
+            }
+            n = normalize(n);
+        }
+        cpt = d;
+    }
+    // Velocity relative to the body at the contact point.
+    var vb = vec3<f32>(0.0);
+    var com = cpt;
+    if owner != 0u {
+        let body = bodies[owner - 1u];
+        com = body.com.xyz;
+        vb = body.linvel.xyz + cross(body.angvel.xyz, cpt - com);
+    }
+    var vr = v0 - vb;
+    let vn = dot(vr, n);
+    if vn < 0.0 {
+        vr -= (1.0 + C.restitution) * vn * n;
+    }
+    let v1 = vb + vr;
+    pos[i] = vec4<f32>(d, FLAG_ALIVE);
+    vel[i] = vec4<f32>(v1, 0.0);
+    if owner != 0u {
+        let j = -C.mass * (v1 - v0); // impulse on the body (N s)
+        let tq = cross(cpt - com, j);
+        let base = (owner - 1u) * 12u;
+        add64(base + 0u, j.x);
+        add64(base + 2u, j.y);
+        add64(base + 4u, j.z);
+        add64(base + 6u, tq.x);
+        add64(base + 8u, tq.y);
+        add64(base + 10u, tq.z);
+    }
+}
