@@ -18,7 +18,7 @@ struct Row {
     substeps_per_frame: u32,
 }
 
-fn bench(gpu: &Gpu, target: u32) -> Result<Row, cascata::CascataError> {
+fn bench(gpu: &Gpu, target: u32, split: Option<bool>) -> Result<Row, cascata::CascataError> {
     let side = ((target as f64 / 9.0).cbrt().round() as u32).max(1);
     let s = 0.02f32;
     let w = 4.0 * side as f32 * s + 0.2;
@@ -31,6 +31,7 @@ fn bench(gpu: &Gpu, target: u32) -> Result<Row, cascata::CascataError> {
         ..Default::default()
     };
     let mut f = GpuFluid::new(gpu, params)?;
+    f.set_split_rows(split);
     f.spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
     let n = f.stats_sync()?.alive;
     let dt = 4e-4;
@@ -90,8 +91,10 @@ fn main() {
     }
     println!("adapter: {}", gpu.adapter_name());
     let mut rows = Vec::new();
+    // CASCATA_SPLIT=0/1 forces one or nine invocations per particle in density and forces.
+    let split = std::env::var("CASCATA_SPLIT").ok().map(|v| v == "1");
     for &n in &sizes {
-        match bench(&gpu, n) {
+        match bench(&gpu, n, split) {
             Ok(r) => {
                 println!(
                     "N = {}: {:.4} ms/step, {:.3} ns/particle/step, {} adaptive substeps per 1/60 s frame\n",

@@ -42,3 +42,55 @@ fn density_pass(
     density[i] = P.mass * P.poly6 * sum + P.rest_density * wall_terms(xi, P).w;
     neighbours[i] = count;
 }
+
+// The same sum with nine invocations per particle, one per (dy, dz) row of neighbour cells,
+// added in the same row order: more parallelism for small particle counts, where one
+// invocation per particle leaves the GPU mostly idle and each waits on its own loads.
+const SPLIT: u32 = 9u;
+const PER_GROUP: u32 = 28u;
+var<workgroup> part_sum: array<f32, 256>;
+var<workgroup> part_cnt: array<u32, 256>;
+
+@compute @workgroup_size(256)
+fn density_split(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let lp = lid / SPLIT;
+    let r = lid % SPLIT;
+    let i = (wid.y * nwg.x + wid.x) * PER_GROUP + lp;
+    let valid = lp < PER_GROUP && i < cell_start[P.num_cells];
+    var sum = 0.0;
+    var count = 0u;
+    var xi = vec3<f32>(0.0);
+    if valid {
+        xi = pos[i].xyz;
+        let rr = row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P);
+        if rr.x != rr.y {
+            let b = cell_start[rr.y];
+            for (var j = cell_start[rr.x]; j < b; j++) {
+                let d = xi - pos[j].xyz;
+                let r2 = dot(d, d);
+                if r2 < P.h2 {
+                    let w = P.h2 - r2;
+                    sum += w * w * w;
+                    count += 1u;
+                }
+            }
+        }
+    }
+    part_sum[lid] = sum;
+    part_cnt[lid] = count;
+    workgroupBarrier();
+    if valid && r == 0u {
+        var s = 0.0;
+        var k = 0u;
+        for (var q = 0u; q < SPLIT; q++) {
+            s += part_sum[lid + q];
+            k += part_cnt[lid + q];
+        }
+        density[i] = P.mass * P.poly6 * s + P.rest_density * wall_terms(xi, P).w;
+        neighbours[i] = k;
+    }
+}

@@ -65,3 +65,70 @@ fn forces_pass(
         atomicMax(&state.a_max_bits, atomicLoad(&wg_amax));
     }
 }
+
+// The same force with nine invocations per particle (one per neighbour row), see
+// density_split.
+const SPLIT: u32 = 9u;
+const PER_GROUP: u32 = 28u;
+var<workgroup> part_f: array<vec3<f32>, 256>;
+
+@compute @workgroup_size(256)
+fn forces_split(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let lp = lid / SPLIT;
+    let r = lid % SPLIT;
+    let i = (wid.y * nwg.x + wid.x) * PER_GROUP + lp;
+    let valid = lp < PER_GROUP && i < cell_start[P.num_cells];
+    var f = vec3<f32>(0.0);
+    var xi = vec3<f32>(0.0);
+    var rhoi = 1.0;
+    var pi = 0.0;
+    if valid {
+        xi = pos[i].xyz;
+        let vi = vel[i].xyz;
+        rhoi = density[i];
+        pi = pressure(rhoi, P);
+        let rr = row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P);
+        if rr.x != rr.y {
+            let b = cell_start[rr.y];
+            for (var j = cell_start[rr.x]; j < b; j++) {
+                let d = xi - pos[j].xyz;
+                let r2 = dot(d, d);
+                if r2 < P.h2 && j != i {
+                    let rl = sqrt(r2);
+                    let hr = P.h - rl;
+                    let rhoj = density[j];
+                    let pj = pressure(rhoj, P);
+                    var r_hat = select(-COINCIDENT_DIR, COINCIDENT_DIR, i > j);
+                    if rl > P.coincident {
+                        r_hat = d / rl;
+                    }
+                    f += (P.mass * (pi + pj) / (2.0 * rhoj) * P.spiky_grad * hr * hr) * r_hat;
+                    f += (P.viscosity * P.mass / rhoj * P.visc_lap * hr) * (vel[j].xyz - vi);
+                }
+            }
+        }
+    }
+    part_f[lid] = f;
+    workgroupBarrier();
+    var amax = 0.0;
+    if valid && r == 0u {
+        var s = vec3<f32>(0.0);
+        for (var q = 0u; q < SPLIT; q++) {
+            s += part_f[lid + q];
+        }
+        let a = P.gravity + s / rhoi + wall_terms(xi, P).xyz * (pi * P.rest_density / (rhoi * rhoi));
+        accel[i] = vec4<f32>(a, 0.0);
+        if finite3(a) {
+            amax = length(a);
+        }
+    }
+    atomicMax(&wg_amax, bitcast<u32>(amax));
+    workgroupBarrier();
+    if lid == 0u {
+        atomicMax(&state.a_max_bits, atomicLoad(&wg_amax));
+    }
+}

@@ -16,11 +16,19 @@ fn surface_field(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let n = linear_id(wid, nwg, lid);
-    if n >= st.node_count {
+    // One workgroup per 8 x 8 x 4 brick of nodes.
+    let brick = wid.y * nwg.x + wid.x;
+    let bricks = (st.dims + vec3<u32>(7u, 7u, 3u)) / vec3<u32>(8u, 8u, 4u);
+    if brick >= bricks.x * bricks.y * bricks.z {
         return;
     }
-    let q = st.origin + vec3<f32>(node_coords(n, st.dims)) * S.cell;
+    let bc = vec3<u32>(brick % bricks.x, (brick / bricks.x) % bricks.y, brick / (bricks.x * bricks.y));
+    let nc = bc * vec3<u32>(8u, 8u, 4u) + vec3<u32>(lid % 8u, (lid / 8u) % 8u, lid / 64u);
+    if any(nc >= st.dims) {
+        return;
+    }
+    let n = node_id(nc, st.dims);
+    let q = st.origin + vec3<f32>(nc) * S.cell;
     let c = cell_coords(q, P);
     var sum = 0.0;
     for (var dz = -1; dz <= 1; dz++) {

@@ -1,5 +1,5 @@
 // One invocation: the field grid around the bounds, padded by h + cell and snapped to the
-// global lattice of pitch `cell`; indirect dispatch arguments over its nodes. A grid larger
+// global lattice of pitch `cell`; indirect dispatch arguments over its nodes (and its bricks). A grid larger
 // than the capacity is reported (overflow bit 0) and skipped this frame.
 // CPU twin: `surface::FieldGrid::around`.
 
@@ -7,7 +7,7 @@
 @group(0) @binding(1) var<uniform> S: SurfaceParams;
 @group(0) @binding(2) var<storage, read> bounds: array<u32, 6>;
 @group(0) @binding(3) var<storage, read_write> st: SurfaceState;
-@group(0) @binding(4) var<storage, read_write> dispatch: array<u32, 3>;
+@group(0) @binding(4) var<storage, read_write> dispatch: array<u32, 6>;
 
 @compute @workgroup_size(1)
 fn surface_plan() {
@@ -37,4 +37,12 @@ fn surface_plan() {
     dispatch[0] = x;
     dispatch[1] = select(1u, (groups + x - 1u) / x, x > 0u);
     dispatch[2] = 1u;
+    // The field pass runs one workgroup per 8 x 8 x 4 brick of nodes, so that a workgroup's
+    // nodes share their SPH neighbour cells in cache.
+    let bricks = (st.dims + vec3<u32>(7u, 7u, 3u)) / vec3<u32>(8u, 8u, 4u);
+    let nb = bricks.x * bricks.y * bricks.z;
+    let bx = min(nb, 65535u);
+    dispatch[3] = bx;
+    dispatch[4] = select(1u, (nb + bx - 1u) / bx, bx > 0u);
+    dispatch[5] = 1u;
 }

@@ -132,7 +132,14 @@ fn pos_len_fraction(n: usize) -> usize {
 
 #[test]
 fn forces_match_cpu() {
+    for split in [false, true] {
+        forces_case(split);
+    }
+}
+
+fn forces_case(split: bool) {
     let (mut f, p, _, _) = random_fluid("forces_match_cpu", 1500, OpenSides::default());
+    f.set_split_rows(Some(split));
     f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
     let d = f.debug_read().unwrap();
@@ -150,7 +157,7 @@ fn forces_match_cpu() {
         let err = (g - acc[k]).length() / (scale[k] + p.gravity.length());
         worst = worst.max(err);
     }
-    assert!(worst < 1e-4, "worst normalised force error {worst}");
+    assert!(worst < 1e-4, "split {split}: worst normalised force error {worst}");
     let amax = acc.iter().map(|a| a.length()).fold(0.0, f32::max);
     assert!(
         (d.state.a_max - amax).abs() <= 1e-4 * amax,

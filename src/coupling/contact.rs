@@ -3,7 +3,7 @@
 use super::heightmap::{HeightmapRaster, HeightmapSpec, Texel};
 use crate::error::{CascataError, Result};
 use crate::fluid::{GpuFluid, SubstepHook};
-use crate::gpu::{Binding, ComputeKernel, GpuArray, compute_pass, shader_module};
+use crate::gpu::{Binding, ComputeKernel, GpuArray, shader_module};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -179,9 +179,8 @@ impl ContactPass {
 }
 
 impl SubstepHook for ContactPass {
-    fn encode(&self, enc: &mut wgpu::CommandEncoder, cur: usize, upper: u32) {
-        let mut p = compute_pass(enc, None, "contact");
-        self.kernel.dispatch(&mut p, &self.groups[cur], upper);
+    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.kernel.dispatch(pass, &self.groups[cur], upper);
     }
 }
 

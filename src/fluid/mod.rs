@@ -29,8 +29,8 @@ pub enum Stage {
 /// Work a coupling adds to every substep, after integrate (the contact search against the
 /// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
 pub trait SubstepHook {
-    /// Records the hook's passes.
-    fn encode(&self, enc: &mut wgpu::CommandEncoder, cur: usize, upper: u32);
+    /// Records the hook's dispatches.
+    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32);
 }
 
 /// Raw sorted GPU arrays, for tests that compare passes with their CPU twins.
@@ -73,7 +73,11 @@ pub struct GpuFluid {
     profiling: bool,
     profiled_steps: u64,
     hook: Option<std::sync::Arc<dyn SubstepHook>>,
+    split: Option<bool>,
 }
+
+/// Below this many particles the density and force passes use nine invocations per particle.
+pub const SPLIT_BELOW: u32 = 400_000;
 
 impl GpuFluid {
     /// Validates `params`, checks the device limits, allocates and builds the pipelines.
@@ -108,6 +112,7 @@ impl GpuFluid {
             profiling: false,
             profiled_steps: 0,
             hook: None,
+            split: None,
         };
         scope.finish("creating the fluid")?;
         Ok(fluid)
@@ -121,6 +126,17 @@ impl GpuFluid {
     /// Sets the work run after integrate in every substep (a coupling's contact search).
     pub fn set_hook(&mut self, hook: Option<std::sync::Arc<dyn SubstepHook>>) {
         self.hook = hook;
+    }
+
+    /// Forces the density and force passes to one invocation per particle (`Some(false)`), nine
+    /// per particle (`Some(true)`), or lets the count decide (`None`: split below
+    /// [`SPLIT_BELOW`] particles).
+    pub fn set_split_rows(&mut self, split: Option<bool>) {
+        self.split = split;
+    }
+
+    fn split_rows(&self) -> bool {
+        self.split.unwrap_or(self.upper < SPLIT_BELOW)
     }
 
     /// Upper bound on the particle count used for dispatch sizes.
@@ -250,8 +266,18 @@ impl GpuFluid {
         } else {
             None
         };
-        for _ in 0..substeps {
-            self.encode_substep(&mut enc, &mut prof, stages);
+        if prof.is_some() {
+            // One compute pass per stage, each timed.
+            for _ in 0..substeps {
+                self.encode_substep(&mut enc, &mut prof, stages);
+            }
+        } else {
+            // The whole step in one compute pass: wgpu still orders the dispatches (a barrier
+            // between dependent ones) but pass boundaries cost about 15 us each on an H100.
+            let mut pass = compute_pass(&mut enc, None, "step");
+            for _ in 0..substeps {
+                self.encode_stages(&mut pass, true, stages);
+            }
         }
         let slot = self.ring.record(&mut enc, &self.bufs.state.buffer);
         if let Some(p) = &prof {
@@ -270,7 +296,7 @@ impl GpuFluid {
         scope.finish("step")
     }
 
-    /// One substep, as the paper: plan -> neighbour grid -> density -> forces -> integrate.
+    /// One substep in timed passes (one per stage).
     fn encode_substep(
         &mut self,
         enc: &mut wgpu::CommandEncoder,
@@ -281,26 +307,53 @@ impl GpuFluid {
         let upper = self.upper;
         compute_pass(enc, prof.as_mut(), "plan").pipeline_and(|p| self.plan.encode(p));
         for &stage in stages.unwrap_or(&all) {
+            if stage == Stage::Grid {
+                // Three timed parts; the order and dispatches are those of `encode_stages`.
+                compute_pass(enc, prof.as_mut(), "grid_count").pipeline_and(|p| {
+                    self.grid.encode_clear(p);
+                    self.grid.encode_count(p, self.cur, upper)
+                });
+                compute_pass(enc, prof.as_mut(), "grid_scan").pipeline_and(|p| self.grid.scan.encode(p));
+                compute_pass(enc, prof.as_mut(), "grid_scatter")
+                    .pipeline_and(|p| self.grid.encode_scatter(p, self.cur, upper));
+                self.cur = 1 - self.cur;
+                continue;
+            }
+            let name = match stage {
+                Stage::Density => "density",
+                Stage::Forces => "forces",
+                Stage::Integrate => "integrate",
+                _ => "contact",
+            };
+            let mut p = compute_pass(enc, prof.as_mut(), name);
+            self.encode_stages(&mut p, false, Some(&[stage]));
+        }
+    }
+
+    /// One substep, as the paper: plan -> neighbour grid -> density -> forces -> integrate
+    /// -> contact (when coupled), recorded into `pass`.
+    fn encode_stages(&mut self, pass: &mut wgpu::ComputePass<'_>, plan: bool, stages: Option<&[Stage]>) {
+        let all = [Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate, Stage::Contact];
+        let upper = self.upper;
+        let list = stages.unwrap_or(&all);
+        if plan {
+            self.plan.encode(pass);
+        }
+        for &stage in list {
             match stage {
                 Stage::Grid => {
-                    enc.clear_buffer(&self.bufs.cells.buffer, 0, None);
-                    compute_pass(enc, prof.as_mut(), "grid_count")
-                        .pipeline_and(|p| self.grid.encode_count(p, self.cur, upper));
-                    compute_pass(enc, prof.as_mut(), "grid_scan")
-                        .pipeline_and(|p| self.grid.scan.encode(p));
-                    compute_pass(enc, prof.as_mut(), "grid_scatter")
-                        .pipeline_and(|p| self.grid.encode_scatter(p, self.cur, upper));
+                    self.grid.encode_clear(pass);
+                    self.grid.encode_count(pass, self.cur, upper);
+                    self.grid.scan.encode(pass);
+                    self.grid.encode_scatter(pass, self.cur, upper);
                     self.cur = 1 - self.cur;
                 }
-                Stage::Density => compute_pass(enc, prof.as_mut(), "density")
-                    .pipeline_and(|p| self.density.encode(p, self.cur, upper)),
-                Stage::Forces => compute_pass(enc, prof.as_mut(), "forces")
-                    .pipeline_and(|p| self.forces.encode(p, self.cur, upper)),
-                Stage::Integrate => compute_pass(enc, prof.as_mut(), "integrate")
-                    .pipeline_and(|p| self.integrate.encode(p, self.cur, upper)),
+                Stage::Density => self.density.encode(pass, self.cur, upper, self.split_rows()),
+                Stage::Forces => self.forces.encode(pass, self.cur, upper, self.split_rows()),
+                Stage::Integrate => self.integrate.encode(pass, self.cur, upper),
                 Stage::Contact => {
                     if let Some(h) = &self.hook {
-                        h.encode(enc, self.cur, upper);
+                        h.encode(pass, self.cur, upper);
                     }
                 }
             }

@@ -189,7 +189,7 @@ impl GpuSurface {
         let indirect = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::INDIRECT
             | wgpu::BufferUsages::COPY_SRC;
-        let dispatch = mk("surface dispatch", 12, indirect);
+        let dispatch = mk("surface dispatch", 24, indirect);
         let draw = mk("surface draw", 20, indirect);
         let readback = mk(
             "surface readback",
@@ -414,51 +414,62 @@ impl GpuSurface {
         scope.finish("surface update")
     }
 
-    /// Records the surface passes into `enc` (the bounds must have been reset), one compute
-    /// pass per stage: bounds -> plan -> field -> classify -> scan -> emit -> finish.
+    /// Records the surface stages into `enc` (the bounds must have been reset):
+    /// bounds -> plan -> field -> classify -> scan -> emit -> finish. One compute pass for all
+    /// of them, or one per stage while profiling.
     fn encode(&mut self, enc: &mut wgpu::CommandEncoder, fluid: &GpuFluid) {
-        let s = &self.sized;
         let c = fluid.current();
         let upper = fluid.params().capacity;
-        let mut prof = self.profiler.as_mut();
-        enc.clear_buffer(&s.vcount.buffer, 0, None);
-        enc.clear_buffer(&s.tcount.buffer, 0, None);
-        {
-            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_bounds");
-            self.k.bounds.dispatch(&mut p, &s.groups[c], upper);
+        enc.clear_buffer(&self.sized.vcount.buffer, 0, None);
+        enc.clear_buffer(&self.sized.tcount.buffer, 0, None);
+        const STAGES: [&str; 7] = [
+            "surface_bounds",
+            "surface_plan",
+            "surface_field",
+            "surface_classify",
+            "surface_scan",
+            "surface_emit",
+            "surface_finish",
+        ];
+        if let Some(prof) = self.profiler.as_mut() {
+            for (k, name) in STAGES.iter().enumerate() {
+                let mut p = compute_pass(enc, Some(&mut *prof), name);
+                Self::stage(&self.k, &self.sized, &self.dispatch, &mut p, k, c, upper);
+            }
+            prof.resolve(enc);
+        } else {
+            let mut p = compute_pass(enc, None, "surface");
+            for k in 0..STAGES.len() {
+                Self::stage(&self.k, &self.sized, &self.dispatch, &mut p, k, c, upper);
+            }
         }
-        single(
-            &mut compute_pass(enc, prof.as_deref_mut(), "surface_plan"),
-            &self.k.plan,
-            &s.plan,
-        );
-        for (name, kernel, group) in [
-            ("surface_field", &self.k.field, &s.field[c]),
-            ("surface_classify", &self.k.classify, &s.classify),
-        ] {
-            let mut p = compute_pass(enc, prof.as_deref_mut(), name);
+    }
+
+    fn stage(
+        k: &Kernels,
+        s: &Sized,
+        dispatch: &wgpu::Buffer,
+        p: &mut wgpu::ComputePass<'_>,
+        stage: usize,
+        c: usize,
+        upper: u32,
+    ) {
+        let indirect = |p: &mut wgpu::ComputePass<'_>, kernel: &ComputeKernel, group: &wgpu::BindGroup, offset: u64| {
             p.set_pipeline(&kernel.pipeline);
             p.set_bind_group(0, group, &[]);
-            p.dispatch_workgroups_indirect(&self.dispatch, 0);
-        }
-        {
-            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_scan");
-            s.vscan.encode(&mut p);
-            s.tscan.encode(&mut p);
-        }
-        {
-            let mut p = compute_pass(enc, prof.as_deref_mut(), "surface_emit");
-            p.set_pipeline(&self.k.emit.pipeline);
-            p.set_bind_group(0, &s.emit, &[]);
-            p.dispatch_workgroups_indirect(&self.dispatch, 0);
-        }
-        single(
-            &mut compute_pass(enc, prof.as_deref_mut(), "surface_finish"),
-            &self.k.finish,
-            &s.finish,
-        );
-        if let Some(p) = prof {
-            p.resolve(enc);
+            p.dispatch_workgroups_indirect(dispatch, offset);
+        };
+        match stage {
+            0 => k.bounds.dispatch(p, &s.groups[c], upper),
+            1 => single(p, &k.plan, &s.plan),
+            2 => indirect(p, &k.field, &s.field[c], 12),
+            3 => indirect(p, &k.classify, &s.classify, 0),
+            4 => {
+                s.vscan.encode(p);
+                s.tscan.encode(p);
+            }
+            5 => indirect(p, &k.emit, &s.emit, 0),
+            _ => single(p, &k.finish, &s.finish),
         }
     }
 

@@ -4,6 +4,7 @@ use crate::gpu::{Binding, ComputeKernel, Gpu, shader_module};
 /// `density.wgsl`: poly6 density and neighbour counts of particles `[cur]` (sorted).
 pub struct DensityPass {
     kernel: ComputeKernel,
+    split: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
 }
 
@@ -21,6 +22,7 @@ impl DensityPass {
             "density_pass",
             &[Uniform, ReadOnly, ReadOnly, ReadWrite, ReadWrite],
         );
+        let split = ComputeKernel::new(gpu, &m, "density_split", &[Uniform, ReadOnly, ReadOnly, ReadWrite, ReadWrite]);
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
@@ -33,10 +35,20 @@ impl DensityPass {
                 ],
             )
         });
-        Self { kernel, groups }
+        Self {
+            kernel,
+            split,
+            groups,
+        }
     }
 
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.kernel.dispatch(pass, &self.groups[cur], upper);
+    /// One invocation per particle, or (`split`) nine per particle, one per neighbour row.
+    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, split: bool) {
+        if split {
+            let groups = upper.div_ceil(28);
+            self.split.dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
+        } else {
+            self.kernel.dispatch(pass, &self.groups[cur], upper);
+        }
     }
 }

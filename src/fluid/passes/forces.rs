@@ -4,6 +4,7 @@ use crate::gpu::{Binding, ComputeKernel, Gpu, shader_module};
 /// `forces.wgsl`: pressure + viscosity + gravity accelerations of particles `[cur]`.
 pub struct ForcesPass {
     kernel: ComputeKernel,
+    split: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
 }
 
@@ -19,6 +20,9 @@ impl ForcesPass {
                 Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
             ],
         );
+        let split = ComputeKernel::new(gpu, &m, "forces_split", &[
+                Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
+            ]);
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
@@ -33,10 +37,20 @@ impl ForcesPass {
                 ],
             )
         });
-        Self { kernel, groups }
+        Self {
+            kernel,
+            split,
+            groups,
+        }
     }
 
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.kernel.dispatch(pass, &self.groups[cur], upper);
+    /// One invocation per particle, or (`split`) nine per particle, one per neighbour row.
+    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, split: bool) {
+        if split {
+            let groups = upper.div_ceil(28);
+            self.split.dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
+        } else {
+            self.kernel.dispatch(pass, &self.groups[cur], upper);
+        }
     }
 }

@@ -4,6 +4,8 @@ use crate::gpu::{Binding, ComputeKernel, Gpu, PrefixScan, shader_module};
 /// `grid.wgsl` + `scan.wgsl` + `grid_scatter.wgsl` + `grid_commit.wgsl`: the neighbour grid
 /// by counting sort. Reads particles `[cur]`, writes them sorted into `[1 - cur]`.
 pub struct GridPass {
+    clear: ComputeKernel,
+    clear_group: wgpu::BindGroup,
     count: ComputeKernel,
     scatter: ComputeKernel,
     commit: ComputeKernel,
@@ -11,6 +13,7 @@ pub struct GridPass {
     count_groups: [wgpu::BindGroup; 2],
     scatter_groups: [wgpu::BindGroup; 2],
     commit_group: wgpu::BindGroup,
+    cells: u32,
 }
 
 impl GridPass {
@@ -71,8 +74,13 @@ impl GridPass {
             )
         });
         let commit_group = commit.bind(gpu, &[&b.state.buffer, &b.cells.buffer]);
+        let m = shader_module(gpu, "grid_clear", include_str!("../../../shaders/grid_clear.wgsl"));
+        let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[ReadWrite]);
+        let clear_group = clear.bind(gpu, &[&b.cells.buffer]);
         let scan = PrefixScan::new(gpu, &b.cells.buffer, b.cells.len() as u32);
         Self {
+            clear,
+            clear_group,
             count,
             scatter,
             commit,
@@ -80,7 +88,13 @@ impl GridPass {
             count_groups,
             scatter_groups,
             commit_group,
+            cells: b.cells.len() as u32,
         }
+    }
+
+    /// Zeroes the cell counts.
+    pub fn encode_clear(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.clear.dispatch(pass, &self.clear_group, self.cells);
     }
 
     /// Cell of each particle with per-cell atomic counts (cells must be zeroed first).
