@@ -157,7 +157,10 @@ fn forces_case(split: bool) {
         let err = (g - acc[k]).length() / (scale[k] + p.gravity.length());
         worst = worst.max(err);
     }
-    assert!(worst < 1e-4, "split {split}: worst normalised force error {worst}");
+    assert!(
+        worst < 1e-4,
+        "split {split}: worst normalised force error {worst}"
+    );
     let amax = acc.iter().map(|a| a.length()).fold(0.0, f32::max);
     assert!(
         (d.state.a_max - amax).abs() <= 1e-4 * amax,

@@ -96,7 +96,8 @@ pub struct BodyGpu {
 impl BodyGpu {
     /// Velocity of the body at world point `p` (m/s).
     pub fn velocity_at(&self, p: Vec3) -> Vec3 {
-        Vec3::from_slice(&self.linvel[..3]) + Vec3::from_slice(&self.angvel[..3]).cross(p - Vec3::from_slice(&self.com[..3]))
+        Vec3::from_slice(&self.linvel[..3])
+            + Vec3::from_slice(&self.angvel[..3]).cross(p - Vec3::from_slice(&self.com[..3]))
     }
 }
 
@@ -114,7 +115,12 @@ pub struct ContactPass {
 impl ContactPass {
     /// Builds the pass over `fluid`'s particles and `raster`'s layers for up to
     /// `max_bodies` bodies.
-    pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster, s: &ContactSettings, max_bodies: u32) -> Result<Self> {
+    pub fn new(
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        s: &ContactSettings,
+        max_bodies: u32,
+    ) -> Result<Self> {
         s.validate()?;
         let gpu = fluid.gpu();
         let spec = raster.spec();
@@ -129,7 +135,8 @@ impl ContactPass {
             bisect: s.bisection,
             max_steps: s.max_steps,
         };
-        let uniform = GpuArray::from_slice(gpu, "contact params", &[u], wgpu::BufferUsages::UNIFORM);
+        let uniform =
+            GpuArray::from_slice(gpu, "contact params", &[u], wgpu::BufferUsages::UNIFORM);
         let none = wgpu::BufferUsages::empty();
         let bodies = GpuArray::new(gpu, "contact bodies", max_bodies.max(1) as u64, none);
         let accum = GpuArray::new(gpu, "contact impulses", max_bodies.max(1) as u64 * 12, none);
@@ -140,14 +147,31 @@ impl ContactPass {
             &m,
             "contact_pass",
             &[
-                Uniform, Uniform, ReadOnly, ReadWrite, ReadWrite, ReadOnly, ReadOnly, ReadWrite, FloatTexture,
-                FloatTexture, FloatTexture, UintTexture, UintTexture,
+                Uniform,
+                Uniform,
+                ReadOnly,
+                ReadWrite,
+                ReadWrite,
+                ReadOnly,
+                ReadOnly,
+                ReadWrite,
+                FloatTexture,
+                FloatTexture,
+                FloatTexture,
+                UintTexture,
+                UintTexture,
             ],
         );
-        let views: Vec<wgpu::TextureView> = [&raster.surface[0], &raster.surface[1], &raster.surface[2], &raster.owner[0], &raster.owner[1]]
-            .iter()
-            .map(|t| t.create_view(&Default::default()))
-            .collect();
+        let views: Vec<wgpu::TextureView> = [
+            &raster.surface[0],
+            &raster.surface[1],
+            &raster.surface[2],
+            &raster.owner[0],
+            &raster.owner[1],
+        ]
+        .iter()
+        .map(|t| t.create_view(&Default::default()))
+        .collect();
         let b = fluid.buffers();
         let groups = [0, 1].map(|c| {
             let mut r = vec![
@@ -196,8 +220,12 @@ impl Layers<'_> {
     fn texel_of(&self, p: Vec3) -> (i32, i32) {
         let t = self.spec.texel();
         let [nx, nz] = self.spec.resolution;
-        let x = ((p.x - self.spec.domain.min.x) / t.x).floor().clamp(0.0, (nx - 1) as f32) as i32;
-        let z = ((p.z - self.spec.domain.min.z) / t.y).floor().clamp(0.0, (nz - 1) as f32) as i32;
+        let x = ((p.x - self.spec.domain.min.x) / t.x)
+            .floor()
+            .clamp(0.0, (nx - 1) as f32) as i32;
+        let z = ((p.z - self.spec.domain.min.z) / t.y)
+            .floor()
+            .clamp(0.0, (nz - 1) as f32) as i32;
         (x, z)
     }
     fn at<'b>(&self, l: &'b [Texel], t: (i32, i32)) -> &'b Texel {
@@ -217,6 +245,17 @@ impl Layers<'_> {
     }
 }
 
+/// One particle's substep as the contact pass sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moved {
+    /// Position before integrate, A (m).
+    pub prev: Vec3,
+    /// Position after integrate, B (m).
+    pub pos: Vec3,
+    /// Velocity after integrate (m/s).
+    pub vel: Vec3,
+}
+
 /// CPU twin of `contact.wgsl` for one particle: returns the new (position, velocity) and adds
 /// the body's impulse and angular impulse (N s, N m s) to `impulses[owner - 1]`.
 pub fn contact_cpu(
@@ -224,11 +263,10 @@ pub fn contact_cpu(
     s: &ContactSettings,
     mass: f32,
     bodies: &[BodyGpu],
-    a: Vec3,
-    b: Vec3,
-    v0: Vec3,
+    m: Moved,
     impulses: &mut [[f64; 6]],
 ) -> (Vec3, Vec3) {
+    let (a, b, v0) = (m.prev, m.pos, m.vel);
     let kind_b = l.solid_at(b);
     if kind_b == 0 {
         return (b, v0);
@@ -238,7 +276,8 @@ pub fn contact_cpu(
     let (mut n, cpt, owner, d);
     if l.solid_at(a) == 0 {
         let seg = b - a;
-        let steps = ((Vec3::new(seg.x, 0.0, seg.z).length() / t.x.min(t.y)).ceil() as u32 + 1).clamp(1, s.max_steps);
+        let steps = ((Vec3::new(seg.x, 0.0, seg.z).length() / t.x.min(t.y)).ceil() as u32 + 1)
+            .clamp(1, s.max_steps);
         let (mut t0, mut t1) = (0.0f32, 1.0f32);
         for k in 1..=steps {
             let tt = k as f32 / steps as f32;
@@ -296,7 +335,11 @@ pub fn contact_cpu(
         let tx = l.texel_of(b);
         if kind_b == 1 {
             let g = l.at(l.ground, tx);
-            n = if g.normal.length_squared() > 0.0 { g.normal.normalize() } else { Vec3::Y };
+            n = if g.normal.length_squared() > 0.0 {
+                g.normal.normalize()
+            } else {
+                Vec3::Y
+            };
             owner = g.owner;
             d = Vec3::new(b.x, g.height + s.skin, b.z);
         } else {
@@ -350,4 +393,3 @@ pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
         })
         .collect()
 }
-

@@ -1,5 +1,5 @@
 //! Two-way coupling of the water with a rapier3d world through a GPU heightmap.
 
-pub mod heightmap;
 pub mod contact;
+pub mod heightmap;
 pub mod shapes;

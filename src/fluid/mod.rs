@@ -303,7 +303,13 @@ impl GpuFluid {
         prof: &mut Option<Profiler>,
         stages: Option<&[Stage]>,
     ) {
-        let all = [Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate, Stage::Contact];
+        let all = [
+            Stage::Grid,
+            Stage::Density,
+            Stage::Forces,
+            Stage::Integrate,
+            Stage::Contact,
+        ];
         let upper = self.upper;
         compute_pass(enc, prof.as_mut(), "plan").pipeline_and(|p| self.plan.encode(p));
         for &stage in stages.unwrap_or(&all) {
@@ -313,7 +319,8 @@ impl GpuFluid {
                     self.grid.encode_clear(p);
                     self.grid.encode_count(p, self.cur, upper)
                 });
-                compute_pass(enc, prof.as_mut(), "grid_scan").pipeline_and(|p| self.grid.scan.encode(p));
+                compute_pass(enc, prof.as_mut(), "grid_scan")
+                    .pipeline_and(|p| self.grid.scan.encode(p));
                 compute_pass(enc, prof.as_mut(), "grid_scatter")
                     .pipeline_and(|p| self.grid.encode_scatter(p, self.cur, upper));
                 self.cur = 1 - self.cur;
@@ -332,8 +339,19 @@ impl GpuFluid {
 
     /// One substep, as the paper: plan -> neighbour grid -> density -> forces -> integrate
     /// -> contact (when coupled), recorded into `pass`.
-    fn encode_stages(&mut self, pass: &mut wgpu::ComputePass<'_>, plan: bool, stages: Option<&[Stage]>) {
-        let all = [Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate, Stage::Contact];
+    fn encode_stages(
+        &mut self,
+        pass: &mut wgpu::ComputePass<'_>,
+        plan: bool,
+        stages: Option<&[Stage]>,
+    ) {
+        let all = [
+            Stage::Grid,
+            Stage::Density,
+            Stage::Forces,
+            Stage::Integrate,
+            Stage::Contact,
+        ];
         let upper = self.upper;
         let list = stages.unwrap_or(&all);
         if plan {
@@ -348,7 +366,9 @@ impl GpuFluid {
                     self.grid.encode_scatter(pass, self.cur, upper);
                     self.cur = 1 - self.cur;
                 }
-                Stage::Density => self.density.encode(pass, self.cur, upper, self.split_rows()),
+                Stage::Density => self
+                    .density
+                    .encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Forces => self.forces.encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Integrate => self.integrate.encode(pass, self.cur, upper),
                 Stage::Contact => {

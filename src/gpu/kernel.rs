@@ -55,7 +55,9 @@ impl ComputeKernel {
                     _ => wgpu::BindingType::Buffer {
                         ty: match b {
                             Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                            Binding::ReadOnly => wgpu::BufferBindingType::Storage { read_only: true },
+                            Binding::ReadOnly => {
+                                wgpu::BufferBindingType::Storage { read_only: true }
+                            }
                             _ => wgpu::BufferBindingType::Storage { read_only: false },
                         },
                         has_dynamic_offset: false,
@@ -113,7 +115,11 @@ impl ComputeKernel {
     }
 
     /// Bind group over arbitrary resources, in binding order.
-    pub fn bind_resources(&self, gpu: &Gpu, resources: Vec<wgpu::BindingResource<'_>>) -> wgpu::BindGroup {
+    pub fn bind_resources(
+        &self,
+        gpu: &Gpu,
+        resources: Vec<wgpu::BindingResource<'_>>,
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = resources
             .into_iter()
             .enumerate()

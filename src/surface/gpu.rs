@@ -454,7 +454,10 @@ impl GpuSurface {
         c: usize,
         upper: u32,
     ) {
-        let indirect = |p: &mut wgpu::ComputePass<'_>, kernel: &ComputeKernel, group: &wgpu::BindGroup, offset: u64| {
+        let indirect = |p: &mut wgpu::ComputePass<'_>,
+                        kernel: &ComputeKernel,
+                        group: &wgpu::BindGroup,
+                        offset: u64| {
             p.set_pipeline(&kernel.pipeline);
             p.set_bind_group(0, group, &[]);
             p.dispatch_workgroups_indirect(dispatch, offset);

@@ -22,7 +22,12 @@ impl DensityPass {
             "density_pass",
             &[Uniform, ReadOnly, ReadOnly, ReadWrite, ReadWrite],
         );
-        let split = ComputeKernel::new(gpu, &m, "density_split", &[Uniform, ReadOnly, ReadOnly, ReadWrite, ReadWrite]);
+        let split = ComputeKernel::new(
+            gpu,
+            &m,
+            "density_split",
+            &[Uniform, ReadOnly, ReadOnly, ReadWrite, ReadWrite],
+        );
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
@@ -46,7 +51,8 @@ impl DensityPass {
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, split: bool) {
         if split {
             let groups = upper.div_ceil(28);
-            self.split.dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
+            self.split
+                .dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
         } else {
             self.kernel.dispatch(pass, &self.groups[cur], upper);
         }

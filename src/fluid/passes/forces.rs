@@ -20,9 +20,14 @@ impl ForcesPass {
                 Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
             ],
         );
-        let split = ComputeKernel::new(gpu, &m, "forces_split", &[
+        let split = ComputeKernel::new(
+            gpu,
+            &m,
+            "forces_split",
+            &[
                 Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
-            ]);
+            ],
+        );
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
@@ -48,7 +53,8 @@ impl ForcesPass {
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, split: bool) {
         if split {
             let groups = upper.div_ceil(28);
-            self.split.dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
+            self.split
+                .dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);
         } else {
             self.kernel.dispatch(pass, &self.groups[cur], upper);
         }

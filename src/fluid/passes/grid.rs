@@ -74,7 +74,11 @@ impl GridPass {
             )
         });
         let commit_group = commit.bind(gpu, &[&b.state.buffer, &b.cells.buffer]);
-        let m = shader_module(gpu, "grid_clear", include_str!("../../../shaders/grid_clear.wgsl"));
+        let m = shader_module(
+            gpu,
+            "grid_clear",
+            include_str!("../../../shaders/grid_clear.wgsl"),
+        );
         let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[ReadWrite]);
         let clear_group = clear.bind(gpu, &[&b.cells.buffer]);
         let scan = PrefixScan::new(gpu, &b.cells.buffer, b.cells.len() as u32);

@@ -19,7 +19,9 @@ impl IntegratePass {
             gpu,
             &m,
             "integrate_pass",
-            &[Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite, ReadOnly, ReadWrite],
+            &[
+                Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite, ReadOnly, ReadWrite,
+            ],
         );
         let groups = [0, 1].map(|c| {
             kernel.bind(

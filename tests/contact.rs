@@ -1,0 +1,171 @@
+//! Contact pass against its CPU twin, and no particle left inside a solid.
+
+mod common;
+use cascata::coupling::contact::*;
+use cascata::coupling::heightmap::*;
+use cascata::fluid::{Stage, SubstepHook};
+use cascata::{Domain, FluidParams, GpuFluid};
+use glam::{Quat, Vec3};
+use rand::Rng;
+use rapier3d::prelude::*;
+use std::sync::Arc;
+
+#[test]
+fn contact_matches_cpu_and_leaves_no_particle_inside() {
+    let gpu = common::gpu();
+    let mut r = common::rng("contact_matches_cpu_and_leaves_no_particle_inside");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.8, 1.0));
+    // A rotated fixed box, a fixed ball, a trimesh ramp and a moving (dynamic) box.
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let rot = Quat::from_euler(
+        glam::EulerRot::XYZ,
+        r.random_range(-0.6..0.6),
+        r.random_range(-3.0..3.0),
+        r.random_range(-0.6..0.6),
+    );
+    let b = bodies
+        .insert(RigidBodyBuilder::fixed().pose(Pose::from_parts(Vector::new(0.3, 0.15, 0.3), rot)));
+    colliders.insert_with_parent(ColliderBuilder::cuboid(0.12, 0.08, 0.1), b, &mut bodies);
+    let b = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.7, 0.1, 0.3)));
+    colliders.insert_with_parent(ColliderBuilder::ball(0.12), b, &mut bodies);
+    colliders.insert(
+        ColliderBuilder::trimesh(
+            vec![
+                Vector::new(0.05, 0.0, 0.6),
+                Vector::new(0.5, 0.25, 0.6),
+                Vector::new(0.5, 0.25, 0.95),
+                Vector::new(0.05, 0.0, 0.95),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap(),
+    );
+    let moving =
+        bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(0.75, 0.3, 0.75)));
+    colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.05, 0.1), moving, &mut bodies);
+    let spec = HeightmapSpec {
+        domain,
+        resolution: [128, 128],
+        y_margin: 1.0,
+    };
+    let mut table = BodyTable::default();
+    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    raster.encode(&mut enc, &colliders, &visible);
+    gpu.queue.submit([enc.finish()]);
+    // Particles raining down everywhere, fast enough to cross surfaces in one substep.
+    let p = FluidParams {
+        domain,
+        capacity: 3000,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    let pos = common::random_points(
+        &mut r,
+        3000,
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.5, 1.0),
+    );
+    let vel: Vec<Vec3> = (0..3000)
+        .map(|_| {
+            Vec3::new(
+                r.random_range(-1.0..1.0),
+                r.random_range(-6.0..0.0),
+                r.random_range(-1.0..1.0),
+            )
+        })
+        .collect();
+    f.spawn(&pos, &vel).unwrap();
+    let settings = ContactSettings {
+        restitution: r.random_range(0.0..1.0),
+        ..Default::default()
+    };
+    let pass =
+        Arc::new(ContactPass::new(&f, &raster, &settings, table.handles.len() as u32).unwrap());
+    let body_data: Vec<BodyGpu> = table
+        .handles
+        .iter()
+        .map(|&h| {
+            let rb = &bodies[h];
+            let (lv, av) = if rb.is_fixed() {
+                (Vec3::ZERO, Vec3::ZERO)
+            } else {
+                (Vec3::new(0.5, 1.0, -0.3), Vec3::new(0.0, 2.0, 1.0))
+            };
+            BodyGpu {
+                linvel: lv.extend(0.0).into(),
+                angvel: av.extend(0.0).into(),
+                com: rb.center_of_mass().extend(0.0).into(),
+            }
+        })
+        .collect();
+    pass.bodies.write(&gpu, 0, &body_data);
+    f.set_hook(Some(pass.clone() as Arc<dyn SubstepHook>));
+    let dt = 4e-3;
+    f.debug_stages(
+        dt,
+        &[Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate],
+    )
+    .unwrap();
+    let before = f.debug_read().unwrap();
+    f.debug_stages(dt, &[Stage::Contact]).unwrap();
+    let after = f.debug_read().unwrap();
+    let ground = raster.read_layer(Layer::Ground).unwrap();
+    let top = raster.read_layer(Layer::MovingTop).unwrap();
+    let bottom = raster.read_layer(Layer::MovingBottom).unwrap();
+    let layers = Layers {
+        spec: &spec,
+        ground: &ground,
+        top: &top,
+        bottom: &bottom,
+    };
+    let mut imp = vec![[0.0f64; 6]; table.handles.len()];
+    let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    let (mut hits, mut close) = (0, 0);
+    for i in 0..before.count as usize {
+        let (b, v) = (v3(&before.pos[i]), v3(&before.vel[i]));
+        if layers.solid_at(b) != 0 {
+            hits += 1;
+        }
+        let (d, v1) = contact_cpu(
+            &layers,
+            &settings,
+            p.particle_mass(),
+            &body_data,
+            v3(&before.prev[i]),
+            b,
+            v,
+            &mut imp,
+        );
+        let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));
+        assert_eq!(
+            layers.solid_at(gd),
+            0,
+            "particle {i} left inside a solid at {gd}"
+        );
+        if (gd - d).length() < 1e-5 && (gv - v1).length() < 1e-4 * (1.0 + v1.length()) {
+            close += 1;
+        }
+    }
+    assert!(hits > 100, "only {hits} particles reached a solid");
+    // f32 rounding can flip a bisection step right at the surface: allow 0.5 % of particles.
+    assert!(
+        close as f64 >= 0.995 * before.count as f64,
+        "{close} of {} particles agree",
+        before.count
+    );
+    let gpu_imp = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
+    let scale: f64 = imp.iter().flatten().map(|x| x.abs()).sum();
+    let diff: f64 = imp
+        .iter()
+        .flatten()
+        .zip(gpu_imp.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(
+        scale > 0.0 && diff <= 0.02 * scale,
+        "impulse sums differ by {diff} of {scale}"
+    );
+}
