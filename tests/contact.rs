@@ -129,14 +129,17 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         if layers.solid_at(b) != 0 {
             hits += 1;
         }
+        let moved = Moved {
+            prev: v3(&before.prev[i]),
+            pos: b,
+            vel: v,
+        };
         let (d, v1) = contact_cpu(
             &layers,
             &settings,
             p.particle_mass(),
             &body_data,
-            v3(&before.prev[i]),
-            b,
-            v,
+            moved,
             &mut imp,
         );
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));
