@@ -3,3 +3,6 @@
 pub mod contact;
 pub mod heightmap;
 pub mod shapes;
+pub mod world;
+
+pub use world::{CouplingParams, Readback, WaterWorld};

@@ -1,0 +1,259 @@
+//! The frame API for raw-rapier users: one call per frame uploads body poses and velocities,
+//! rasterizes the heightmap, steps the fluid (contact search in every substep) and applies the
+//! water's impulses to the bodies.
+
+use super::contact::{BodyGpu, ContactPass, ContactSettings, decode_impulses};
+use super::heightmap::{BodyTable, HeightmapRaster, HeightmapSpec, visible_colliders};
+use crate::error::Result;
+use crate::fluid::{GpuFluid, SubstepHook};
+use crate::gpu::Gpu;
+use crate::params::FluidParams;
+use glam::Vec3;
+use rapier3d::prelude::{
+    ColliderSet, IntegrationParameters, InteractionGroups, RigidBodyHandle, RigidBodySet,
+};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// How the impulse sums come back from the GPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Readback {
+    /// Through a ring of staging buffers, applied one frame later; never blocks.
+    Async,
+    /// Waits at the end of every step and applies them at once (tests).
+    Sync,
+}
+
+/// Coupling settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingParams {
+    /// Heightmap texels along x and z.
+    pub resolution: [u32; 2],
+    /// The water sees a collider when `collider.collision_groups().test(groups)`.
+    pub groups: InteractionGroups,
+    /// Contact search and response.
+    pub contact: ContactSettings,
+    /// Bodies the GPU buffers hold at first (they grow).
+    pub max_bodies: u32,
+    /// Impulse read-back mode.
+    pub readback: Readback,
+}
+
+impl Default for CouplingParams {
+    fn default() -> Self {
+        Self {
+            resolution: [512, 512],
+            groups: InteractionGroups::all(),
+            contact: ContactSettings::default(),
+            max_bodies: 1024,
+            readback: Readback::Async,
+        }
+    }
+}
+
+struct Slot {
+    buffer: wgpu::Buffer,
+    status: Arc<AtomicU8>,
+    handles: Vec<RigidBodyHandle>,
+}
+
+/// SPH water coupled to a rapier world.
+pub struct WaterWorld {
+    /// The water.
+    pub fluid: GpuFluid,
+    raster: HeightmapRaster,
+    contact: Arc<ContactPass>,
+    table: BodyTable,
+    params: CouplingParams,
+    slots: Vec<Slot>,
+    applied: u64,
+}
+
+const FREE: u8 = 0;
+const PENDING: u8 = 1;
+const READY: u8 = 2;
+
+impl WaterWorld {
+    /// Creates the water (over `fluid.domain`, which the heightmap covers) and the coupling.
+    pub fn new(gpu: &Gpu, fluid: FluidParams, params: CouplingParams) -> Result<Self> {
+        params.contact.validate()?;
+        let mut f = GpuFluid::new(gpu, fluid)?;
+        let raster = HeightmapRaster::new(
+            gpu,
+            HeightmapSpec {
+                domain: fluid.domain,
+                resolution: params.resolution,
+                y_margin: 10.0 + fluid.domain.extent().y,
+            },
+        )?;
+        let contact = Arc::new(ContactPass::new(
+            &f,
+            &raster,
+            &params.contact,
+            params.max_bodies,
+        )?);
+        f.set_hook(Some(contact.clone() as Arc<dyn SubstepHook>));
+        Ok(Self {
+            fluid: f,
+            raster,
+            contact,
+            table: BodyTable::default(),
+            params,
+            slots: Vec::new(),
+            applied: 0,
+        })
+    }
+
+    /// The heightmap rasterizer (layers for debugging and tests).
+    pub fn heightmap(&self) -> &HeightmapRaster {
+        &self.raster
+    }
+
+    /// Impulse batches applied to bodies so far.
+    pub fn applied_batches(&self) -> u64 {
+        self.applied
+    }
+
+    /// One frame: applies impulses that came back, rasterizes the colliders, steps the water
+    /// by `ip.dt` (adaptive substeps) and starts reading back this frame's impulses. Call it
+    /// before or after `PhysicsPipeline::step`, once per frame.
+    pub fn step(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        colliders: &ColliderSet,
+        ip: &IntegrationParameters,
+    ) -> Result<()> {
+        let gpu = self.fluid.gpu().clone();
+        self.apply_ready(bodies)?;
+        let visible = visible_colliders(bodies, colliders, self.params.groups, &mut self.table);
+        if self.table.handles.len() as u32 > self.contact.max_bodies()
+            && self
+                .slots
+                .iter()
+                .all(|s| s.status.load(Ordering::Acquire) == FREE)
+        {
+            self.grow()?;
+        }
+        let n = (self.table.handles.len() as u32).min(self.contact.max_bodies());
+        let data: Vec<BodyGpu> = self.table.handles[..n as usize]
+            .iter()
+            .map(|&h| match bodies.get(h) {
+                Some(rb) if !rb.is_fixed() => BodyGpu {
+                    linvel: rb.linvel().extend(0.0).into(),
+                    angvel: rb.angvel().extend(0.0).into(),
+                    com: rb.center_of_mass().extend(0.0).into(),
+                },
+                Some(rb) => BodyGpu {
+                    com: rb.center_of_mass().extend(0.0).into(),
+                    ..Default::default()
+                },
+                None => BodyGpu::default(),
+            })
+            .collect();
+        self.contact.bodies.write(&gpu, 0, &data);
+        // Colliders of bodies past the buffers' capacity wait for the next growth.
+        let visible: Vec<_> = visible.into_iter().filter(|v| v.owner <= n).collect();
+        let scope = gpu.scope();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        self.raster.encode(&mut enc, colliders, &visible);
+        gpu.queue.submit([enc.finish()]);
+        scope.finish("heightmap")?;
+        self.fluid.step(ip.dt)?;
+        self.start_readback(&gpu)?;
+        if self.params.readback == Readback::Sync {
+            gpu.wait()?;
+            self.apply_ready(bodies)?;
+        }
+        Ok(())
+    }
+
+    fn grow(&mut self) -> Result<()> {
+        let want = (self.table.handles.len() as u32).next_power_of_two();
+        log::info!("cascata: coupling grows to {want} bodies");
+        let s = self.params.contact;
+        self.contact = Arc::new(ContactPass::new(&self.fluid, &self.raster, &s, want)?);
+        self.fluid
+            .set_hook(Some(self.contact.clone() as Arc<dyn SubstepHook>));
+        self.slots.clear();
+        Ok(())
+    }
+
+    /// Copies the impulse sums into a free staging buffer and clears them; with no free
+    /// buffer they stay on the GPU and keep accumulating (carried over, never dropped).
+    fn start_readback(&mut self, gpu: &Gpu) -> Result<()> {
+        let bytes = self.contact.accum.len() * 4;
+        let free = self
+            .slots
+            .iter()
+            .position(|s| s.status.load(Ordering::Acquire) == FREE);
+        let i = match free {
+            Some(i) => i,
+            None if self.slots.len() < 3 => {
+                self.slots.push(Slot {
+                    buffer: gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("impulse read back"),
+                        size: bytes,
+                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    }),
+                    status: Arc::new(AtomicU8::new(FREE)),
+                    handles: Vec::new(),
+                });
+                self.slots.len() - 1
+            }
+            None => return Ok(()),
+        };
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(
+            &self.contact.accum.buffer,
+            0,
+            &self.slots[i].buffer,
+            0,
+            bytes,
+        );
+        enc.clear_buffer(&self.contact.accum.buffer, 0, None);
+        gpu.queue.submit([enc.finish()]);
+        let slot = &mut self.slots[i];
+        slot.handles = self.table.handles.clone();
+        slot.status.store(PENDING, Ordering::Release);
+        let st = slot.status.clone();
+        slot.buffer
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |r| {
+                st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
+            });
+        Ok(())
+    }
+
+    /// Applies every batch that finished mapping, with `apply_impulse` and
+    /// `apply_torque_impulse` (waking the bodies).
+    fn apply_ready(&mut self, bodies: &mut RigidBodySet) -> Result<()> {
+        self.fluid.gpu().poll()?;
+        for s in &mut self.slots {
+            if s.status.load(Ordering::Acquire) != READY {
+                continue;
+            }
+            let words: Vec<u32> =
+                bytemuck::pod_collect_to_vec(&s.buffer.slice(..).get_mapped_range()[..]);
+            s.buffer.unmap();
+            s.status.store(FREE, Ordering::Release);
+            for (id, imp) in decode_impulses(&words).into_iter().enumerate() {
+                let Some(&h) = s.handles.get(id) else { break };
+                if imp.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                if let Some(rb) = bodies.get_mut(h)
+                    && rb.is_dynamic()
+                {
+                    rb.apply_impulse(Vec3::new(imp[0] as f32, imp[1] as f32, imp[2] as f32), true);
+                    rb.apply_torque_impulse(
+                        Vec3::new(imp[3] as f32, imp[4] as f32, imp[5] as f32),
+                        true,
+                    );
+                }
+            }
+            self.applied += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,170 @@
+//! Two-way coupling with a rapier world: momentum exchange, floating and sinking, removal.
+
+mod common;
+use cascata::coupling::heightmap::Layer;
+use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::{Domain, FluidParams};
+use glam::{DVec3, Vec3};
+use rapier3d::prelude::*;
+
+struct World {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad: DefaultBroadPhase,
+    narrow: NarrowPhase,
+    joints: ImpulseJointSet,
+    multibody: MultibodyJointSet,
+    ccd: CCDSolver,
+    ip: IntegrationParameters,
+    gravity: Vector,
+}
+
+impl World {
+    fn new(gravity: Vector) -> Self {
+        Self {
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad: DefaultBroadPhase::new(),
+            narrow: NarrowPhase::new(),
+            joints: ImpulseJointSet::new(),
+            multibody: MultibodyJointSet::new(),
+            ccd: CCDSolver::new(),
+            ip: IntegrationParameters::default(),
+            gravity,
+        }
+    }
+    fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.ip,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.joints,
+            &mut self.multibody,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+}
+
+#[test]
+fn momentum_is_conserved_through_a_collision_with_a_free_body() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::ZERO);
+    let body = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.7, 0.4, 0.4))
+            .can_sleep(false),
+    );
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.1, 0.1, 0.1).density(300.0),
+        body,
+        &mut w.bodies,
+    );
+    let p = FluidParams {
+        gravity: Vec3::ZERO,
+        domain: Domain::new(Vec3::ZERO, Vec3::new(1.4, 0.8, 0.8)),
+        capacity: 2000,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [256, 128],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    // A blob flying at the body along +x, well away from the walls.
+    let s = p.spacing;
+    let mut pos = Vec::new();
+    for x in 0..6 {
+        for y in 0..6 {
+            for z in 0..6 {
+                pos.push(Vec3::new(
+                    0.3 + x as f32 * s,
+                    0.35 + y as f32 * s,
+                    0.35 + z as f32 * s,
+                ));
+            }
+        }
+    }
+    let v0 = Vec3::new(2.0, 0.0, 0.0);
+    water.fluid.spawn(&pos, &vec![v0; pos.len()]).unwrap();
+    let m = p.particle_mass() as f64;
+    let momentum = |water: &mut WaterWorld, w: &World| -> DVec3 {
+        let ps = water.fluid.particles().unwrap();
+        let fluid: DVec3 = ps.velocities.iter().map(|v| v.as_dvec3() * m).sum();
+        let rb = &w.bodies[body];
+        fluid + rb.linvel().as_dvec3() * rb.mass() as f64
+    };
+    let before = momentum(&mut water, &w);
+    for _ in 0..15 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    let after = momentum(&mut water, &w);
+    let rb = &w.bodies[body];
+    assert!(
+        rb.linvel().x > 0.05,
+        "the body was not pushed: {}",
+        rb.linvel()
+    );
+    assert_eq!(water.fluid.stats_sync().unwrap().alive, pos.len() as u32);
+    let err = (after - before).length() / before.length();
+    assert!(
+        err < 0.01,
+        "momentum {before} -> {after} ({:.3} %)",
+        err * 100.0
+    );
+}
+
+#[test]
+fn a_removed_body_leaves_the_heightmap_next_frame() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    let body = w
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.4, 0.2, 0.4)));
+    w.colliders
+        .insert_with_parent(ColliderBuilder::ball(0.1), body, &mut w.bodies);
+    let p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.6, 0.8)),
+        capacity: 100,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [64, 64],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+    let centre = (32 * 64 + 32) as usize;
+    let g = water.heightmap().read_layer(Layer::Ground).unwrap();
+    assert!(
+        (g[centre].height - 0.3).abs() < 2e-3,
+        "ball top {}",
+        g[centre].height
+    );
+    w.bodies.remove(
+        body,
+        &mut w.islands,
+        &mut w.colliders,
+        &mut w.joints,
+        &mut w.multibody,
+        true,
+    );
+    water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+    let g = water.heightmap().read_layer(Layer::Ground).unwrap();
+    assert!(
+        g.iter().all(|t| t.owner == 0 && t.height < -1e29),
+        "the ball is still in the heightmap"
+    );
+}
