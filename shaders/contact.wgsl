@@ -25,6 +25,9 @@ struct Body {
     linvel: vec4<f32>,
     angvel: vec4<f32>,
     com: vec4<f32>,
+    inv_mass: vec4<f32>,
+    inv_inertia_a: vec4<f32>,
+    inv_inertia_b: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> P: SimParams;

@@ -98,6 +98,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
                 linvel: lv.extend(0.0).into(),
                 angvel: av.extend(0.0).into(),
                 com: rb.center_of_mass().extend(0.0).into(),
+                ..Default::default()
             }
         })
         .collect();

@@ -91,9 +91,30 @@ pub struct BodyGpu {
     pub angvel: [f32; 4],
     /// Centre of mass (m), w unused.
     pub com: [f32; 4],
+    /// Inverse mass per axis (1/kg); 0 for fixed and kinematic bodies.
+    pub inv_mass: [f32; 4],
+    /// World inverse inertia (1/(kg m^2)): m11 m12 m13 m22.
+    pub inv_inertia_a: [f32; 4],
+    /// m23 m33 (then unused).
+    pub inv_inertia_b: [f32; 4],
 }
 
 impl BodyGpu {
+    /// CPU twin of `body_update.wgsl`: v += J / m, w += I^-1 T for an impulse `j` (N s) and
+    /// angular impulse `t` (N m s).
+    pub fn apply(&mut self, j: Vec3, t: Vec3) {
+        let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
+        let w = Vec3::new(
+            a[0] * t.x + a[1] * t.y + a[2] * t.z,
+            a[1] * t.x + a[3] * t.y + b[0] * t.z,
+            a[2] * t.x + b[0] * t.y + b[1] * t.z,
+        );
+        for k in 0..3 {
+            self.linvel[k] += j[k] * self.inv_mass[k];
+            self.angvel[k] += w[k];
+        }
+    }
+
     /// Velocity of the body at world point `p` (m/s).
     pub fn velocity_at(&self, p: Vec3) -> Vec3 {
         Vec3::from_slice(&self.linvel[..3])
@@ -105,6 +126,10 @@ impl BodyGpu {
 pub struct ContactPass {
     kernel: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
+    update: ComputeKernel,
+    update_group: wgpu::BindGroup,
+    /// The impulse sums as of the last body update (12 u32 per body).
+    pub seen: GpuArray<u32>,
     /// Body velocities, [`BodyGpu`] per id.
     pub bodies: GpuArray<BodyGpu>,
     /// Impulse sums: 12 u32 per body (6 components, 64-bit lo/hi each).
@@ -172,6 +197,27 @@ impl ContactPass {
         .iter()
         .map(|t| t.create_view(&Default::default()))
         .collect();
+        let m = shader_module(
+            gpu,
+            "body_update",
+            include_str!("../../shaders/body_update.wgsl"),
+        );
+        let update = ComputeKernel::new(
+            gpu,
+            &m,
+            "body_update",
+            &[Uniform, ReadWrite, ReadOnly, ReadWrite],
+        );
+        let seen = GpuArray::new(
+            gpu,
+            "contact impulses seen",
+            max_bodies.max(1) as u64 * 12,
+            none,
+        );
+        let update_group = update.bind(
+            gpu,
+            &[&uniform.buffer, &bodies.buffer, &accum.buffer, &seen.buffer],
+        );
         let b = fluid.buffers();
         let groups = [0, 1].map(|c| {
             let mut r = vec![
@@ -190,6 +236,9 @@ impl ContactPass {
         Ok(Self {
             kernel,
             groups,
+            update,
+            update_group,
+            seen,
             bodies,
             accum,
             _uniform: uniform,
@@ -205,6 +254,8 @@ impl ContactPass {
 impl SubstepHook for ContactPass {
     fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);
+        self.update
+            .dispatch(pass, &self.update_group, self.max_bodies());
     }
 }
 

@@ -138,11 +138,22 @@ impl WaterWorld {
         let data: Vec<BodyGpu> = self.table.handles[..n as usize]
             .iter()
             .map(|&h| match bodies.get(h) {
-                Some(rb) if !rb.is_fixed() => BodyGpu {
-                    linvel: rb.linvel().extend(0.0).into(),
-                    angvel: rb.angvel().extend(0.0).into(),
-                    com: rb.center_of_mass().extend(0.0).into(),
-                },
+                Some(rb) if !rb.is_fixed() => {
+                    let mp = rb.mass_properties();
+                    let (im, ii) = if rb.is_dynamic() {
+                        (mp.effective_inv_mass, mp.effective_world_inv_inertia)
+                    } else {
+                        (Vec3::ZERO, Default::default())
+                    };
+                    BodyGpu {
+                        linvel: rb.linvel().extend(0.0).into(),
+                        angvel: rb.angvel().extend(0.0).into(),
+                        com: rb.center_of_mass().extend(0.0).into(),
+                        inv_mass: im.extend(0.0).into(),
+                        inv_inertia_a: [ii.m11, ii.m12, ii.m13, ii.m22],
+                        inv_inertia_b: [ii.m23, ii.m33, 0.0, 0.0],
+                    }
+                }
                 Some(rb) => BodyGpu {
                     com: rb.center_of_mass().extend(0.0).into(),
                     ..Default::default()
@@ -212,6 +223,7 @@ impl WaterWorld {
             bytes,
         );
         enc.clear_buffer(&self.contact.accum.buffer, 0, None);
+        enc.clear_buffer(&self.contact.seen.buffer, 0, None);
         gpu.queue.submit([enc.finish()]);
         let slot = &mut self.slots[i];
         slot.handles = self.table.handles.clone();
@@ -242,6 +254,7 @@ impl WaterWorld {
                 if imp.iter().all(|&x| x == 0.0) {
                     continue;
                 }
+                log::debug!("cascata: impulse on {h:?}: {imp:?}");
                 if let Some(rb) = bodies.get_mut(h)
                     && rb.is_dynamic()
                 {

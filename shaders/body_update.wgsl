@@ -1,0 +1,76 @@
+// After each substep's contact pass, one invocation per body: the impulse the body received
+// in this substep (the change of its 64-bit sums since the last substep) changes the velocity
+// the water sees, v += J / m, w += I^-1 T, so a body slows as it pushes water within a frame
+// instead of only at the next frame (a body that did not respond for a whole frame of
+// substeps would overshoot, and light bodies would be thrown out). rapier still receives the
+// frame's whole impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
+
+struct Body {
+    linvel: vec4<f32>,
+    angvel: vec4<f32>,
+    com: vec4<f32>,
+    inv_mass: vec4<f32>,      // per axis (rapier's locked axes have 0)
+    inv_inertia_a: vec4<f32>, // world inverse inertia m11 m12 m13 m22
+    inv_inertia_b: vec4<f32>, // m23 m33
+}
+
+struct ContactParams {
+    min_xz: vec2<f32>,
+    texel: vec2<f32>,
+    res: vec2<u32>,
+    restitution: f32,
+    skin: f32,
+    mass: f32,
+    scale: f32,
+    bisect: u32,
+    max_steps: u32,
+}
+
+@group(0) @binding(0) var<uniform> C: ContactParams;
+@group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
+@group(0) @binding(2) var<storage, read> accum: array<u32>;
+@group(0) @binding(3) var<storage, read_write> seen: array<u32>;
+
+// (hi, lo) - (phi, plo) as f32.
+fn delta(k: u32) -> f32 {
+    let lo = accum[k];
+    let hi = accum[k + 1u];
+    let plo = seen[k];
+    let phi = seen[k + 1u];
+    let borrow = select(0u, 1u, lo < plo);
+    let dlo = lo - plo;
+    let dhi = bitcast<i32>(hi - phi - borrow);
+    seen[k] = lo;
+    seen[k + 1u] = hi;
+    return f32(dhi) * 4294967296.0 + f32(dlo);
+}
+
+@compute @workgroup_size(256)
+fn body_update(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let b = linear_id(wid, nwg, lid);
+    if b >= arrayLength(&bodies) {
+        return;
+    }
+    let base = b * 12u;
+    var j = vec3<f32>(0.0);
+    var t = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        j[a] = delta(base + 2u * a) / C.scale;
+        t[a] = delta(base + 6u + 2u * a) / C.scale;
+    }
+    var body = bodies[b];
+    let ia = body.inv_inertia_a;
+    let ib = body.inv_inertia_b;
+    let w = vec3<f32>(
+        ia.x * t.x + ia.y * t.y + ia.z * t.z,
+        ia.y * t.x + ia.w * t.y + ib.x * t.z,
+        ia.z * t.x + ib.x * t.y + ib.y * t.z,
+    );
+    body.linvel = vec4<f32>(body.linvel.xyz + j * body.inv_mass.xyz, 0.0);
+    body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
+    bodies[b] = body;
+}
