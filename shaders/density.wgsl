@@ -7,6 +7,26 @@
 @group(0) @binding(3) var<storage, read_write> density: array<f32>;
 @group(0) @binding(4) var<storage, read_write> neighbours: array<u32>;
 
+// Over one row of cells [rr.x, rr.y): (sum of (h^2 - r^2)^3, neighbour count) for r < h.
+fn row_density(xi: vec3<f32>, rr: vec2<u32>) -> vec2<f32> {
+    var sum = 0.0;
+    var count = 0.0;
+    if rr.x == rr.y {
+        return vec2<f32>(0.0);
+    }
+    let b = cell_start[rr.y];
+    for (var j = cell_start[rr.x]; j < b; j++) {
+        let d = xi - pos[j].xyz;
+        let r2 = dot(d, d);
+        if r2 < P.h2 {
+            let w = P.h2 - r2;
+            sum += w * w * w;
+            count += 1.0;
+        }
+    }
+    return vec2<f32>(sum, count);
+}
+
 @compute @workgroup_size(256)
 fn density_pass(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -19,26 +39,14 @@ fn density_pass(
     }
     let xi = pos[i].xyz;
     let c = cell_coords(xi, P);
-    var sum = 0.0;
-    var count = 0u;
+    var acc = vec2<f32>(0.0);
     for (var dz = -1; dz <= 1; dz++) {
         for (var dy = -1; dy <= 1; dy++) {
-            let r = row_cells(c, dy, dz, P);
-            if r.x == r.y {
-                continue;
-            }
-            let b = cell_start[r.y];
-            for (var j = cell_start[r.x]; j < b; j++) {
-                let d = xi - pos[j].xyz;
-                let r2 = dot(d, d);
-                if r2 < P.h2 {
-                    let w = P.h2 - r2;
-                    sum += w * w * w;
-                    count += 1u;
-                }
-            }
+            acc += row_density(xi, row_cells(c, dy, dz, P));
         }
     }
+    let sum = acc.x;
+    let count = u32(acc.y);
     density[i] = P.mass * P.poly6 * sum + P.rest_density * wall_terms(xi, P).w;
     neighbours[i] = count;
 }
@@ -66,19 +74,9 @@ fn density_split(
     var xi = vec3<f32>(0.0);
     if valid {
         xi = pos[i].xyz;
-        let rr = row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P);
-        if rr.x != rr.y {
-            let b = cell_start[rr.y];
-            for (var j = cell_start[rr.x]; j < b; j++) {
-                let d = xi - pos[j].xyz;
-                let r2 = dot(d, d);
-                if r2 < P.h2 {
-                    let w = P.h2 - r2;
-                    sum += w * w * w;
-                    count += 1u;
-                }
-            }
-        }
+        let acc = row_density(xi, row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P));
+        sum = acc.x;
+        count = u32(acc.y);
     }
     part_sum[lid] = sum;
     part_cnt[lid] = count;

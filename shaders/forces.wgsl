@@ -13,6 +13,33 @@
 
 var<workgroup> wg_amax: atomic<u32>;
 
+// Sum over the particles j != i of one row of cells [rr.x, rr.y) of the pair terms
+//   m (p_i + p_j) / (2 rho_j) (-grad W_spiky) + mu m (v_j - v_i) / rho_j lap W_visc.
+fn row_force(i: u32, xi: vec3<f32>, vi: vec3<f32>, pi: f32, rr: vec2<u32>) -> vec3<f32> {
+    var f = vec3<f32>(0.0);
+    if rr.x == rr.y {
+        return f;
+    }
+    let b = cell_start[rr.y];
+    for (var j = cell_start[rr.x]; j < b; j++) {
+        let d = xi - pos[j].xyz;
+        let r2 = dot(d, d);
+        if r2 < P.h2 && j != i {
+            let rl = sqrt(r2);
+            let hr = P.h - rl;
+            let rhoj = density[j];
+            let pj = pressure(rhoj, P);
+            var r_hat = select(-COINCIDENT_DIR, COINCIDENT_DIR, i > j);
+            if rl > P.coincident {
+                r_hat = d / rl;
+            }
+            f += (P.mass * (pi + pj) / (2.0 * rhoj) * P.spiky_grad * hr * hr) * r_hat;
+            f += (P.viscosity * P.mass / rhoj * P.visc_lap * hr) * (vel[j].xyz - vi);
+        }
+    }
+    return f;
+}
+
 @compute @workgroup_size(256)
 fn forces_pass(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -30,27 +57,7 @@ fn forces_pass(
         var f = vec3<f32>(0.0);
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
-                let r = row_cells(c, dy, dz, P);
-                if r.x == r.y {
-                    continue;
-                }
-                let b = cell_start[r.y];
-                for (var j = cell_start[r.x]; j < b; j++) {
-                    let d = xi - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if r2 < P.h2 && j != i {
-                        let rl = sqrt(r2);
-                        let hr = P.h - rl;
-                        let rhoj = density[j];
-                        let pj = pressure(rhoj, P);
-                        var r_hat = select(-COINCIDENT_DIR, COINCIDENT_DIR, i > j);
-                        if rl > P.coincident {
-                            r_hat = d / rl;
-                        }
-                        f += (P.mass * (pi + pj) / (2.0 * rhoj) * P.spiky_grad * hr * hr) * r_hat;
-                        f += (P.viscosity * P.mass / rhoj * P.visc_lap * hr) * (vel[j].xyz - vi);
-                    }
-                }
+                f += row_force(i, xi, vi, pi, row_cells(c, dy, dz, P));
             }
         }
         let a = P.gravity + f / rhoi + wall_terms(xi, P).xyz * (pi * P.rest_density / (rhoi * rhoi));
@@ -91,26 +98,7 @@ fn forces_split(
         let vi = vel[i].xyz;
         rhoi = density[i];
         pi = pressure(rhoi, P);
-        let rr = row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P);
-        if rr.x != rr.y {
-            let b = cell_start[rr.y];
-            for (var j = cell_start[rr.x]; j < b; j++) {
-                let d = xi - pos[j].xyz;
-                let r2 = dot(d, d);
-                if r2 < P.h2 && j != i {
-                    let rl = sqrt(r2);
-                    let hr = P.h - rl;
-                    let rhoj = density[j];
-                    let pj = pressure(rhoj, P);
-                    var r_hat = select(-COINCIDENT_DIR, COINCIDENT_DIR, i > j);
-                    if rl > P.coincident {
-                        r_hat = d / rl;
-                    }
-                    f += (P.mass * (pi + pj) / (2.0 * rhoj) * P.spiky_grad * hr * hr) * r_hat;
-                    f += (P.viscosity * P.mass / rhoj * P.visc_lap * hr) * (vel[j].xyz - vi);
-                }
-            }
-        }
+        f = row_force(i, xi, vi, pi, row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P));
     }
     part_f[lid] = f;
     workgroupBarrier();

@@ -667,8 +667,9 @@ impl HeightmapRaster {
     pub fn read_layer(&self, layer: Layer) -> Result<Vec<Texel>> {
         let [nx, nz] = self.spec.resolution;
         let surf: Vec<[f32; 4]> =
-            read_texture(&self.gpu, &self.surface[layer as usize], nx, nz, 16)?;
-        let own: Vec<u32> = read_texture(&self.gpu, &self.owner[layer as usize], nx, nz, 4)?;
+            crate::gpu::read_texture(&self.gpu, &self.surface[layer as usize], nx, nz, 16)?;
+        let own: Vec<u32> =
+            crate::gpu::read_texture(&self.gpu, &self.owner[layer as usize], nx, nz, 4)?;
         Ok(surf
             .iter()
             .zip(own)
@@ -683,46 +684,4 @@ impl HeightmapRaster {
 
 fn shape_key(colliders: &ColliderSet, h: ColliderHandle) -> usize {
     std::sync::Arc::as_ptr(&colliders[h].shared_shape().0) as *const () as usize
-}
-
-/// Copies a 2-D texture into a CPU vector of `T` (blocking).
-pub fn read_texture<T: Pod>(
-    gpu: &Gpu,
-    tex: &wgpu::Texture,
-    w: u32,
-    h: u32,
-    texel_bytes: u32,
-) -> Result<Vec<T>> {
-    let row = (w * texel_bytes).div_ceil(256) * 256;
-    let buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("texture read back"),
-        size: row as u64 * h as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let mut enc = gpu.device.create_command_encoder(&Default::default());
-    enc.copy_texture_to_buffer(
-        tex.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buf,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(row),
-                rows_per_image: None,
-            },
-        },
-        wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-    );
-    gpu.queue.submit([enc.finish()]);
-    let bytes = crate::gpu::read_buffer(gpu, &buf, 0, row as u64 * h as u64)?;
-    let mut out = Vec::with_capacity((w * h) as usize);
-    for y in 0..h as usize {
-        let r = &bytes[y * row as usize..y * row as usize + (w * texel_bytes) as usize];
-        out.extend(bytemuck::pod_collect_to_vec::<u8, T>(r));
-    }
-    Ok(out)
 }

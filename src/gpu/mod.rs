@@ -6,7 +6,7 @@ mod kernel;
 mod scan;
 mod timer;
 
-pub use buffer::{GpuArray, read_buffer};
+pub use buffer::{GpuArray, read_buffer, read_texture};
 pub use kernel::shader_module;
 pub use kernel::{Binding, ComputeKernel, dispatch_grid};
 pub use scan::PrefixScan;

@@ -74,11 +74,6 @@ pub struct Renderer {
     water: wgpu::RenderPipeline,
     solid_group: wgpu::BindGroup,
     water_group: wgpu::BindGroup,
-    readback: wgpu::Buffer,
-}
-
-fn padded_row(width: u32) -> u32 {
-    (width * 4).div_ceil(256) * 256
 }
 
 impl Renderer {
@@ -118,12 +113,6 @@ impl Renderer {
             label: Some("render globals"),
             size: std::mem::size_of::<Globals>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let readback = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("render readback"),
-            size: padded_row(width) as u64 * height as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let uniform_entry = wgpu::BindGroupLayoutEntry {
@@ -269,7 +258,6 @@ impl Renderer {
             water,
             solid_group,
             water_group,
-            readback,
         })
     }
 
@@ -393,45 +381,16 @@ impl Renderer {
             rp.set_index_buffer(w.indices().slice(..), wgpu::IndexFormat::Uint32);
             rp.draw_indexed_indirect(w.draw_args(), 0);
         }
-        enc.copy_texture_to_buffer(
-            self.color.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded_row(self.width)),
-                    rows_per_image: None,
-                },
-            },
-            size,
-        );
         self.gpu.queue.submit([enc.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        self.readback
-            .slice(..)
-            .map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-        self.gpu.wait()?;
+        let px: Vec<[u8; 4]> =
+            crate::gpu::read_texture(&self.gpu, &self.color, self.width, self.height, 4)?;
         scope.finish("render")?;
-        rx.recv()
-            .ok()
-            .and_then(|r| r.ok())
-            .ok_or(CascataError::Gpu {
-                context: "render read back",
-                message: "map failed".into(),
-            })?;
-        let mut img = image::RgbaImage::new(self.width, self.height);
-        {
-            let data = self.readback.slice(..).get_mapped_range();
-            let row = padded_row(self.width) as usize;
-            for y in 0..self.height as usize {
-                let src = &data[y * row..y * row + self.width as usize * 4];
-                img.as_mut()[y * self.width as usize * 4..(y + 1) * self.width as usize * 4]
-                    .copy_from_slice(src);
-            }
-        }
-        self.readback.unmap();
+        let img =
+            image::RgbaImage::from_raw(self.width, self.height, bytemuck::cast_slice(&px).to_vec())
+                .ok_or(CascataError::Gpu {
+                    context: "render read back",
+                    message: "short image".into(),
+                })?;
         Ok(img)
     }
 }
