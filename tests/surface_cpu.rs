@@ -156,3 +156,48 @@ fn random_fields_give_closed_manifolds() {
         }
     }
 }
+
+#[test]
+fn exports_write_every_vertex_and_face() {
+    use cascata::surface::export;
+    let p = params();
+    let (pos, rho) = ball(&p, Vec3::splat(0.5), 5.0 * p.spacing);
+    let m = cpu::extract(&pos, &rho, &p, &SurfaceParams::default());
+    let mut ply = Vec::new();
+    export::write_ply(&m, &mut ply).unwrap();
+    let ply = String::from_utf8(ply).unwrap();
+    assert!(ply.contains(&format!("element vertex {}", m.positions.len())));
+    assert!(ply.contains(&format!("element face {}", m.triangles())));
+    let body = ply.split("end_header\n").nth(1).unwrap();
+    assert_eq!(body.lines().count(), m.positions.len() + m.triangles());
+    let mut obj = Vec::new();
+    export::write_obj(&m, &mut obj).unwrap();
+    let obj = String::from_utf8(obj).unwrap();
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("v ")).count(),
+        m.positions.len()
+    );
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("f ")).count(),
+        m.triangles()
+    );
+    // OBJ indices are 1-based and in range.
+    let max = obj
+        .lines()
+        .filter(|l| l.starts_with("f "))
+        .flat_map(|l| {
+            l[2..]
+                .split(' ')
+                .map(|t| t.split("//").next().unwrap().parse::<usize>().unwrap())
+        })
+        .max()
+        .unwrap();
+    assert_eq!(max, m.positions.len());
+    let mut pts = Vec::new();
+    export::write_particles_ply(&pos, &[], &mut pts).unwrap();
+    assert!(
+        String::from_utf8(pts)
+            .unwrap()
+            .contains(&format!("element vertex {}", pos.len()))
+    );
+}
