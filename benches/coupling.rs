@@ -1,0 +1,123 @@
+//! Coupling cost: particles (65k, 262k, 1M) x bodies (1, 100, 1000) x heightmap resolution
+//! (256^2, 1024^2). Water: a dam-break column as in `benches/sph.rs`; bodies: boxes on a grid
+//! above and in the water. Reports ms per frame of `WaterWorld::step` (one 1/60 s frame with
+//! its adaptive substeps, waited for) against `GpuFluid::step` alone, the coupling's share,
+//! and the CPU time the frame call itself takes (measured without waiting).
+//!
+//! `cargo bench --bench coupling -- [N ...]` (default 8192 with 1 and 100 bodies at 256^2 on a
+//! CPU adapter).
+
+use cascata::coupling::{CouplingParams, WaterWorld};
+use cascata::{Domain, FluidParams, Gpu, GpuFluid};
+use glam::Vec3;
+use rapier3d::prelude::*;
+use std::time::Instant;
+
+fn scene(side: u32, bodies_n: u32) -> (FluidParams, RigidBodySet, ColliderSet) {
+    let s = 0.02f32;
+    let w = 4.0 * side as f32 * s + 0.2;
+    let params = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(w, 9.0 * side as f32 * s + 0.4, w)),
+        capacity: side * side * side * 9,
+        ..Default::default()
+    };
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let k = (bodies_n as f32).sqrt().ceil() as u32;
+    for i in 0..bodies_n {
+        let (x, z) = ((i % k) as f32 + 0.5, (i / k) as f32 + 0.5);
+        let b = bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(
+            x * w / k as f32,
+            0.3,
+            z * w / k as f32,
+        )));
+        let hs = (0.3 * w / k as f32).min(0.1);
+        colliders.insert_with_parent(
+            ColliderBuilder::cuboid(hs, hs * 0.5, hs).density(500.0),
+            b,
+            &mut bodies,
+        );
+    }
+    (params, bodies, colliders)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let gpu = Gpu::new()?;
+    let cpu_adapter = gpu
+        .adapter_info()
+        .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu);
+    let mut sizes: Vec<u32> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    if sizes.is_empty() {
+        sizes = if cpu_adapter {
+            vec![8192]
+        } else {
+            vec![65536, 262144, 1048576]
+        };
+    }
+    let (body_counts, resolutions): (&[u32], &[u32]) = if cpu_adapter {
+        (&[1, 100], &[256])
+    } else {
+        (&[1, 100, 1000], &[256, 1024])
+    };
+    println!("adapter: {}", gpu.adapter_name());
+    println!(
+        "{:>9} {:>7} {:>6} {:>11} {:>11} {:>9} {:>12}",
+        "N", "bodies", "res", "fluid ms", "coupled ms", "coupling", "CPU us/call"
+    );
+    let ip = IntegrationParameters::default();
+    let frames = 5;
+    for &n in &sizes {
+        let side = ((n as f64 / 9.0).cbrt().round() as u32).max(1);
+        // The fluid alone.
+        let (params, _, _) = scene(side, 1);
+        let mut f = GpuFluid::new(&gpu, params)?;
+        f.spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
+        f.step(ip.dt)?;
+        f.wait()?;
+        let t = Instant::now();
+        for _ in 0..frames {
+            f.step(ip.dt)?;
+        }
+        f.wait()?;
+        let fluid_ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+        drop(f);
+        for &nb in body_counts {
+            for &res in resolutions {
+                let (params, mut bodies, colliders) = scene(side, nb);
+                let cp = CouplingParams {
+                    resolution: [res, res],
+                    ..Default::default()
+                };
+                let mut water = WaterWorld::new(&gpu, params, cp)?;
+                water
+                    .fluid
+                    .spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
+                water.step(&mut bodies, &colliders, &ip)?;
+                water.fluid.wait()?;
+                let (mut cpu, t) = (0.0, Instant::now());
+                for _ in 0..frames {
+                    let c = Instant::now();
+                    water.step(&mut bodies, &colliders, &ip)?;
+                    cpu += c.elapsed().as_secs_f64();
+                    water.fluid.wait()?;
+                }
+                let ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+                println!(
+                    "{:>9} {:>7} {:>6} {:>11.3} {:>11.3} {:>8.1}% {:>12.1}",
+                    side * side * side * 9,
+                    nb,
+                    res,
+                    fluid_ms,
+                    ms,
+                    (ms - fluid_ms) / ms * 100.0,
+                    cpu * 1e6 / frames as f64
+                );
+            }
+        }
+    }
+    Ok(())
+}
