@@ -168,3 +168,104 @@ fn a_removed_body_leaves_the_heightmap_next_frame() {
         "the ball is still in the heightmap"
     );
 }
+
+#[test]
+fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
+    use cascata::coupling::contact::Layers;
+    use cascata::coupling::heightmap::HeightmapSpec;
+    let gpu = common::gpu();
+    let mut r = common::rng("rain_on_solids_and_a_moving_box_leaves_no_particle_inside");
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    let b = w.bodies.insert(
+        RigidBodyBuilder::fixed()
+            .translation(Vector::new(0.25, 0.1, 0.25))
+            .rotation(Vector::new(0.3, 0.7, 0.2)),
+    );
+    w.colliders
+        .insert_with_parent(ColliderBuilder::cuboid(0.1, 0.05, 0.08), b, &mut w.bodies);
+    let b = w
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.55, 0.08, 0.25)));
+    w.colliders
+        .insert_with_parent(ColliderBuilder::ball(0.08), b, &mut w.bodies);
+    w.colliders.insert(
+        ColliderBuilder::trimesh(
+            vec![
+                Vector::new(0.05, 0.0, 0.45),
+                Vector::new(0.4, 0.2, 0.45),
+                Vector::new(0.4, 0.2, 0.75),
+                Vector::new(0.05, 0.0, 0.75),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap(),
+    );
+    // A kinematic box sweeping down into the pool.
+    let kin = w.bodies.insert(
+        RigidBodyBuilder::kinematic_velocity_based()
+            .translation(Vector::new(0.6, 0.25, 0.6))
+            .linvel(Vector::new(0.0, -0.6, 0.0)),
+    );
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.08, 0.04, 0.08),
+        kin,
+        &mut w.bodies,
+    );
+    let p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.5, 0.8)),
+        capacity: 3000,
+        ..Default::default()
+    };
+    let res = [128, 128];
+    let cp = CouplingParams {
+        resolution: res,
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    // Still water in a corner pool and rain everywhere.
+    water
+        .fluid
+        .spawn_block(Vec3::new(0.45, 0.0, 0.45), [15, 3, 15])
+        .unwrap();
+    let rain = common::random_points(
+        &mut r,
+        2000,
+        Vec3::new(0.02, 0.3, 0.02),
+        Vec3::new(0.78, 0.48, 0.78),
+    );
+    let vel: Vec<Vec3> = (0..rain.len()).map(|_| Vec3::new(0.0, -2.0, 0.0)).collect();
+    water.fluid.spawn(&rain, &vel).unwrap();
+    let spec = HeightmapSpec {
+        domain: p.domain,
+        resolution: res,
+        y_margin: 10.0 + p.domain.extent().y,
+    };
+    for frame in 0..12 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+        let hm = water.heightmap();
+        let (g, t, b) = (
+            hm.read_layer(Layer::Ground).unwrap(),
+            hm.read_layer(Layer::MovingTop).unwrap(),
+            hm.read_layer(Layer::MovingBottom).unwrap(),
+        );
+        let layers = Layers {
+            spec: &spec,
+            ground: &g,
+            top: &t,
+            bottom: &b,
+        };
+        let ps = water.fluid.particles().unwrap();
+        assert_eq!(ps.len(), 2675, "frame {frame}");
+        let inside = ps
+            .positions
+            .iter()
+            .filter(|x| layers.solid_at(**x) != 0)
+            .count();
+        assert_eq!(
+            inside, 0,
+            "frame {frame}: {inside} particles inside a solid"
+        );
+    }
+}
