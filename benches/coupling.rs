@@ -7,20 +7,17 @@
 //! `cargo bench --bench coupling -- [N ...]` (default 8192 with 1 and 100 bodies at 256^2 on a
 //! CPU adapter).
 
+mod common;
+
 use cascata::coupling::{CouplingParams, WaterWorld};
-use cascata::{Domain, FluidParams, Gpu, GpuFluid};
+use cascata::{FluidParams, GpuFluid};
 use glam::Vec3;
 use rapier3d::prelude::*;
 use std::time::Instant;
 
-fn scene(side: u32, bodies_n: u32) -> (FluidParams, RigidBodySet, ColliderSet) {
-    let s = 0.02f32;
-    let w = 4.0 * side as f32 * s + 0.2;
-    let params = FluidParams {
-        domain: Domain::new(Vec3::ZERO, Vec3::new(w, 9.0 * side as f32 * s + 0.4, w)),
-        capacity: side * side * side * 9,
-        ..Default::default()
-    };
+fn scene(n: u32, bodies_n: u32) -> (FluidParams, u32, Vec3, RigidBodySet, ColliderSet) {
+    let (params, side, corner) = common::column(n);
+    let w = params.domain.extent().x;
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();
     let k = (bodies_n as f32).sqrt().ceil() as u32;
@@ -38,26 +35,12 @@ fn scene(side: u32, bodies_n: u32) -> (FluidParams, RigidBodySet, ColliderSet) {
             &mut bodies,
         );
     }
-    (params, bodies, colliders)
+    (params, side, corner, bodies, colliders)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let gpu = Gpu::new()?;
-    let cpu_adapter = gpu
-        .adapter_info()
-        .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu);
-    let mut sizes: Vec<u32> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    if sizes.is_empty() {
-        sizes = if cpu_adapter {
-            vec![8192]
-        } else {
-            vec![65536, 262144, 1048576]
-        };
-    }
+    let (gpu, cpu_adapter) = common::device();
+    let sizes = common::sizes(cpu_adapter, &[8192], &[65536, 262144, 1048576]);
     let (body_counts, resolutions): (&[u32], &[u32]) = if cpu_adapter {
         (&[1, 100], &[256])
     } else {
@@ -71,11 +54,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ip = IntegrationParameters::default();
     let frames = 5;
     for &n in &sizes {
-        let side = ((n as f64 / 9.0).cbrt().round() as u32).max(1);
         // The fluid alone.
-        let (params, _, _) = scene(side, 1);
+        let (params, side, corner, _, _) = scene(n, 1);
         let mut f = GpuFluid::new(&gpu, params)?;
-        f.spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
+        f.spawn_block(corner, [side, 9 * side, side])?;
         f.step(ip.dt)?;
         f.wait()?;
         let t = Instant::now();
@@ -87,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         drop(f);
         for &nb in body_counts {
             for &res in resolutions {
-                let (params, mut bodies, colliders) = scene(side, nb);
+                let (params, _, _, mut bodies, colliders) = scene(n, nb);
                 let cp = CouplingParams {
                     resolution: [res, res],
                     ..Default::default()

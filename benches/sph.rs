@@ -7,8 +7,9 @@
 //! `cargo bench --bench sph -- [N ...]` (default 8192 on a CPU adapter, else
 //! 8192 65536 262144 1048576 4194304). Prints a table per size, then one JSON line per size.
 
-use cascata::{Domain, FluidParams, Gpu, GpuFluid};
-use glam::Vec3;
+mod common;
+
+use cascata::{Gpu, GpuFluid};
 use std::time::Instant;
 
 struct Row {
@@ -19,20 +20,10 @@ struct Row {
 }
 
 fn bench(gpu: &Gpu, target: u32, split: Option<bool>) -> Result<Row, cascata::CascataError> {
-    let side = ((target as f64 / 9.0).cbrt().round() as u32).max(1);
-    let s = 0.02f32;
-    let w = 4.0 * side as f32 * s + 0.2;
-    let params = FluidParams {
-        spacing: s,
-        h: 0.04,
-        stiffness: 1600.0,
-        domain: Domain::new(Vec3::ZERO, Vec3::new(w, 9.0 * side as f32 * s + 0.4, w)),
-        capacity: side * side * side * 9,
-        ..Default::default()
-    };
+    let (params, side, corner) = common::column(target);
     let mut f = GpuFluid::new(gpu, params)?;
     f.set_split_rows(split);
-    f.spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
+    f.spawn_block(corner, [side, 9 * side, side])?;
     let n = f.stats_sync()?.alive;
     let dt = 4e-4;
     let batch = 10;
@@ -73,23 +64,8 @@ fn bench(gpu: &Gpu, target: u32, split: Option<bool>) -> Result<Row, cascata::Ca
 }
 
 fn main() {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let gpu = Gpu::new().expect("GPU");
-    let cpu_adapter = gpu
-        .adapter_info()
-        .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu);
-    let mut sizes: Vec<u32> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    if sizes.is_empty() {
-        sizes = if cpu_adapter {
-            vec![8192]
-        } else {
-            vec![8192, 65536, 262144, 1048576, 4194304]
-        };
-    }
-    println!("adapter: {}", gpu.adapter_name());
+    let (gpu, cpu) = common::device();
+    let sizes = common::sizes(cpu, &[8192], &[8192, 65536, 262144, 1048576, 4194304]);
     let mut rows = Vec::new();
     // CASCATA_SPLIT=0/1 forces one or nine invocations per particle in density and forces.
     let split = std::env::var("CASCATA_SPLIT").ok().map(|v| v == "1");

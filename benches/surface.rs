@@ -4,22 +4,16 @@
 //! `cargo bench --bench surface -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576).
 
+mod common;
+
 use cascata::surface::{GpuSurface, SurfaceParams};
-use cascata::{Domain, FluidParams, Gpu, GpuFluid};
-use glam::Vec3;
+use cascata::{Gpu, GpuFluid};
 use std::time::Instant;
 
 fn bench(gpu: &Gpu, target: u32) -> Result<(), cascata::CascataError> {
-    let side = ((target as f64 / 9.0).cbrt().round() as u32).max(1);
-    let s = 0.02f32;
-    let w = 4.0 * side as f32 * s + 0.2;
-    let params = FluidParams {
-        domain: Domain::new(Vec3::ZERO, Vec3::new(w, 9.0 * side as f32 * s + 0.4, w)),
-        capacity: side * side * side * 9,
-        ..Default::default()
-    };
+    let (params, side, corner) = common::column(target);
     let mut f = GpuFluid::new(gpu, params)?;
-    f.spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
+    f.spawn_block(corner, [side, 9 * side, side])?;
     f.step_substeps(4e-4, 20)?;
     let n = f.stats_sync()?.alive;
     let mut surf = GpuSurface::new(&f, SurfaceParams::default())?;
@@ -62,23 +56,8 @@ fn bench(gpu: &Gpu, target: u32) -> Result<(), cascata::CascataError> {
 }
 
 fn main() {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let gpu = Gpu::new().expect("GPU");
-    let cpu_adapter = gpu
-        .adapter_info()
-        .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu);
-    let mut sizes: Vec<u32> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    if sizes.is_empty() {
-        sizes = if cpu_adapter {
-            vec![8192]
-        } else {
-            vec![65536, 262144, 1048576]
-        };
-    }
-    println!("adapter: {}", gpu.adapter_name());
+    let (gpu, cpu) = common::device();
+    let sizes = common::sizes(cpu, &[8192], &[65536, 262144, 1048576]);
     for n in sizes {
         if let Err(e) = bench(&gpu, n) {
             println!("N = {n}: error {e}");

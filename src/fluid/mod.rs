@@ -326,6 +326,9 @@ impl GpuFluid {
                 self.cur = 1 - self.cur;
                 continue;
             }
+            if stage == Stage::Contact && self.hook.is_none() {
+                continue;
+            }
             let name = match stage {
                 Stage::Density => "density",
                 Stage::Forces => "forces",
