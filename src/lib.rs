@@ -1,10 +1,16 @@
 //! # cascata
 //!
 //! Real-time GPU water for rapier3d games: SPH (Müller et al. 2003) on wgpu compute shaders,
-//! following the method of `paper.md` (GraphiCon 2012). This release has the solver:
-//! [`GpuFluid`] on the GPU and its CPU twin [`CpuFluid`], with the same stages:
-//! neighbour grid (counting sort) -> density (poly6) -> forces (spiky pressure, viscosity
-//! Laplacian, gravity) -> symplectic Euler + walls. Units are SI (m, kg, s); Y is up.
+//! following the method of `paper.md` (GraphiCon 2012):
+//! - [`GpuFluid`] (GPU) and its CPU twin [`CpuFluid`], with the same stages: neighbour grid
+//!   (counting sort) -> density (poly6) -> forces (spiky pressure, viscosity Laplacian,
+//!   gravity) -> symplectic Euler + walls (-> contact search, when coupled);
+//! - [`surface::GpuSurface`]: the water surface by marching cubes on the GPU, into buffers a
+//!   renderer draws directly; [`render::Renderer`]: a headless renderer (PNG);
+//! - [`coupling::WaterWorld`]: the rapier world rasterized into a GPU heightmap every frame,
+//!   particles colliding with it, their impulses applied back to the bodies (in progress).
+//!
+//! Units are SI (m, kg, s); Y is up.
 //!
 //! ```no_run
 //! use cascata::{FluidParams, Gpu, GpuFluid};
