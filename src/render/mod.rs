@@ -61,6 +61,14 @@ struct Globals {
     near_far: [f32; 4],
 }
 
+/// Solids' vertex data and indices with their GPU buffers.
+type UploadedSolids = (
+    Vec<f32>,
+    Vec<u32>,
+    crate::gpu::GpuArray<f32>,
+    crate::gpu::GpuArray<u32>,
+);
+
 /// Offscreen renderer of a fixed size.
 pub struct Renderer {
     gpu: Gpu,
@@ -74,6 +82,8 @@ pub struct Renderer {
     water: wgpu::RenderPipeline,
     solid_group: wgpu::BindGroup,
     water_group: wgpu::BindGroup,
+    /// The last solids drawn (vertex data, indices) and their GPU buffers.
+    solids: Option<UploadedSolids>,
 }
 
 impl Renderer {
@@ -258,6 +268,7 @@ impl Renderer {
             water,
             solid_group,
             water_group,
+            solids: None,
         })
     }
 
@@ -289,18 +300,27 @@ impl Renderer {
             indices.extend(m.indices.iter().map(|&i| i + base));
             base += m.positions.len() as u32;
         }
-        let vb = crate::gpu::GpuArray::from_slice(
-            &self.gpu,
-            "solid vertices",
-            &vertices,
-            wgpu::BufferUsages::VERTEX,
-        );
-        let ib = crate::gpu::GpuArray::from_slice(
-            &self.gpu,
-            "solid indices",
-            &indices,
-            wgpu::BufferUsages::INDEX,
-        );
+        // Uploaded again only when the solids change.
+        if self
+            .solids
+            .as_ref()
+            .is_none_or(|c| c.0 != vertices || c.1 != indices)
+        {
+            let vb = crate::gpu::GpuArray::from_slice(
+                &self.gpu,
+                "solid vertices",
+                &vertices,
+                wgpu::BufferUsages::VERTEX,
+            );
+            let ib = crate::gpu::GpuArray::from_slice(
+                &self.gpu,
+                "solid indices",
+                &indices,
+                wgpu::BufferUsages::INDEX,
+            );
+            self.solids = Some((vertices, indices.clone(), vb, ib));
+        }
+        let (_, _, vb, ib) = self.solids.as_ref().unwrap();
         let color_view = self.color.create_view(&Default::default());
         let depth_view = self.depth.create_view(&Default::default());
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
