@@ -16,18 +16,7 @@ fn params() -> FluidParams {
 
 /// Lattice points of a ball, with their SPH densities.
 pub fn ball(p: &FluidParams, centre: Vec3, radius: f32) -> (Vec<Vec3>, Vec<f32>) {
-    let n = (radius / p.spacing).ceil() as i32 + 1;
-    let mut pos = Vec::new();
-    for x in -n..=n {
-        for y in -n..=n {
-            for z in -n..=n {
-                let o = Vec3::new(x as f32, y as f32, z as f32) * p.spacing;
-                if o.length() <= radius {
-                    pos.push(centre + o);
-                }
-            }
-        }
-    }
+    let pos = common::ball_lattice(centre, radius, p.spacing);
     let rho = densities(p, &pos);
     (pos, rho)
 }

@@ -102,18 +102,7 @@ fn gpu_ball_is_closed_with_the_right_volume() {
     let p = common::box_params(Vec3::splat(0.6), 20_000);
     let c = Vec3::splat(0.3);
     let rad = 8.0 * p.spacing;
-    let n = 9;
-    let mut pos = Vec::new();
-    for x in -n..=n {
-        for y in -n..=n {
-            for z in -n..=n {
-                let o = Vec3::new(x as f32, y as f32, z as f32) * p.spacing;
-                if o.length() <= rad {
-                    pos.push(c + o);
-                }
-            }
-        }
-    }
+    let pos = common::ball_lattice(c, rad, p.spacing);
     let (f, _) = fluid_with(&pos, pos.len() as u32);
     let mut s = GpuSurface::new(&f, SurfaceParams::default()).unwrap();
     s.update(&f).unwrap();

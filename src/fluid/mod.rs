@@ -26,6 +26,15 @@ pub enum Stage {
     Contact,
 }
 
+/// Every stage of a substep, in order.
+const ALL_STAGES: [Stage; 5] = [
+    Stage::Grid,
+    Stage::Density,
+    Stage::Forces,
+    Stage::Integrate,
+    Stage::Contact,
+];
+
 /// Work a coupling adds to every substep, after integrate (the contact search against the
 /// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
 pub trait SubstepHook {
@@ -303,16 +312,9 @@ impl GpuFluid {
         prof: &mut Option<Profiler>,
         stages: Option<&[Stage]>,
     ) {
-        let all = [
-            Stage::Grid,
-            Stage::Density,
-            Stage::Forces,
-            Stage::Integrate,
-            Stage::Contact,
-        ];
         let upper = self.upper;
         compute_pass(enc, prof.as_mut(), "plan").pipeline_and(|p| self.plan.encode(p));
-        for &stage in stages.unwrap_or(&all) {
+        for &stage in stages.unwrap_or(&ALL_STAGES) {
             if stage == Stage::Grid {
                 // Three timed parts; the order and dispatches are those of `encode_stages`.
                 compute_pass(enc, prof.as_mut(), "grid_count").pipeline_and(|p| {
@@ -348,15 +350,8 @@ impl GpuFluid {
         plan: bool,
         stages: Option<&[Stage]>,
     ) {
-        let all = [
-            Stage::Grid,
-            Stage::Density,
-            Stage::Forces,
-            Stage::Integrate,
-            Stage::Contact,
-        ];
         let upper = self.upper;
-        let list = stages.unwrap_or(&all);
+        let list = stages.unwrap_or(&ALL_STAGES);
         if plan {
             self.plan.encode(pass);
         }

@@ -84,3 +84,20 @@ pub fn jittered_block(
 pub fn random_velocities(r: &mut StdRng, n: usize, v: f32) -> Vec<Vec3> {
     random_points(r, n, Vec3::splat(-v), Vec3::splat(v))
 }
+
+/// Lattice points at spacing `s` within `radius` of `centre` (a ball of particles).
+pub fn ball_lattice(centre: Vec3, radius: f32, s: f32) -> Vec<Vec3> {
+    let n = (radius / s).ceil() as i32 + 1;
+    let mut pos = Vec::new();
+    for x in -n..=n {
+        for y in -n..=n {
+            for z in -n..=n {
+                let o = Vec3::new(x as f32, y as f32, z as f32) * s;
+                if o.length() <= radius {
+                    pos.push(centre + o);
+                }
+            }
+        }
+    }
+    pos
+}
