@@ -2,7 +2,10 @@
 //! (256^2, 1024^2). Water: a dam-break column as in `benches/sph.rs`; bodies: boxes on a grid
 //! above and in the water. Reports ms per frame of `WaterWorld::step` (one 1/60 s frame with
 //! its adaptive substeps, waited for) against `GpuFluid::step` alone, the coupling's share,
-//! and the CPU time the frame call itself takes (measured without waiting).
+//! and the CPU time the frame call itself takes (measured without waiting). Per stage: the
+//! heightmap draw alone (wall ms, waited for; its CPU us), and from one profiled frame the GPU
+//! ms of the support passes (body density + body forces) and of the contact pass (with the
+//! per-body update and the impulse sums); the impulse read-back is one copy of 96 B per body.
 //!
 //! `cargo bench --bench coupling -- [N ...]` (default 8192 with 1 and 100 bodies at 256^2 on a
 //! CPU adapter).
@@ -48,8 +51,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("adapter: {}", gpu.adapter_name());
     println!(
-        "{:>9} {:>7} {:>6} {:>11} {:>11} {:>9} {:>12}",
-        "N", "bodies", "res", "fluid ms", "coupled ms", "coupling", "CPU us/call"
+        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "N",
+        "bodies",
+        "res",
+        "fluid ms",
+        "coupled ms",
+        "coupling",
+        "raster ms",
+        "support",
+        "contact",
+        "CPU us",
+        "raster CPU"
     );
     let ip = IntegrationParameters::default();
     let frames = 5;
@@ -88,15 +101,39 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.wait()?;
                 }
                 let ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+                // Stages: the heightmap alone (wall time, waited for), and the coupled passes'
+                // GPU time over one profiled frame (support = body density + body forces;
+                // contact includes the per-body update and the impulse sums).
+                let (mut raster_cpu, t) = (0.0, Instant::now());
+                for _ in 0..frames {
+                    let c = Instant::now();
+                    water.rasterize(&bodies, &colliders)?;
+                    raster_cpu += c.elapsed().as_secs_f64();
+                }
+                water.fluid.wait()?;
+                let raster_ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+                let (mut support, mut contact) = (f64::NAN, f64::NAN);
+                if water.fluid.set_profiling(true) {
+                    water.fluid.reset_timings();
+                    water.step(&mut bodies, &colliders, &ip)?;
+                    let tt = water.fluid.timings();
+                    support = tt.get("body density") + tt.get("body forces");
+                    contact = tt.get("contact");
+                    water.fluid.set_profiling(false);
+                }
                 println!(
-                    "{:>9} {:>7} {:>6} {:>11.3} {:>11.3} {:>8.1}% {:>12.1}",
+                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1}",
                     side * side * side * 9,
                     nb,
                     res,
                     fluid_ms,
                     ms,
                     (ms - fluid_ms) / ms * 100.0,
-                    cpu * 1e6 / frames as f64
+                    raster_ms,
+                    support,
+                    contact,
+                    cpu * 1e6 / frames as f64,
+                    raster_cpu * 1e6 / frames as f64
                 );
             }
         }

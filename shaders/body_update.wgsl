@@ -2,34 +2,16 @@
 // in this substep (the change of its 64-bit sums since the last substep) changes the velocity
 // the water sees, v += J / m, w += I^-1 T, so a body slows as it pushes water within a frame
 // instead of only at the next frame (a body that did not respond for a whole frame of
-// substeps would overshoot, and light bodies would be thrown out). rapier still receives the
-// frame's whole impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
-
-struct Body {
-    linvel: vec4<f32>,
-    angvel: vec4<f32>,
-    com: vec4<f32>,
-    inv_mass: vec4<f32>,      // per axis (rapier's locked axes have 0)
-    inv_inertia_a: vec4<f32>, // world inverse inertia m11 m12 m13 m22
-    inv_inertia_b: vec4<f32>, // m23 m33
-}
-
-struct ContactParams {
-    min_xz: vec2<f32>,
-    texel: vec2<f32>,
-    res: vec2<u32>,
-    restitution: f32,
-    skin: f32,
-    mass: f32,
-    scale: f32,
-    bisect: u32,
-    max_steps: u32,
-}
+// substeps would overshoot, and light bodies would be thrown out). Gravity (the fluid's, times
+// the body's gravity scale) is added too, v += g dt, so a body resting on the water is seen
+// at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
+// moves its layers for the next substep's passes. rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
 
 @group(0) @binding(0) var<uniform> C: ContactParams;
 @group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
 @group(0) @binding(2) var<storage, read> accum: array<u32>;
 @group(0) @binding(3) var<storage, read_write> seen: array<u32>;
+@group(0) @binding(4) var<storage, read_write> state: SimState;
 
 // (hi, lo) - (phi, plo) as f32.
 fn delta(k: u32) -> f32 {
@@ -70,7 +52,8 @@ fn body_update(
         ia.y * t.x + ia.w * t.y + ib.x * t.z,
         ia.z * t.x + ib.x * t.y + ib.y * t.z,
     );
-    body.linvel = vec4<f32>(body.linvel.xyz + j * body.inv_mass.xyz, 0.0);
+    body.linvel = vec4<f32>(body.linvel.xyz + j * body.inv_mass.xyz + body.gravity.xyz * state.dt, 0.0);
     body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
+    body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
     bodies[b] = body;
 }

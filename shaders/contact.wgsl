@@ -9,68 +9,11 @@
 // the opposite sign, to the body as impulse and angular impulse about its centre of mass,
 // summed in 64-bit fixed point (order-independent). CPU twin: `coupling::contact::contact_cpu`.
 
-struct ContactParams {
-    min_xz: vec2<f32>,
-    texel: vec2<f32>,
-    res: vec2<u32>,
-    restitution: f32,
-    skin: f32,
-    mass: f32,
-    scale: f32,          // fixed-point units per N s
-    bisect: u32,
-    max_steps: u32,
-}
-
-struct Body {
-    linvel: vec4<f32>,
-    angvel: vec4<f32>,
-    com: vec4<f32>,
-    inv_mass: vec4<f32>,
-    inv_inertia_a: vec4<f32>,
-    inv_inertia_b: vec4<f32>,
-}
-
 @group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(1) var<uniform> C: ContactParams;
 @group(0) @binding(2) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> bodies: array<Body>;
-@group(0) @binding(7) var<storage, read_write> accum: array<atomic<u32>>;
-@group(0) @binding(8) var ground_s: texture_2d<f32>;
-@group(0) @binding(9) var top_s: texture_2d<f32>;
-@group(0) @binding(10) var bot_s: texture_2d<f32>;
-@group(0) @binding(11) var ground_o: texture_2d<u32>;
-@group(0) @binding(12) var top_o: texture_2d<u32>;
-
-fn texel_of(p: vec3<f32>) -> vec2<i32> {
-    let t = floor((p.xz - C.min_xz) / C.texel);
-    return vec2<i32>(clamp(t, vec2<f32>(0.0), vec2<f32>(C.res - vec2<u32>(1u))));
-}
-
-// 0: free, 1: below the ground, 2: inside a moving body.
-fn solid_at(p: vec3<f32>) -> u32 {
-    let t = texel_of(p);
-    if p.y < textureLoad(ground_s, t, 0).w {
-        return 1u;
-    }
-    if textureLoad(top_o, t, 0).x != 0u && p.y <= textureLoad(top_s, t, 0).w && p.y >= textureLoad(bot_s, t, 0).w {
-        return 2u;
-    }
-    return 0u;
-}
-
-fn add64(slot: u32, x: f32) {
-    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
-    let u = bitcast<u32>(v);
-    let old = atomicAdd(&accum[slot], u);
-    let carry = select(0u, 1u, old + u < old);
-    let hi = select(0u, 0xffffffffu, v < 0) + carry;
-    if hi != 0u {
-        atomicAdd(&accum[slot + 1u], hi);
-    }
-}
 
 @compute @workgroup_size(256)
 fn contact_pass(
@@ -130,9 +73,10 @@ fn contact_pass(
                 n = normalize(side);
             }
         } else {
-            let top = textureLoad(top_s, ti, 0);
-            let bot = textureLoad(bot_s, ti, 0);
-            owner = textureLoad(top_o, ti, 0).x;
+            let m = moving_at(pin);
+            let top = m.top;
+            let bot = m.bot;
+            owner = m.owner;
             if cpt.y >= top.w - tol {
                 n = top.xyz;
             } else if cpt.y <= bot.w + tol {
@@ -157,9 +101,10 @@ fn contact_pass(
             owner = textureLoad(ground_o, t, 0).x;
             d = vec3<f32>(b.x, g.w + C.skin, b.z);
         } else {
-            let top = textureLoad(top_s, t, 0);
-            let bot = textureLoad(bot_s, t, 0);
-            owner = textureLoad(top_o, t, 0).x;
+            let m = moving_at(b);
+            let top = m.top;
+            let bot = m.bot;
+            owner = m.owner;
             if top.w - b.y <= b.y - bot.w {
                 n = top.xyz;
                 d = vec3<f32>(b.x, top.w + C.skin, b.z);

@@ -121,6 +121,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         ground: &ground,
         top: &top,
         bottom: &bottom,
+        bodies: &body_data,
     };
     let mut imp = vec![[0.0f64; 6]; table.handles.len()];
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);

@@ -4,56 +4,9 @@ mod common;
 use cascata::coupling::heightmap::Layer;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
 use cascata::{Domain, FluidParams};
+use common::world::World;
 use glam::{DVec3, Vec3};
 use rapier3d::prelude::*;
-
-struct World {
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad: DefaultBroadPhase,
-    narrow: NarrowPhase,
-    joints: ImpulseJointSet,
-    multibody: MultibodyJointSet,
-    ccd: CCDSolver,
-    ip: IntegrationParameters,
-    gravity: Vector,
-}
-
-impl World {
-    fn new(gravity: Vector) -> Self {
-        Self {
-            bodies: RigidBodySet::new(),
-            colliders: ColliderSet::new(),
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad: DefaultBroadPhase::new(),
-            narrow: NarrowPhase::new(),
-            joints: ImpulseJointSet::new(),
-            multibody: MultibodyJointSet::new(),
-            ccd: CCDSolver::new(),
-            ip: IntegrationParameters::default(),
-            gravity,
-        }
-    }
-    fn step(&mut self) {
-        self.pipeline.step(
-            self.gravity,
-            &self.ip,
-            &mut self.islands,
-            &mut self.broad,
-            &mut self.narrow,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.joints,
-            &mut self.multibody,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
-    }
-}
 
 #[test]
 fn momentum_is_conserved_through_a_collision_with_a_free_body() {
@@ -255,6 +208,7 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
             ground: &g,
             top: &t,
             bottom: &b,
+            bodies: &[],
         };
         let ps = water.fluid.particles().unwrap();
         assert_eq!(ps.len(), 2675, "frame {frame}");

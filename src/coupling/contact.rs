@@ -1,6 +1,7 @@
 //! The contact pass (`shaders/contact.wgsl`) and its CPU twin.
 
 use super::heightmap::{HeightmapRaster, HeightmapSpec, Texel};
+use super::support::SupportPass;
 use crate::error::{CascataError, Result};
 use crate::fluid::{GpuFluid, SubstepHook};
 use crate::gpu::{Binding, ComputeKernel, GpuArray, shader_module};
@@ -97,12 +98,18 @@ pub struct BodyGpu {
     pub inv_inertia_a: [f32; 4],
     /// m23 m33 (then unused).
     pub inv_inertia_b: [f32; 4],
+    /// Acceleration besides the water's (m/s^2): gravity times the body's gravity scale for
+    /// dynamic bodies, 0 otherwise; w unused.
+    pub gravity: [f32; 4],
+    /// Displacement since the frame's heightmap (m), advanced on the GPU every substep; upload
+    /// 0. w unused.
+    pub offset: [f32; 4],
 }
 
 impl BodyGpu {
-    /// CPU twin of `body_update.wgsl`: v += J / m, w += I^-1 T for an impulse `j` (N s) and
-    /// angular impulse `t` (N m s).
-    pub fn apply(&mut self, j: Vec3, t: Vec3) {
+    /// CPU twin of `body_update.wgsl` over a substep `dt` (s): v += J / m + g dt,
+    /// offset += v dt, w += I^-1 T for an impulse `j` (N s) and angular impulse `t` (N m s).
+    pub fn apply(&mut self, j: Vec3, t: Vec3, dt: f32) {
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
         let w = Vec3::new(
             a[0] * t.x + a[1] * t.y + a[2] * t.z,
@@ -110,8 +117,9 @@ impl BodyGpu {
             a[2] * t.x + b[0] * t.y + b[1] * t.z,
         );
         for k in 0..3 {
-            self.linvel[k] += j[k] * self.inv_mass[k];
+            self.linvel[k] += j[k] * self.inv_mass[k] + self.gravity[k] * dt;
             self.angvel[k] += w[k];
+            self.offset[k] += self.linvel[k] * dt;
         }
     }
 
@@ -126,6 +134,7 @@ impl BodyGpu {
 pub struct ContactPass {
     kernel: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
+    support: SupportPass,
     update: ComputeKernel,
     update_group: wgpu::BindGroup,
     /// The impulse sums as of the last body update (12 u32 per body).
@@ -166,7 +175,15 @@ impl ContactPass {
         let bodies = GpuArray::new(gpu, "contact bodies", max_bodies.max(1) as u64, none);
         let accum = GpuArray::new(gpu, "contact impulses", max_bodies.max(1) as u64 * 12, none);
         use Binding::*;
-        let m = shader_module(gpu, "contact", include_str!("../../shaders/contact.wgsl"));
+        let m = shader_module(
+            gpu,
+            "contact",
+            concat!(
+                include_str!("../../shaders/coupling_common.wgsl"),
+                include_str!("../../shaders/heightmap_sample.wgsl"),
+                include_str!("../../shaders/contact.wgsl")
+            ),
+        );
         let kernel = ComputeKernel::new(
             gpu,
             &m,
@@ -200,13 +217,16 @@ impl ContactPass {
         let m = shader_module(
             gpu,
             "body_update",
-            include_str!("../../shaders/body_update.wgsl"),
+            concat!(
+                include_str!("../../shaders/coupling_common.wgsl"),
+                include_str!("../../shaders/body_update.wgsl")
+            ),
         );
         let update = ComputeKernel::new(
             gpu,
             &m,
             "body_update",
-            &[Uniform, ReadWrite, ReadOnly, ReadWrite],
+            &[Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite],
         );
         let seen = GpuArray::new(
             gpu,
@@ -214,11 +234,17 @@ impl ContactPass {
             max_bodies.max(1) as u64 * 12,
             none,
         );
+        let b = fluid.buffers();
         let update_group = update.bind(
             gpu,
-            &[&uniform.buffer, &bodies.buffer, &accum.buffer, &seen.buffer],
+            &[
+                &uniform.buffer,
+                &bodies.buffer,
+                &accum.buffer,
+                &seen.buffer,
+                &b.state.buffer,
+            ],
         );
-        let b = fluid.buffers();
         let groups = [0, 1].map(|c| {
             let mut r = vec![
                 b.params.buffer.as_entire_binding(),
@@ -233,9 +259,18 @@ impl ContactPass {
             r.extend(views.iter().map(wgpu::BindingResource::TextureView));
             kernel.bind_resources(gpu, r)
         });
+        let mut shared = vec![
+            uniform.buffer.as_entire_binding(),
+            bodies.buffer.as_entire_binding(),
+            accum.buffer.as_entire_binding(),
+        ];
+        shared.extend(views.iter().map(wgpu::BindingResource::TextureView));
+        let support = SupportPass::new(gpu, b, &shared);
+        drop(shared);
         Ok(Self {
             kernel,
             groups,
+            support,
             update,
             update_group,
             seen,
@@ -252,7 +287,13 @@ impl ContactPass {
 }
 
 impl SubstepHook for ContactPass {
-    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    fn encode_density(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.support.encode_density(pass, cur, upper);
+    }
+    fn encode_forces(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.support.encode_forces(pass, cur, upper);
+    }
+    fn encode_contact(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);
         self.update
             .dispatch(pass, &self.update_group, self.max_bodies());
@@ -265,10 +306,22 @@ pub struct Layers<'a> {
     pub ground: &'a [Texel],
     pub top: &'a [Texel],
     pub bottom: &'a [Texel],
+    /// The bodies as the passes see them (their `offset` moves their layers); may be empty
+    /// when every offset is zero.
+    pub bodies: &'a [BodyGpu],
+}
+
+/// The moving layers at a point as they are now (see [`Layers::moving_at`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moving {
+    /// Top surface (normal, height moved by the body's offset).
+    pub top: Texel,
+    /// Bottom surface.
+    pub bottom: Texel,
 }
 
 impl Layers<'_> {
-    fn texel_of(&self, p: Vec3) -> (i32, i32) {
+    pub(crate) fn texel_of(&self, p: Vec3) -> (i32, i32) {
         let t = self.spec.texel();
         let [nx, nz] = self.spec.resolution;
         let x = ((p.x - self.spec.domain.min.x) / t.x)
@@ -279,17 +332,34 @@ impl Layers<'_> {
             .clamp(0.0, (nz - 1) as f32) as i32;
         (x, z)
     }
-    fn at<'b>(&self, l: &'b [Texel], t: (i32, i32)) -> &'b Texel {
+    pub(crate) fn at<'b>(&self, l: &'b [Texel], t: (i32, i32)) -> &'b Texel {
         &l[(t.1 as u32 * self.spec.resolution[0] + t.0 as u32) as usize]
+    }
+    /// The moving layers at `p` now: read at p - offset and raised by offset.y, offset being the
+    /// displacement of the body found at `p` since the heightmap was drawn (as
+    /// `heightmap_sample.wgsl`). `top.owner` 0: no body.
+    pub fn moving_at(&self, p: Vec3) -> Moving {
+        let first = self.at(self.top, self.texel_of(p)).owner;
+        let off = match self.bodies.get((first as usize).wrapping_sub(1)) {
+            Some(b) if first != 0 => Vec3::from_slice(&b.offset[..3]),
+            _ => Vec3::ZERO,
+        };
+        let t = self.texel_of(p - off);
+        let (mut top, mut bottom) = (*self.at(self.top, t), *self.at(self.bottom, t));
+        if first == 0 {
+            top.owner = 0;
+        }
+        top.height += off.y;
+        bottom.height += off.y;
+        Moving { top, bottom }
     }
     /// 0 free, 1 below the ground, 2 inside a moving body.
     pub fn solid_at(&self, p: Vec3) -> u32 {
-        let t = self.texel_of(p);
-        if p.y < self.at(self.ground, t).height {
+        if p.y < self.at(self.ground, self.texel_of(p)).height {
             return 1;
         }
-        let top = self.at(self.top, t);
-        if top.owner != 0 && p.y <= top.height && p.y >= self.at(self.bottom, t).height {
+        let m = self.moving_at(p);
+        if m.top.owner != 0 && p.y <= m.top.height && p.y >= m.bottom.height {
             return 2;
         }
         0
@@ -360,8 +430,8 @@ pub fn contact_cpu(
                 n = side.normalize();
             }
         } else {
-            let top = l.at(l.top, ti);
-            let bot = l.at(l.bottom, ti);
+            let m = l.moving_at(pin);
+            let (top, bot) = (m.top, m.bottom);
             owner = top.owner;
             n = if c.y >= top.height - tol {
                 top.normal
@@ -394,8 +464,8 @@ pub fn contact_cpu(
             owner = g.owner;
             d = Vec3::new(b.x, g.height + s.skin, b.z);
         } else {
-            let top = l.at(l.top, tx);
-            let bot = l.at(l.bottom, tx);
+            let m = l.moving_at(b);
+            let (top, bot) = (m.top, m.bottom);
             owner = top.owner;
             if top.height - b.y <= b.y - bot.height {
                 n = top.normal.normalize();

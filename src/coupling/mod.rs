@@ -3,6 +3,7 @@
 pub mod contact;
 pub mod heightmap;
 pub mod shapes;
+pub mod support;
 pub mod world;
 
 pub use world::{CouplingParams, Readback, WaterWorld};

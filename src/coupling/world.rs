@@ -123,8 +123,22 @@ impl WaterWorld {
         colliders: &ColliderSet,
         ip: &IntegrationParameters,
     ) -> Result<()> {
-        let gpu = self.fluid.gpu().clone();
         self.apply_ready(bodies)?;
+        self.rasterize(bodies, colliders)?;
+        self.fluid.step(ip.dt)?;
+        let gpu = self.fluid.gpu().clone();
+        self.start_readback(&gpu)?;
+        if self.params.readback == Readback::Sync {
+            gpu.wait()?;
+            self.apply_ready(bodies)?;
+        }
+        Ok(())
+    }
+
+    /// Uploads the bodies' velocities and centres of mass and draws the heightmap from the
+    /// colliders' poses (the first half of [`WaterWorld::step`]; public for benchmarks).
+    pub fn rasterize(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Result<()> {
+        let gpu = self.fluid.gpu().clone();
         let visible = visible_colliders(bodies, colliders, self.params.groups, &mut self.table);
         if self.table.handles.len() as u32 > self.contact.max_bodies()
             && self
@@ -135,6 +149,7 @@ impl WaterWorld {
             self.grow()?;
         }
         let n = (self.table.handles.len() as u32).min(self.contact.max_bodies());
+        let gravity = self.fluid.params().gravity;
         let data: Vec<BodyGpu> = self.table.handles[..n as usize]
             .iter()
             .map(|&h| match bodies.get(h) {
@@ -152,6 +167,12 @@ impl WaterWorld {
                         inv_mass: im.extend(0.0).into(),
                         inv_inertia_a: [ii.m11, ii.m12, ii.m13, ii.m22],
                         inv_inertia_b: [ii.m23, ii.m33, 0.0, 0.0],
+                        gravity: if rb.is_dynamic() {
+                            (gravity * rb.gravity_scale()).extend(0.0).into()
+                        } else {
+                            [0.0; 4]
+                        },
+                        offset: [0.0; 4],
                     }
                 }
                 Some(rb) => BodyGpu {
@@ -169,12 +190,6 @@ impl WaterWorld {
         self.raster.encode(&mut enc, colliders, &visible);
         gpu.queue.submit([enc.finish()]);
         scope.finish("heightmap")?;
-        self.fluid.step(ip.dt)?;
-        self.start_readback(&gpu)?;
-        if self.params.readback == Readback::Sync {
-            gpu.wait()?;
-            self.apply_ready(bodies)?;
-        }
         Ok(())
     }
 

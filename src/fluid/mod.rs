@@ -1,5 +1,7 @@
 //! The GPU solver. One substep reads like the paper:
-//! plan -> neighbour grid -> density -> forces -> integrate (+ walls).
+//! plan -> neighbour grid -> density -> forces -> integrate (+ walls); with a coupling hook,
+//! the solids' density and force terms follow density and forces, and the contact search
+//! follows integrate.
 
 pub mod buffers;
 pub mod passes;
@@ -21,25 +23,36 @@ use readback::StatsRing;
 pub enum Stage {
     Grid,
     Density,
+    /// The coupling's share of density (solids as virtual fluid).
+    BodyDensity,
     Forces,
+    /// The coupling's pressure force from solids (and its reaction on them).
+    BodyForces,
     Integrate,
     Contact,
 }
 
 /// Every stage of a substep, in order.
-const ALL_STAGES: [Stage; 5] = [
+const ALL_STAGES: [Stage; 7] = [
     Stage::Grid,
     Stage::Density,
+    Stage::BodyDensity,
     Stage::Forces,
+    Stage::BodyForces,
     Stage::Integrate,
     Stage::Contact,
 ];
 
-/// Work a coupling adds to every substep, after integrate (the contact search against the
+/// Work a coupling adds to every substep: after density and after forces (the solids' share of
+/// density and their pressure force), and after integrate (the contact search against the
 /// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
 pub trait SubstepHook {
-    /// Records the hook's dispatches.
-    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32);
+    /// After density: adds to each particle's density.
+    fn encode_density(&self, _pass: &mut wgpu::ComputePass<'_>, _cur: usize, _upper: u32) {}
+    /// After forces: adds to each particle's acceleration.
+    fn encode_forces(&self, _pass: &mut wgpu::ComputePass<'_>, _cur: usize, _upper: u32) {}
+    /// After integrate: moves particles out of solids.
+    fn encode_contact(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32);
 }
 
 /// Raw sorted GPU arrays, for tests that compare passes with their CPU twins.
@@ -328,12 +341,18 @@ impl GpuFluid {
                 self.cur = 1 - self.cur;
                 continue;
             }
-            if stage == Stage::Contact && self.hook.is_none() {
+            let coupled = matches!(
+                stage,
+                Stage::BodyDensity | Stage::BodyForces | Stage::Contact
+            );
+            if coupled && self.hook.is_none() {
                 continue;
             }
             let name = match stage {
                 Stage::Density => "density",
+                Stage::BodyDensity => "body density",
                 Stage::Forces => "forces",
+                Stage::BodyForces => "body forces",
                 Stage::Integrate => "integrate",
                 _ => "contact",
             };
@@ -342,8 +361,8 @@ impl GpuFluid {
         }
     }
 
-    /// One substep, as the paper: plan -> neighbour grid -> density -> forces -> integrate
-    /// -> contact (when coupled), recorded into `pass`.
+    /// One substep, as the paper: plan -> neighbour grid -> density (+ bodies) -> forces
+    /// (+ bodies) -> integrate -> contact (the last three parts when coupled), into `pass`.
     fn encode_stages(
         &mut self,
         pass: &mut wgpu::ComputePass<'_>,
@@ -369,9 +388,13 @@ impl GpuFluid {
                     .encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Forces => self.forces.encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Integrate => self.integrate.encode(pass, self.cur, upper),
-                Stage::Contact => {
+                Stage::BodyDensity | Stage::BodyForces | Stage::Contact => {
                     if let Some(h) = &self.hook {
-                        h.encode(pass, self.cur, upper);
+                        match stage {
+                            Stage::BodyDensity => h.encode_density(pass, self.cur, upper),
+                            Stage::BodyForces => h.encode_forces(pass, self.cur, upper),
+                            _ => h.encode_contact(pass, self.cur, upper),
+                        }
                     }
                 }
             }

@@ -1,6 +1,8 @@
 //! Shared test helpers: one GPU per test binary, seeded random inputs (seeds are printed).
 #![allow(dead_code)]
 
+pub mod world;
+
 use cascata::{Domain, FluidParams, Gpu};
 use glam::Vec3;
 use rand::rngs::StdRng;

@@ -1,0 +1,128 @@
+//! Water holding bodies up: light flat boxes float, a denser one deeper, and a dense one sinks.
+
+mod common;
+use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::{Domain, FluidParams};
+use common::world::World;
+use glam::Vec3;
+use rapier3d::prelude::*;
+
+/// A 0.6 x 0.6 m basin with 0.16 m of water (s = 0.025 m) and a flat 0.4 x 0.1 x 0.4 m box of
+/// `density` released at rest, after the water settled for 0.5 s, with its bottom on the water. Returns the box's bottom height
+/// (m) over the last `average` of `seconds`, and the water's still level without the box (m).
+fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams) {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    let (side, height) = (0.6, 0.5);
+    // The basin for rapier: a floor with its top at y = 0 and walls just outside the domain.
+    w.colliders.insert(
+        ColliderBuilder::cuboid(side, 0.05, side).translation(Vector::new(0.3, -0.05, 0.3)),
+    );
+    for (x, z, hx, hz) in [
+        (-0.05, 0.3, 0.05, 0.4),
+        (side + 0.05, 0.3, 0.05, 0.4),
+        (0.3, -0.05, 0.4, 0.05),
+        (0.3, side + 0.05, 0.4, 0.05),
+    ] {
+        w.colliders
+            .insert(ColliderBuilder::cuboid(hx, 0.5, hz).translation(Vector::new(x, 0.5, z)));
+    }
+    let s = 0.025;
+    let layers = 7;
+    let level = layers as f32 * s;
+    let p = FluidParams {
+        spacing: s,
+        h: 2.0 * s,
+        stiffness: 400.0,
+        domain: Domain::new(Vec3::ZERO, Vec3::new(side, height, side)),
+        capacity: 24 * 24 * layers,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [96, 96],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    water
+        .fluid
+        .spawn_block(Vec3::ZERO, [24, layers, 24])
+        .unwrap();
+    // The water settles first (a lattice start is not hydrostatic), then the box is released
+    // at rest with its bottom on the still level.
+    for _ in 0..30 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    let body = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.3, level + 0.05, 0.3))
+            .can_sleep(false),
+    );
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.2, 0.05, 0.2)
+            .density(density)
+            .friction(0.0),
+        body,
+        &mut w.bodies,
+    );
+    let frames = (seconds / w.ip.dt).round() as u32;
+    let last = (average / w.ip.dt).round() as u32;
+    let mut sum = 0.0;
+    for f in 0..frames {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+        let y = w.bodies[body].translation().y - 0.05;
+        if f % 10 == 0 {
+            eprintln!("frame {f}: box bottom {y:.4} m");
+        }
+        if f >= frames - last {
+            sum += y;
+        }
+    }
+    let stats = water.fluid.stats_sync().unwrap();
+    assert_eq!(stats.alive, 24 * 24 * layers, "particles lost: {stats:?}");
+    (sum / last as f32, level, p)
+}
+
+/// Archimedes' draft from the box's bottom (m), the still level without the box (m) and the
+/// basin and box areas: the level rises by a D / A as the box displaces water, so
+/// D = (L0 - bottom) / (1 - a / A).
+fn draft(bottom: f32, level: f32) -> f32 {
+    let (a, area) = (0.16, 0.36);
+    (level - bottom) / (1.0 - a / area)
+}
+
+#[test]
+fn light_boxes_float_and_a_denser_one_floats_deeper() {
+    // Archimedes: a box of density rho_b floats with rho_b / rho_w of its 0.1 m height under
+    // the water line: 0.03 m at 300 kg/m^3, 0.07 m at 700 kg/m^3.
+    let mut drafts = Vec::new();
+    for density in [300.0, 700.0] {
+        let (bottom, level, p) = drop_box(density, 1.5, 0.5);
+        let d = draft(bottom, level);
+        let want = density / p.rest_density * 0.1;
+        eprintln!(
+            "density {density}: bottom {bottom:.4} m, draft {d:.4} m (Archimedes {want:.3} m)"
+        );
+        assert!(
+            d > 0.1 * want && bottom > 2.0 * p.spacing && d < 0.1,
+            "a box of density {density} does not float: bottom {bottom:.4} m, draft {d:.4} m"
+        );
+        drafts.push(d);
+    }
+    assert!(
+        drafts[1] > drafts[0] + 0.005,
+        "the denser box floats no deeper: drafts {drafts:?}"
+    );
+}
+#[test]
+fn a_dense_box_sinks_to_the_floor() {
+    let (bottom, _, p) = drop_box(2000.0, 1.5, 0.1);
+    // Water squeezed out from under a 0.4 m plate drains slowly at the last layers: "on the
+    // floor" is within two particle spacings of it.
+    assert!(
+        bottom < 2.0 * p.spacing,
+        "the box's bottom stays at {bottom:.4} m"
+    );
+}

@@ -1,0 +1,198 @@
+//! The solids' density and pressure terms (`body_support.wgsl`) and the per-substep body
+//! update (`body_update.wgsl`) against their CPU twins, with bodies moved since the heightmap.
+
+mod common;
+use cascata::coupling::contact::*;
+use cascata::coupling::heightmap::*;
+use cascata::coupling::support::{support_acceleration, support_density};
+use cascata::fluid::{Stage, SubstepHook};
+use cascata::{Domain, FluidParams, GpuFluid};
+use glam::Vec3;
+use rand::Rng;
+use rapier3d::prelude::*;
+use std::sync::Arc;
+
+#[test]
+fn support_terms_and_body_update_match_cpu() {
+    let gpu = common::gpu();
+    let mut r = common::rng("support_terms_and_body_update_match_cpu");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.6));
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    // A fixed tilted slab as ground, a rotated dynamic box and a dynamic ball above it.
+    colliders.insert(
+        ColliderBuilder::cuboid(0.3, 0.05, 0.3)
+            .translation(Vector::new(0.3, 0.02, 0.3))
+            .rotation(Vector::new(r.random_range(-0.3..0.3), 0.0, 0.2)),
+    );
+    for (shape, at) in [
+        (
+            SharedShape::cuboid(0.12, 0.04, 0.1),
+            Vec3::new(0.2, 0.25, 0.3),
+        ),
+        (SharedShape::ball(0.08), Vec3::new(0.45, 0.3, 0.4)),
+    ] {
+        let b = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(at)
+                .rotation(Vector::new(r.random_range(-0.4..0.4), 0.3, 0.0)),
+        );
+        colliders.insert_with_parent(ColliderBuilder::new(shape), b, &mut bodies);
+    }
+    let spec = HeightmapSpec {
+        domain,
+        resolution: [96, 96],
+        y_margin: 1.0,
+    };
+    let mut table = BodyTable::default();
+    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    raster.encode(&mut enc, &colliders, &visible);
+    gpu.queue.submit([enc.finish()]);
+    let p = FluidParams {
+        domain,
+        capacity: 4000,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    // Jittered water around the bodies, so densities (and pressures) vary.
+    let pos: Vec<Vec3> = common::jittered_block(
+        &mut r,
+        Vec3::new(0.02, 0.02, 0.02),
+        [28, 20, 28],
+        p.spacing,
+        0.3,
+    )
+    .into_iter()
+    .filter(|x| domain.contains(*x))
+    .take(4000)
+    .collect();
+    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    let pass = Arc::new(
+        ContactPass::new(&f, &raster, &Default::default(), table.handles.len() as u32).unwrap(),
+    );
+    // Bodies that moved a little since the heightmap was drawn.
+    let body_data: Vec<BodyGpu> = table
+        .handles
+        .iter()
+        .map(|&h| {
+            let rb = &bodies[h];
+            let rnd = |r: &mut rand::rngs::StdRng, a: f32| {
+                Vec3::new(
+                    r.random_range(-a..a),
+                    r.random_range(-a..a),
+                    r.random_range(-a..a),
+                )
+                .extend(0.0)
+                .into()
+            };
+            BodyGpu {
+                linvel: rnd(&mut r, 0.5),
+                angvel: rnd(&mut r, 1.0),
+                com: rb.center_of_mass().extend(0.0).into(),
+                inv_mass: [1.0 / rb.mass().max(1e-3); 4],
+                inv_inertia_a: [2.0, 0.1, 0.0, 3.0],
+                inv_inertia_b: [0.2, 1.5, 0.0, 0.0],
+                gravity: [0.0, -9.81, 0.0, 0.0],
+                offset: if rb.is_dynamic() {
+                    rnd(&mut r, 0.006)
+                } else {
+                    [0.0; 4]
+                },
+            }
+        })
+        .collect();
+    pass.bodies.write(&gpu, 0, &body_data);
+    f.set_hook(Some(pass.clone() as Arc<dyn SubstepHook>));
+    let dt = 2e-4;
+    let (ground, top, bottom) = (
+        raster.read_layer(Layer::Ground).unwrap(),
+        raster.read_layer(Layer::MovingTop).unwrap(),
+        raster.read_layer(Layer::MovingBottom).unwrap(),
+    );
+    let layers = Layers {
+        spec: &spec,
+        ground: &ground,
+        top: &top,
+        bottom: &bottom,
+        bodies: &body_data,
+    };
+    let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    // Density: the pass adds exactly the CPU twin's share.
+    f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    let d0 = f.debug_read().unwrap();
+    f.debug_stages(dt, &[Stage::BodyDensity]).unwrap();
+    let d1 = f.debug_read().unwrap();
+    let n = d0.count as usize;
+    let (mut touched, mut agree) = (0, 0);
+    for i in 0..n {
+        let want = support_density(&layers, &p, v3(&d0.pos[i]));
+        let got = d1.density[i] - d0.density[i];
+        if want > 0.0 {
+            touched += 1;
+        }
+        // f32: the density (~1000) carries about 1e-4 of rounding.
+        if (got - want).abs() <= 1e-3 * p.rest_density {
+            agree += 1;
+        }
+    }
+    assert!(touched > 300, "only {touched} particles near a surface");
+    // A texel lookup right at a texel edge may round the other way: 0.5 % may differ.
+    assert!(
+        agree as f64 >= 0.995 * n as f64,
+        "density: {agree} of {n} agree"
+    );
+    // Forces: the added acceleration and the bodies' reaction.
+    f.debug_stages(dt, &[Stage::Forces]).unwrap();
+    let a0 = f.debug_read().unwrap();
+    f.debug_stages(dt, &[Stage::BodyForces]).unwrap();
+    let a1 = f.debug_read().unwrap();
+    let mut imp = vec![[0.0f64; 6]; body_data.len()];
+    let mut agree = 0;
+    for i in 0..n {
+        let x = v3(&a0.pos[i]);
+        let want = support_acceleration(&layers, &p, x, a0.density[i], dt, &body_data, &mut imp);
+        let got = v3(&a1.accel[i]) - v3(&a0.accel[i]);
+        if (got - want).length() <= 1e-3 * (1.0 + want.length()) {
+            agree += 1;
+        }
+    }
+    assert!(
+        agree as f64 >= 0.995 * n as f64,
+        "forces: {agree} of {n} agree"
+    );
+    let sums = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
+    let scale: f64 = imp.iter().flatten().map(|x| x.abs()).sum();
+    let diff: f64 = imp
+        .iter()
+        .flatten()
+        .zip(sums.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(
+        scale > 0.0 && diff <= 0.02 * scale,
+        "reaction sums differ by {diff} of {scale}"
+    );
+    // Body update (runs after the contact pass): v += J / m + g dt, w += I^-1 T, offset += v dt
+    // with J the sums so far.
+    f.debug_stages(dt, &[Stage::Contact]).unwrap();
+    let sums = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
+    let got = pass.bodies.read(&gpu, body_data.len() as u64).unwrap();
+    for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
+        let mut want = *b;
+        let s = sums[k].map(|x| x as f32);
+        want.apply(Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]), dt);
+        for (w, g) in [
+            (want.linvel, g.linvel),
+            (want.angvel, g.angvel),
+            (want.offset, g.offset),
+        ] {
+            let (w, g) = (Vec3::from_slice(&w[..3]), Vec3::from_slice(&g[..3]));
+            assert!(
+                (w - g).length() <= 1e-5 * (1.0 + w.length()),
+                "body {k}: GPU {g} vs CPU {w}"
+            );
+        }
+    }
+}
