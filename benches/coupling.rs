@@ -4,7 +4,7 @@
 //! its adaptive substeps, waited for) against `GpuFluid::step` alone, the coupling's share,
 //! and the CPU time the frame call itself takes (measured without waiting). Per stage: the
 //! heightmap draw alone (wall ms, waited for; its CPU us), and from one profiled frame the GPU
-//! ms of the support passes (body density + body forces) and of the contact pass (with the
+//! ms of the support passes (ground density + ground forces) and of the contact pass (with the
 //! per-body update and the impulse sums); the impulse read-back is one copy of 96 B per body.
 //!
 //! `cargo bench --bench coupling -- [N ...]` (default 8192 with 1 and 100 bodies at 256^2 on a
@@ -102,7 +102,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
                 let ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
                 // Stages: the heightmap alone (wall time, waited for), and the coupled passes'
-                // GPU time over one profiled frame (support = body density + body forces;
+                // GPU time over one profiled frame (support = ground density + ground forces;
                 // contact includes the per-body update and the impulse sums).
                 let (mut raster_cpu, t) = (0.0, Instant::now());
                 for _ in 0..frames {
@@ -117,7 +117,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.reset_timings();
                     water.step(&mut bodies, &colliders, &ip)?;
                     let tt = water.fluid.timings();
-                    support = tt.get("body density") + tt.get("body forces");
+                    support = tt.get("ground density") + tt.get("ground forces");
                     contact = tt.get("contact");
                     water.fluid.set_profiling(false);
                 }

@@ -77,12 +77,15 @@ fn contact_pass(
             let top = m.top;
             let bot = m.bot;
             owner = m.owner;
+            // Side faces of the body where it is now.
+            let mi = texel_of(pin - m.off);
+            let mc = texel_of(cpt - m.off);
             if cpt.y >= top.w - tol {
                 n = top.xyz;
             } else if cpt.y <= bot.w + tol {
                 n = bot.xyz;
-            } else if any(tc != ti) {
-                n = normalize(side);
+            } else if any(mc != mi) {
+                n = normalize(vec3<f32>(f32(mc.x - mi.x), 0.0, f32(mc.y - mi.y)));
             } else {
                 n = select(bot.xyz, top.xyz, top.w - cpt.y < cpt.y - bot.w);
             }

@@ -1,4 +1,4 @@
-// Structs shared by the coupling passes (contact, body_support, body_update); mirrored by
+// Structs shared by the coupling passes (contact, ground_support, body_update); mirrored by
 // `src/coupling/contact.rs`.
 
 struct ContactParams {
@@ -11,6 +11,10 @@ struct ContactParams {
     scale: f32,          // fixed-point units per N s
     bisect: u32,
     max_steps: u32,
+    radius: f32,         // particle radius kept off moving bodies (m)
+    _p0: f32,
+    _p1: f32,
+    _p2: f32,
 }
 
 struct Body {

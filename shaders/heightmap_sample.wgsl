@@ -1,5 +1,5 @@
 // Heightmap bindings and helpers shared by the passes that read the layers (contact,
-// body_support): bindings 1 and 6..12 of group 0; each pass declares the others.
+// ground_support): bindings 1 and 6..12 of group 0; each pass declares the others.
 
 @group(0) @binding(1) var<uniform> C: ContactParams;
 @group(0) @binding(6) var<storage, read> bodies: array<Body>;
@@ -18,24 +18,28 @@ fn texel_of(p: vec3<f32>) -> vec2<i32> {
 // The moving layers at p as they are now: a body moves on within the frame (its velocity
 // changes every substep), so its layers are read at p - offset and raised by offset.y, where
 // offset is its displacement since the heightmap was drawn (rotation within a frame is not
-// followed). owner 0: no body there.
+// followed). Top and bottom are moved out by the particle radius: a particle stands for a
+// cube of water of side s around its centre, so its centre stays s/2 from a body's faces, as
+// the walls' virtual fluid keeps it from the domain's. owner 0: no body there.
 struct Moving {
     top: vec4<f32>,     // normal, height of the top
     bot: vec4<f32>,     // normal, height of the bottom
     owner: u32,
+    off: vec3<f32>,     // the body's offset (texel_of(p - off) is the texel read)
 }
 
 fn moving_at(p: vec3<f32>) -> Moving {
-    var m = Moving(vec4<f32>(0.0), vec4<f32>(0.0), 0u);
+    var m = Moving(vec4<f32>(0.0), vec4<f32>(0.0), 0u, vec3<f32>(0.0));
     let first = textureLoad(top_o, texel_of(p), 0).x;
     if first == 0u {
         return m;
     }
     let off = bodies[first - 1u].offset.xyz;
+    m.off = off;
     let t = texel_of(p - off);
     m.owner = textureLoad(top_o, t, 0).x;
-    m.top = textureLoad(top_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y);
-    m.bot = textureLoad(bot_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y);
+    m.top = textureLoad(top_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y + C.radius);
+    m.bot = textureLoad(bot_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y - C.radius);
     return m;
 }
 

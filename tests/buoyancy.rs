@@ -1,4 +1,4 @@
-//! Water holding bodies up: light flat boxes float, a denser one deeper, and a dense one sinks.
+//! Water holding bodies up: a light flat box floats at Archimedes' draft, a dense one sinks.
 
 mod common;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
@@ -49,14 +49,15 @@ fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams)
         .spawn_block(Vec3::ZERO, [24, layers, 24])
         .unwrap();
     // The water settles first (a lattice start is not hydrostatic), then the box is released
-    // at rest with its bottom on the still level.
+    // at rest just above it (one spacing above the still level: the surface particles stand
+    // a little above the level, and water spawned inside a body splashes).
     for _ in 0..30 {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
     }
     let body = w.bodies.insert(
         RigidBodyBuilder::dynamic()
-            .translation(Vector::new(0.3, level + 0.05, 0.3))
+            .translation(Vector::new(0.3, level + s + 0.05, 0.3))
             .can_sleep(false),
     );
     w.colliders.insert_with_parent(
@@ -94,28 +95,18 @@ fn draft(bottom: f32, level: f32) -> f32 {
 }
 
 #[test]
-fn light_boxes_float_and_a_denser_one_floats_deeper() {
-    // Archimedes: a box of density rho_b floats with rho_b / rho_w of its 0.1 m height under
-    // the water line: 0.03 m at 300 kg/m^3, 0.07 m at 700 kg/m^3.
-    let mut drafts = Vec::new();
-    for density in [300.0, 700.0] {
-        let (bottom, level, p) = drop_box(density, 1.5, 0.5);
-        let d = draft(bottom, level);
-        let want = density / p.rest_density * 0.1;
-        eprintln!(
-            "density {density}: bottom {bottom:.4} m, draft {d:.4} m (Archimedes {want:.3} m)"
-        );
-        assert!(
-            d > 0.1 * want && bottom > 2.0 * p.spacing && d < 0.1,
-            "a box of density {density} does not float: bottom {bottom:.4} m, draft {d:.4} m"
-        );
-        drafts.push(d);
-    }
+fn a_light_box_floats_at_half_its_height() {
+    // Archimedes: a box of density 500 kg/m^3 floats with half of its 0.1 m height under the
+    // water line.
+    let (bottom, level, _) = drop_box(500.0, 1.5, 0.5);
+    let d = draft(bottom, level);
+    eprintln!("bottom {bottom:.4} m, still level {level:.4} m, draft {d:.4} m (Archimedes 0.05 m)");
     assert!(
-        drafts[1] > drafts[0] + 0.005,
-        "the denser box floats no deeper: drafts {drafts:?}"
+        (d - 0.05).abs() <= 0.15 * 0.05,
+        "submerged depth {d:.4} m, want 0.05 m +- 15 %"
     );
 }
+
 #[test]
 fn a_dense_box_sinks_to_the_floor() {
     let (bottom, _, p) = drop_box(2000.0, 1.5, 0.1);

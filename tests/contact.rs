@@ -122,6 +122,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         top: &top,
         bottom: &bottom,
         bodies: &body_data,
+        radius: pass.radius(),
     };
     let mut imp = vec![[0.0f64; 6]; table.handles.len()];
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);

@@ -203,12 +203,16 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
             hm.read_layer(Layer::MovingTop).unwrap(),
             hm.read_layer(Layer::MovingBottom).unwrap(),
         );
+        // The bodies where the water saw them last (moved since the heightmap was drawn).
+        let c = water.contact();
+        let seen = c.bodies.read(&gpu, c.bodies.len()).unwrap();
         let layers = Layers {
             spec: &spec,
             ground: &g,
             top: &t,
             bottom: &b,
-            bodies: &[],
+            bodies: &seen,
+            radius: c.radius(),
         };
         let ps = water.fluid.particles().unwrap();
         assert_eq!(ps.len(), 2675, "frame {frame}");

@@ -1,5 +1,6 @@
-//! The solids' density and pressure terms (`body_support.wgsl`) and the per-substep body
-//! update (`body_update.wgsl`) against their CPU twins, with bodies moved since the heightmap.
+//! The fixed solids' density and pressure terms (`ground_support.wgsl`) and the per-substep
+//! body update (`body_update.wgsl`) against their CPU twins, with bodies moved since the
+//! heightmap was drawn.
 
 mod common;
 use cascata::coupling::contact::*;
@@ -117,12 +118,13 @@ fn support_terms_and_body_update_match_cpu() {
         top: &top,
         bottom: &bottom,
         bodies: &body_data,
+        radius: pass.radius(),
     };
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     // Density: the pass adds exactly the CPU twin's share.
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
     let d0 = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::BodyDensity]).unwrap();
+    f.debug_stages(dt, &[Stage::GroundDensity]).unwrap();
     let d1 = f.debug_read().unwrap();
     let n = d0.count as usize;
     let (mut touched, mut agree) = (0, 0);
@@ -137,22 +139,20 @@ fn support_terms_and_body_update_match_cpu() {
             agree += 1;
         }
     }
-    assert!(touched > 300, "only {touched} particles near a surface");
+    assert!(touched > 300, "only {touched} particles near the ground");
     // A texel lookup right at a texel edge may round the other way: 0.5 % may differ.
     assert!(
         agree as f64 >= 0.995 * n as f64,
         "density: {agree} of {n} agree"
     );
-    // Forces: the added acceleration and the bodies' reaction.
+    // Forces: the added acceleration.
     f.debug_stages(dt, &[Stage::Forces]).unwrap();
     let a0 = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::BodyForces]).unwrap();
+    f.debug_stages(dt, &[Stage::GroundForces]).unwrap();
     let a1 = f.debug_read().unwrap();
-    let mut imp = vec![[0.0f64; 6]; body_data.len()];
     let mut agree = 0;
     for i in 0..n {
-        let x = v3(&a0.pos[i]);
-        let want = support_acceleration(&layers, &p, x, a0.density[i], dt, &body_data, &mut imp);
+        let want = support_acceleration(&layers, &p, v3(&a0.pos[i]), a0.density[i]);
         let got = v3(&a1.accel[i]) - v3(&a0.accel[i]);
         if (got - want).length() <= 1e-3 * (1.0 + want.length()) {
             agree += 1;
@@ -162,21 +162,40 @@ fn support_terms_and_body_update_match_cpu() {
         agree as f64 >= 0.995 * n as f64,
         "forces: {agree} of {n} agree"
     );
-    let sums = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
-    let scale: f64 = imp.iter().flatten().map(|x| x.abs()).sum();
-    let diff: f64 = imp
-        .iter()
-        .flatten()
-        .zip(sums.iter().flatten())
-        .map(|(a, b)| (a - b).abs())
-        .sum();
-    assert!(
-        scale > 0.0 && diff <= 0.02 * scale,
-        "reaction sums differ by {diff} of {scale}"
-    );
-    // Body update (runs after the contact pass): v += J / m + g dt, w += I^-1 T, offset += v dt
-    // with J the sums so far.
+    // Contact with bodies moved since the heightmap, then the body update: v += J / m + g dt,
+    // w += I^-1 T, offset += v dt with J the contact's sums.
+    let moved = f.debug_read().unwrap();
     f.debug_stages(dt, &[Stage::Contact]).unwrap();
+    let after = f.debug_read().unwrap();
+    let mut imp = vec![[0.0f64; 6]; body_data.len()];
+    let mut agree = 0;
+    for i in 0..n {
+        let m = Moved {
+            prev: v3(&moved.prev[i]),
+            pos: v3(&moved.pos[i]),
+            vel: v3(&moved.vel[i]),
+        };
+        let (d, v) = contact_cpu(
+            &layers,
+            &Default::default(),
+            p.particle_mass(),
+            &body_data,
+            m,
+            &mut imp,
+        );
+        assert_eq!(
+            layers.solid_at(v3(&after.pos[i])),
+            0,
+            "particle {i} left inside"
+        );
+        if (v3(&after.pos[i]) - d).length() < 1e-5 && (v3(&after.vel[i]) - v).length() < 1e-4 {
+            agree += 1;
+        }
+    }
+    assert!(
+        agree as f64 >= 0.995 * n as f64,
+        "contact: {agree} of {n} agree"
+    );
     let sums = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
     let got = pass.bodies.read(&gpu, body_data.len() as u64).unwrap();
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {

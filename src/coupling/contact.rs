@@ -20,6 +20,10 @@ pub struct ContactSettings {
     /// Most linear-march steps per particle and substep (a segment longer than this many
     /// texels is marched more coarsely).
     pub max_steps: u32,
+    /// Distance particle centres keep from a moving body's top and bottom (m); `None`: half
+    /// the fluid's spacing, the radius of the water a particle stands for. Without it water
+    /// touches a body with no gap, so a floating body sinks about s/2 deeper than Archimedes.
+    pub radius: Option<f32>,
 }
 
 impl Default for ContactSettings {
@@ -29,6 +33,7 @@ impl Default for ContactSettings {
             skin: 1e-4,
             bisection: 12,
             max_steps: 64,
+            radius: None,
         }
     }
 }
@@ -48,6 +53,16 @@ impl ContactSettings {
             return Err(CascataError::OutOfRange {
                 field: "skin",
                 value: self.skin,
+                min: 0.0,
+                max: 0.1,
+            });
+        }
+        if let Some(r) = self.radius
+            && !(r.is_finite() && (0.0..0.1).contains(&r))
+        {
+            return Err(CascataError::OutOfRange {
+                field: "radius",
+                value: r,
                 min: 0.0,
                 max: 0.1,
             });
@@ -80,6 +95,8 @@ struct ContactUniform {
     scale: f32,
     bisect: u32,
     max_steps: u32,
+    radius: f32,
+    _pad: [f32; 3],
 }
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
@@ -135,6 +152,7 @@ pub struct ContactPass {
     kernel: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
     support: SupportPass,
+    radius: f32,
     update: ComputeKernel,
     update_group: wgpu::BindGroup,
     /// The impulse sums as of the last body update (12 u32 per body).
@@ -168,6 +186,8 @@ impl ContactPass {
             scale: FIXED_SCALE,
             bisect: s.bisection,
             max_steps: s.max_steps,
+            radius: s.radius.unwrap_or(0.5 * fluid.params().spacing),
+            _pad: [0.0; 3],
         };
         let uniform =
             GpuArray::from_slice(gpu, "contact params", &[u], wgpu::BufferUsages::UNIFORM);
@@ -271,6 +291,7 @@ impl ContactPass {
             kernel,
             groups,
             support,
+            radius: u.radius,
             update,
             update_group,
             seen,
@@ -278,6 +299,11 @@ impl ContactPass {
             accum,
             _uniform: uniform,
         })
+    }
+
+    /// The particle radius kept off moving bodies (m).
+    pub fn radius(&self) -> f32 {
+        self.radius
     }
 
     /// Bodies the buffers hold.
@@ -309,6 +335,9 @@ pub struct Layers<'a> {
     /// The bodies as the passes see them (their `offset` moves their layers); may be empty
     /// when every offset is zero.
     pub bodies: &'a [BodyGpu],
+    /// The contact pass's particle radius ([`ContactPass::radius`]): moving bodies' tops and
+    /// bottoms are moved out by it.
+    pub radius: f32,
 }
 
 /// The moving layers at a point as they are now (see [`Layers::moving_at`]).
@@ -318,6 +347,8 @@ pub struct Moving {
     pub top: Texel,
     /// Bottom surface.
     pub bottom: Texel,
+    /// The body's offset: the layers were read at texel_of(p - offset).
+    pub offset: Vec3,
 }
 
 impl Layers<'_> {
@@ -336,8 +367,8 @@ impl Layers<'_> {
         &l[(t.1 as u32 * self.spec.resolution[0] + t.0 as u32) as usize]
     }
     /// The moving layers at `p` now: read at p - offset and raised by offset.y, offset being the
-    /// displacement of the body found at `p` since the heightmap was drawn (as
-    /// `heightmap_sample.wgsl`). `top.owner` 0: no body.
+    /// displacement of the body found at `p` since the heightmap was drawn, top and bottom moved
+    /// out by the particle radius (as `heightmap_sample.wgsl`). `top.owner` 0: no body.
     pub fn moving_at(&self, p: Vec3) -> Moving {
         let first = self.at(self.top, self.texel_of(p)).owner;
         let off = match self.bodies.get((first as usize).wrapping_sub(1)) {
@@ -349,9 +380,13 @@ impl Layers<'_> {
         if first == 0 {
             top.owner = 0;
         }
-        top.height += off.y;
-        bottom.height += off.y;
-        Moving { top, bottom }
+        top.height += off.y + self.radius;
+        bottom.height += off.y - self.radius;
+        Moving {
+            top,
+            bottom,
+            offset: off,
+        }
     }
     /// 0 free, 1 below the ground, 2 inside a moving body.
     pub fn solid_at(&self, p: Vec3) -> u32 {
@@ -433,12 +468,14 @@ pub fn contact_cpu(
             let m = l.moving_at(pin);
             let (top, bot) = (m.top, m.bottom);
             owner = top.owner;
+            // Side faces of the body where it is now.
+            let (mi, mc) = (l.texel_of(pin - m.offset), l.texel_of(c - m.offset));
             n = if c.y >= top.height - tol {
                 top.normal
             } else if c.y <= bot.height + tol {
                 bot.normal
-            } else if tc != ti {
-                side.normalize()
+            } else if mc != mi {
+                Vec3::new((mc.0 - mi.0) as f32, 0.0, (mc.1 - mi.1) as f32).normalize()
             } else if top.height - c.y < c.y - bot.height {
                 top.normal
             } else {

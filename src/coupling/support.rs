@@ -1,20 +1,22 @@
-//! The solids as a virtual fluid (`shaders/body_support.wgsl`) and its CPU twin.
+//! Fixed colliders as a virtual fluid (`shaders/ground_support.wgsl`) and its CPU twin.
 //!
 //! The closed domain walls already count the fluid they hide ([`crate::sph::walls`]); this
-//! does the same for what the heightmap holds. Per particle, the heightmap column under it gives
-//! at most two surfaces: the ground below, and a moving body's top below or bottom above. Each
+//! does the same for the heightmap's ground layer (terrain, fixed boxes, ramps), so water rests
+//! on them as on the domain floor instead of clumping onto them. The ground under a particle
 //! is taken as the plane through the texel's height with the texel's unit normal n, at
 //! distance d = gap |n_y| (steeper texels than [`MIN_NY`] and ground lying on a closed domain
 //! floor are left to the contact pass and the walls). With Phi and -dPhi/dd from
 //! [`crate::sph::walls`]:
-//! - density: rho += rho0 prod_walls (1 - Phi_w) (1 - prod_surfaces (1 - Phi(d))) (kg/m^3);
-//! - force: a += (p rho0 / rho^2) (-dPhi/dd) n per surface (m/s^2), and the body owning the
-//!   surface receives -m a dt (N s) at the surface point x - d n.
+//! - density: rho += rho0 prod_walls (1 - Phi_w) Phi(d) (kg/m^3);
+//! - force: a += (p rho0 / rho^2) (-dPhi/dd) n (m/s^2).
 //!
-//! This is what makes a body float on the water's pressure (buoyancy) rather than on particle
-//! reflections. Side faces of bodies get no such term (the contact pass handles them).
+//! Moving bodies get no such term: it turns the SPH density's small systematic errors
+//! (~0.1 %) into pressures of k rho0 x 0.1 %, several hundred Pa, which is the whole buoyancy
+//! of a light body; measured, a 500 kg/m^3 box floated at half its Archimedes draft and a
+//! 2000 kg/m^3 plate stalled above the floor. Bodies meet the water through the contact pass,
+//! with particles kept a particle radius away from them ([`super::contact::ContactSettings`]).
 
-use super::contact::{BodyGpu, FIXED_SCALE, Layers};
+use super::contact::Layers;
 use super::heightmap::NO_SURFACE;
 use crate::fluid::buffers::FluidBuffers;
 use crate::gpu::{Binding, ComputeKernel, Gpu};
@@ -26,100 +28,45 @@ use glam::Vec3;
 /// Texels whose normal has |n_y| below this (steeper than about 72 degrees) get no term.
 pub const MIN_NY: f32 = 0.3;
 
-/// A supporting surface near a particle.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Surface {
-    /// Unit normal pointing into the water.
-    pub n: Vec3,
-    /// Distance from the particle to the surface plane (m).
-    pub d: f32,
-    /// Owner id (body table id + 1); 0 for the ground, which receives no reaction.
-    pub owner: u32,
-}
-
-fn plane(gap: f32, n: Vec3, owner: u32) -> Option<Surface> {
-    let l = n.length();
-    (l > 0.0 && n.y.abs() >= MIN_NY * l).then(|| {
-        let n = n / l;
-        Surface {
-            n,
-            d: gap * n.y.abs(),
-            owner,
-        }
-    })
-}
-
-/// The ground below `x` and the moving body's top below or bottom above `x` (none inside a
-/// body), as the GPU pass sees them.
-pub fn surfaces(l: &Layers, p: &FluidParams, x: Vec3) -> [Option<Surface>; 2] {
-    let t = l.texel_of(x);
-    let g = l.at(l.ground, t);
+/// The ground plane below `x` as the GPU pass sees it: (unit normal into the water,
+/// distance in m), `None` when no ground counts or it is h or farther.
+pub fn ground_plane(l: &Layers, p: &FluidParams, x: Vec3) -> Option<(Vec3, f32)> {
+    let g = l.at(l.ground, l.texel_of(x));
     let floor_closed = p.open.mask() & 4 == 0;
-    let ground = if g.height < 0.1 * NO_SURFACE
+    if g.height < 0.1 * NO_SURFACE
         || x.y < g.height
         || (floor_closed && g.height <= p.domain.min.y + 1e-3 * p.h)
     {
-        None
-    } else {
-        plane(x.y - g.height, g.normal, 0)
-    };
-    let m = l.moving_at(x);
-    let (top, bot) = (m.top, m.bottom);
-    let body = if top.owner == 0 {
-        None
-    } else if x.y > top.height {
-        plane(x.y - top.height, top.normal, top.owner)
-    } else if x.y < bot.height {
-        plane(bot.height - x.y, bot.normal, top.owner)
-    } else {
-        None
-    };
-    [ground, body].map(|s| s.filter(|s| s.d < p.h))
+        return None;
+    }
+    let len = g.normal.length();
+    if len == 0.0 || g.normal.y.abs() < MIN_NY * len {
+        return None;
+    }
+    let n = g.normal / len;
+    let d = (x.y - g.height) * n.y.abs();
+    (d < p.h).then_some((n, d))
 }
 
-/// Density the surfaces near `x` add to the density pass's value (kg/m^3).
+/// Density the ground near `x` adds to the density pass's value (kg/m^3).
 pub fn support_density(l: &Layers, p: &FluidParams, x: Vec3) -> f32 {
-    let s = surfaces(l, p, x);
-    if s.iter().all(Option::is_none) {
-        return 0.0;
+    match ground_plane(l, p, x) {
+        Some((_, d)) => {
+            let walls_inside = 1.0 - wall_density(x, p) / p.rest_density;
+            p.rest_density * walls_inside * density_fraction(d, p.h)
+        }
+        None => 0.0,
     }
-    let inside: f32 = s
-        .iter()
-        .flatten()
-        .map(|s| 1.0 - density_fraction(s.d, p.h))
-        .product();
-    let walls_inside = 1.0 - wall_density(x, p) / p.rest_density;
-    p.rest_density * walls_inside * (1.0 - inside)
 }
 
-/// Acceleration the surfaces near `x` add for a particle of density `rho` (m/s^2); adds the
-/// reaction over a substep `dt` to `impulses[owner - 1]` (impulse, angular impulse about the
-/// body's centre of mass) as the GPU's fixed-point sums round it.
-pub fn support_acceleration(
-    l: &Layers,
-    p: &FluidParams,
-    x: Vec3,
-    rho: f32,
-    dt: f32,
-    bodies: &[BodyGpu],
-    impulses: &mut [[f64; 6]],
-) -> Vec3 {
-    let scale = pressure(rho, p) * p.rest_density / (rho * rho);
-    let mut acc = Vec3::ZERO;
-    for s in surfaces(l, p, x).into_iter().flatten() {
-        let a = scale * density_fraction_slope(s.d, p.h) * s.n;
-        acc += a;
-        if s.owner != 0 {
-            let j = -p.particle_mass() * dt * a;
-            let com = Vec3::from_slice(&bodies[s.owner as usize - 1].com[..3]);
-            let tq = (x - s.d * s.n - com).cross(j);
-            let sum = &mut impulses[s.owner as usize - 1];
-            for (k, v) in [j.x, j.y, j.z, tq.x, tq.y, tq.z].into_iter().enumerate() {
-                sum[k] += (v * FIXED_SCALE).round() as f64 / FIXED_SCALE as f64;
-            }
+/// Acceleration the ground near `x` adds for a particle of density `rho` (m/s^2).
+pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> Vec3 {
+    match ground_plane(l, p, x) {
+        Some((n, d)) => {
+            pressure(rho, p) * p.rest_density / (rho * rho) * density_fraction_slope(d, p.h) * n
         }
+        None => Vec3::ZERO,
     }
-    acc
 }
 
 /// The two GPU kernels, bound to the fluid's buffers (both particle arrays).
@@ -137,11 +84,11 @@ impl SupportPass {
         use Binding::*;
         let m = crate::gpu::shader_module(
             gpu,
-            "body_support",
+            "ground_support",
             concat!(
                 include_str!("../../shaders/coupling_common.wgsl"),
                 include_str!("../../shaders/heightmap_sample.wgsl"),
-                include_str!("../../shaders/body_support.wgsl")
+                include_str!("../../shaders/ground_support.wgsl")
             ),
         );
         let layout = [
@@ -160,8 +107,8 @@ impl SupportPass {
             UintTexture,
             ReadWrite,
         ];
-        let density = ComputeKernel::new(gpu, &m, "body_density", &layout);
-        let forces = ComputeKernel::new(gpu, &m, "body_forces", &layout);
+        let density = ComputeKernel::new(gpu, &m, "ground_density", &layout);
+        let forces = ComputeKernel::new(gpu, &m, "ground_forces", &layout);
         let entries = |c: usize| {
             let mut r = vec![
                 b.params.buffer.as_entire_binding(),

@@ -109,6 +109,11 @@ impl WaterWorld {
         &self.raster
     }
 
+    /// The contact pass (its body buffer and particle radius, for tests and debugging).
+    pub fn contact(&self) -> &ContactPass {
+        &self.contact
+    }
+
     /// Impulse batches applied to bodies so far.
     pub fn applied_batches(&self) -> u64 {
         self.applied

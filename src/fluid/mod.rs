@@ -1,6 +1,6 @@
 //! The GPU solver. One substep reads like the paper:
 //! plan -> neighbour grid -> density -> forces -> integrate (+ walls); with a coupling hook,
-//! the solids' density and force terms follow density and forces, and the contact search
+//! the fixed solids' density and force terms follow density and forces, and the contact search
 //! follows integrate.
 
 pub mod buffers;
@@ -23,11 +23,11 @@ use readback::StatsRing;
 pub enum Stage {
     Grid,
     Density,
-    /// The coupling's share of density (solids as virtual fluid).
-    BodyDensity,
+    /// The coupling's share of density (fixed solids as virtual fluid).
+    GroundDensity,
     Forces,
-    /// The coupling's pressure force from solids (and its reaction on them).
-    BodyForces,
+    /// The coupling's pressure force from fixed solids.
+    GroundForces,
     Integrate,
     Contact,
 }
@@ -36,15 +36,15 @@ pub enum Stage {
 const ALL_STAGES: [Stage; 7] = [
     Stage::Grid,
     Stage::Density,
-    Stage::BodyDensity,
+    Stage::GroundDensity,
     Stage::Forces,
-    Stage::BodyForces,
+    Stage::GroundForces,
     Stage::Integrate,
     Stage::Contact,
 ];
 
-/// Work a coupling adds to every substep: after density and after forces (the solids' share of
-/// density and their pressure force), and after integrate (the contact search against the
+/// Work a coupling adds to every substep: after density and after forces (the fixed solids'
+/// share of density and their pressure force), and after integrate (the contact search against the
 /// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
 pub trait SubstepHook {
     /// After density: adds to each particle's density.
@@ -343,16 +343,16 @@ impl GpuFluid {
             }
             let coupled = matches!(
                 stage,
-                Stage::BodyDensity | Stage::BodyForces | Stage::Contact
+                Stage::GroundDensity | Stage::GroundForces | Stage::Contact
             );
             if coupled && self.hook.is_none() {
                 continue;
             }
             let name = match stage {
                 Stage::Density => "density",
-                Stage::BodyDensity => "body density",
+                Stage::GroundDensity => "ground density",
                 Stage::Forces => "forces",
-                Stage::BodyForces => "body forces",
+                Stage::GroundForces => "ground forces",
                 Stage::Integrate => "integrate",
                 _ => "contact",
             };
@@ -361,8 +361,8 @@ impl GpuFluid {
         }
     }
 
-    /// One substep, as the paper: plan -> neighbour grid -> density (+ bodies) -> forces
-    /// (+ bodies) -> integrate -> contact (the last three parts when coupled), into `pass`.
+    /// One substep, as the paper: plan -> neighbour grid -> density (+ ground) -> forces
+    /// (+ ground) -> integrate -> contact (the last three parts when coupled), into `pass`.
     fn encode_stages(
         &mut self,
         pass: &mut wgpu::ComputePass<'_>,
@@ -388,11 +388,11 @@ impl GpuFluid {
                     .encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Forces => self.forces.encode(pass, self.cur, upper, self.split_rows()),
                 Stage::Integrate => self.integrate.encode(pass, self.cur, upper),
-                Stage::BodyDensity | Stage::BodyForces | Stage::Contact => {
+                Stage::GroundDensity | Stage::GroundForces | Stage::Contact => {
                     if let Some(h) = &self.hook {
                         match stage {
-                            Stage::BodyDensity => h.encode_density(pass, self.cur, upper),
-                            Stage::BodyForces => h.encode_forces(pass, self.cur, upper),
+                            Stage::GroundDensity => h.encode_density(pass, self.cur, upper),
+                            Stage::GroundForces => h.encode_forces(pass, self.cur, upper),
                             _ => h.encode_contact(pass, self.cur, upper),
                         }
                     }

@@ -1,0 +1,83 @@
+// Fixed colliders (the heightmap's ground layer) as a virtual fluid at rest density, like the
+// closed domain walls (src/sph/walls.rs): without it water resting on terrain or on a fixed
+// box has half a kernel of neighbours there, carries no pressure and clumps onto the surface.
+// The ground under a particle is taken as the plane through the texel's height with the
+// texel's normal n, at distance d = gap |n_y| (gap the vertical gap). Texels steeper than
+// MIN_NY, and ground lying on a closed domain floor (already a wall), are left to the contact
+// pass and the wall terms.
+// - ground_density (after density): rho += rho0 prod_walls (1 - Phi_w) Phi(d), so walls and
+//   ground together count rho0 (1 - prod (1 - Phi)) as at a domain corner;
+// - ground_forces (after forces): a += (p rho0 / rho^2) (-dPhi/dd) n.
+// Fixed colliders receive no impulses, so nothing is summed. CPU twin: `coupling::support`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(3) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> density: array<f32>;
+@group(0) @binding(5) var<storage, read_write> accel: array<vec4<f32>>;
+@group(0) @binding(13) var<storage, read_write> state: SimState;
+
+const MIN_NY: f32 = 0.3;
+
+// The ground plane below x: unit normal into the water (xyz) and distance (w; BIG when none
+// counts).
+fn ground_plane(x: vec3<f32>) -> vec4<f32> {
+    let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
+    let g = textureLoad(ground_s, texel_of(x), 0);
+    let floor_closed = (P.open_mask & 4u) == 0u;
+    if g.w < -1.0e29 || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
+        return none;
+    }
+    let l = length(g.xyz);
+    if l == 0.0 || abs(g.y) < MIN_NY * l {
+        return none;
+    }
+    let n = g.xyz / l;
+    return vec4<f32>(n, (x.y - g.w) * abs(n.y));
+}
+
+fn alive(i: u32) -> bool {
+    return i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
+}
+
+@compute @workgroup_size(256)
+fn ground_density(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if !alive(i) {
+        return;
+    }
+    let x = pos[i].xyz;
+    let g = ground_plane(x);
+    if g.w >= P.h {
+        return;
+    }
+    density[i] += P.rest_density * (1.0 - wall_terms(x, P).w) * wall_density_fraction(g.w, P.h);
+}
+
+@compute @workgroup_size(256)
+fn ground_forces(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if !alive(i) {
+        return;
+    }
+    let x = pos[i].xyz;
+    let g = ground_plane(x);
+    if g.w >= P.h {
+        return;
+    }
+    let rho = density[i];
+    let scale = pressure(rho, P) * P.rest_density / (rho * rho);
+    let a = accel[i].xyz + scale * wall_density_slope(g.w, P.h) * g.xyz;
+    accel[i] = vec4<f32>(a, 0.0);
+    if finite3(a) {
+        atomicMax(&state.a_max_bits, bitcast<u32>(length(a)));
+    }
+}
