@@ -2,7 +2,8 @@
 //! (256^2, 1024^2). Water: a dam-break column as in `benches/sph.rs`; bodies: boxes on a grid
 //! above and in the water. Reports ms per frame of `WaterWorld::step` (one 1/60 s frame with
 //! its adaptive substeps, waited for) against `GpuFluid::step` alone, the coupling's share,
-//! and the CPU time the frame call itself takes (measured without waiting). Per stage: the
+//! and the CPU time the frame call itself takes (measured without waiting) against
+//! `GpuFluid::step`'s alone (recording ~90 substeps of ~14 dispatches). Per stage: the
 //! heightmap draw alone (wall ms, waited for; its CPU us), and from one profiled frame the GPU
 //! ms of the support passes (ground density + ground forces) and of the contact pass (with the
 //! per-body update and the impulse sums); the impulse read-back is one copy of 96 B per body.
@@ -51,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("adapter: {}", gpu.adapter_name());
     println!(
-        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
         "N",
         "bodies",
         "res",
@@ -62,6 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "support",
         "contact",
         "CPU us",
+        "fluid CPU",
         "raster CPU"
     );
     let ip = IntegrationParameters::default();
@@ -73,12 +75,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         f.spawn_block(corner, [side, 9 * side, side])?;
         f.step(ip.dt)?;
         f.wait()?;
-        let t = Instant::now();
+        let (mut fluid_cpu, t) = (0.0, Instant::now());
         for _ in 0..frames {
+            let c = Instant::now();
             f.step(ip.dt)?;
+            fluid_cpu += c.elapsed().as_secs_f64();
         }
         f.wait()?;
         let fluid_ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+        let fluid_cpu = fluid_cpu * 1e6 / frames as f64;
         drop(f);
         for &nb in body_counts {
             for &res in resolutions {
@@ -122,7 +127,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.set_profiling(false);
                 }
                 println!(
-                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1}",
+                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1} {:>10.1}",
                     side * side * side * 9,
                     nb,
                     res,
@@ -133,6 +138,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     support,
                     contact,
                     cpu * 1e6 / frames as f64,
+                    fluid_cpu,
                     raster_cpu * 1e6 / frames as f64
                 );
             }

@@ -227,3 +227,113 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
         );
     }
 }
+
+#[test]
+fn a_kinematic_paddle_pushes_the_water_along() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    // A 0.02 x 0.2 x 0.3 m paddle standing in 0.1 m of still water, 1 cm above the floor.
+    let paddle = w.bodies.insert(
+        RigidBodyBuilder::kinematic_velocity_based().translation(Vector::new(0.06, 0.11, 0.2)),
+    );
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.01, 0.1, 0.15),
+        paddle,
+        &mut w.bodies,
+    );
+    let p = FluidParams {
+        // Long enough that the wave it pushes does not reach the far wall within 0.5 s.
+        domain: Domain::new(Vec3::ZERO, Vec3::new(1.2, 0.3, 0.4)),
+        capacity: 6000,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [384, 128],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    water
+        .fluid
+        .spawn_block(Vec3::new(0.08, 0.0, 0.0), [56, 5, 20])
+        .unwrap();
+    for _ in 0..12 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    let m = p.particle_mass() as f64;
+    let momentum = |water: &mut WaterWorld| -> f64 {
+        let ps = water.fluid.particles().unwrap();
+        ps.velocities.iter().map(|v| v.x as f64 * m).sum()
+    };
+    let before = momentum(&mut water);
+    let speed = 0.4;
+    w.bodies[paddle].set_linvel(Vector::new(speed, 0.0, 0.0), true);
+    let frames = 30;
+    for _ in 0..frames {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    let gained = momentum(&mut water) - before;
+    // The paddle's swept volume times its speed: rho0 (wet area) (distance) v.
+    let t = frames as f32 * w.ip.dt;
+    let swept = (p.rest_density * (0.1 * 0.3) * speed * t * speed) as f64;
+    eprintln!("water momentum gained {gained:.3} N s, swept-volume momentum {swept:.3} N s");
+    assert!(
+        gained >= 0.25 * swept,
+        "the water gained {gained:.3} N s along the paddle's motion, want >= 25 % of {swept:.3}"
+    );
+}
+
+#[test]
+fn a_stream_falling_off_centre_pushes_a_ball_away() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    w.colliders
+        .insert(ColliderBuilder::cuboid(0.5, 0.05, 0.5).translation(Vector::new(0.3, -0.05, 0.2)));
+    let r = 0.06;
+    let ball = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.3, r, 0.2))
+            .can_sleep(false),
+    );
+    w.colliders
+        .insert_with_parent(ColliderBuilder::ball(r).density(300.0), ball, &mut w.bodies);
+    let p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.4, 0.4)),
+        capacity: 4000,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [192, 128],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    // A 3 x 3 stream at 1.5 m/s, centred 2/3 of a radius to the ball's -x side.
+    let s = p.spacing;
+    let x0 = w.bodies[ball].translation().x;
+    for _ in 0..30 {
+        let pos: Vec<Vec3> = (0..9)
+            .map(|k| {
+                Vec3::new(
+                    x0 - 2.0 * r / 3.0 + (k % 3) as f32 * s - s,
+                    0.3,
+                    0.2 + (k / 3) as f32 * s - s,
+                )
+            })
+            .collect();
+        water
+            .fluid
+            .spawn(&pos, &vec![Vec3::new(0.0, -1.5, 0.0); pos.len()])
+            .unwrap();
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    let dx = w.bodies[ball].translation().x - x0;
+    eprintln!("ball moved {dx:.4} m along x");
+    assert!(
+        dx > 0.005,
+        "the ball moved {dx:.4} m along x, want it pushed away from the stream (+x)"
+    );
+}

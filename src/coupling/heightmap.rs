@@ -357,7 +357,9 @@ pub struct HeightmapRaster {
     /// Per layer: surface (normal, height) and owner.
     pub surface: [wgpu::Texture; 3],
     pub owner: [wgpu::Texture; 3],
-    depth: wgpu::Texture,
+    /// Views of the layers (surface, owner) and of the depth buffer, made once.
+    views: Vec<(wgpu::TextureView, wgpu::TextureView)>,
+    depth_view: wgpu::TextureView,
     cache: HashMap<ColliderHandle, Cached>,
     vertices: Option<wgpu::Buffer>,
     instances: Option<wgpu::Buffer>,
@@ -496,14 +498,19 @@ impl HeightmapRaster {
             cache: None,
         });
         scope.finish("creating the heightmap rasterizer")?;
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let views = (0..3)
+            .map(|l| (view(&surface[l]), view(&owner[l])))
+            .collect();
         Ok(Self {
             gpu: gpu.clone(),
             spec,
             pipeline,
             groups,
+            views,
+            depth_view: view(&depth),
             surface,
             owner,
-            depth,
             cache: HashMap::new(),
             vertices: None,
             instances: None,
@@ -603,16 +610,14 @@ impl HeightmapRaster {
                 .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
         }
         let vb = self.vertices.as_ref().unwrap();
-        let depth_view = self.depth.create_view(&Default::default());
         for layer in 0..3 {
-            let sv = self.surface[layer].create_view(&Default::default());
-            let ov = self.owner[layer].create_view(&Default::default());
+            let (sv, ov) = &self.views[layer];
             let empty = if layer == 2 { NO_BOTTOM } else { NO_SURFACE } as f64;
             let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("heightmap layer"),
                 color_attachments: &[
                     Some(wgpu::RenderPassColorAttachment {
-                        view: &sv,
+                        view: sv,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -626,7 +631,7 @@ impl HeightmapRaster {
                         },
                     }),
                     Some(wgpu::RenderPassColorAttachment {
-                        view: &ov,
+                        view: ov,
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -636,7 +641,7 @@ impl HeightmapRaster {
                     }),
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
+                    view: &self.depth_view,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
                         store: wgpu::StoreOp::Discard,

@@ -3,7 +3,7 @@
 //! water's impulses to the bodies.
 
 use super::contact::{BodyGpu, ContactPass, ContactSettings, decode_impulses};
-use super::heightmap::{BodyTable, HeightmapRaster, HeightmapSpec, visible_colliders};
+use super::heightmap::{BodyTable, HeightmapRaster, HeightmapSpec, Visible, visible_colliders};
 use crate::error::Result;
 use crate::fluid::{GpuFluid, SubstepHook};
 use crate::gpu::Gpu;
@@ -119,9 +119,10 @@ impl WaterWorld {
         self.applied
     }
 
-    /// One frame: applies impulses that came back, rasterizes the colliders, steps the water
-    /// by `ip.dt` (adaptive substeps) and starts reading back this frame's impulses. Call it
-    /// before or after `PhysicsPipeline::step`, once per frame.
+    /// One frame, in one GPU submission: applies impulses that came back, uploads the bodies,
+    /// rasterizes the colliders, steps the water by `ip.dt` (adaptive substeps) and starts
+    /// reading back this frame's impulses. Call it before or after `PhysicsPipeline::step`,
+    /// once per frame.
     pub fn step(
         &mut self,
         bodies: &mut RigidBodySet,
@@ -129,20 +130,51 @@ impl WaterWorld {
         ip: &IntegrationParameters,
     ) -> Result<()> {
         self.apply_ready(bodies)?;
-        self.rasterize(bodies, colliders)?;
-        self.fluid.step(ip.dt)?;
-        let gpu = self.fluid.gpu().clone();
-        self.start_readback(&gpu)?;
+        let visible = self.upload_bodies(bodies, colliders)?;
+        let slot = self.free_slot();
+        let (raster, contact) = (&mut self.raster, &self.contact);
+        let target = slot.map(|i| &self.slots[i].buffer);
+        self.fluid.step_with(
+            ip.dt,
+            &mut |enc| raster.encode(enc, colliders, &visible),
+            &mut |enc| {
+                if let Some(t) = target {
+                    enc.copy_buffer_to_buffer(&contact.accum.buffer, 0, t, 0, t.size());
+                    enc.clear_buffer(&contact.accum.buffer, 0, None);
+                    enc.clear_buffer(&contact.seen.buffer, 0, None);
+                }
+            },
+        )?;
+        if let Some(i) = slot {
+            self.map_slot(i);
+        }
         if self.params.readback == Readback::Sync {
-            gpu.wait()?;
+            self.fluid.gpu().wait()?;
             self.apply_ready(bodies)?;
         }
         Ok(())
     }
 
-    /// Uploads the bodies' velocities and centres of mass and draws the heightmap from the
-    /// colliders' poses (the first half of [`WaterWorld::step`]; public for benchmarks).
+    /// Uploads the bodies and draws the heightmap in a submission of its own (the first part
+    /// of [`WaterWorld::step`], public for benchmarks and tools).
     pub fn rasterize(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Result<()> {
+        let visible = self.upload_bodies(bodies, colliders)?;
+        let gpu = self.fluid.gpu().clone();
+        let scope = gpu.scope();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        self.raster.encode(&mut enc, colliders, &visible);
+        gpu.queue.submit([enc.finish()]);
+        scope.finish("heightmap")
+    }
+
+    /// Writes the velocities, centres of mass, inverse masses and inertias (world frame) of the
+    /// bodies the water sees, growing the buffers first if needed; returns the colliders to
+    /// draw.
+    fn upload_bodies(
+        &mut self,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> Result<Vec<Visible>> {
         let gpu = self.fluid.gpu().clone();
         let visible = visible_colliders(bodies, colliders, self.params.groups, &mut self.table);
         if self.table.handles.len() as u32 > self.contact.max_bodies()
@@ -190,12 +222,7 @@ impl WaterWorld {
         self.contact.bodies.write(&gpu, 0, &data);
         // Colliders of bodies past the buffers' capacity wait for the next growth.
         let visible: Vec<_> = visible.into_iter().filter(|v| v.owner <= n).collect();
-        let scope = gpu.scope();
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
-        self.raster.encode(&mut enc, colliders, &visible);
-        gpu.queue.submit([enc.finish()]);
-        scope.finish("heightmap")?;
-        Ok(())
+        Ok(visible)
     }
 
     fn grow(&mut self) -> Result<()> {
@@ -209,44 +236,38 @@ impl WaterWorld {
         Ok(())
     }
 
-    /// Copies the impulse sums into a free staging buffer and clears them; with no free
-    /// buffer they stay on the GPU and keep accumulating (carried over, never dropped).
-    fn start_readback(&mut self, gpu: &Gpu) -> Result<()> {
-        let bytes = self.contact.accum.len() * 4;
-        let free = self
+    /// A free staging buffer for this frame's impulse sums (made on first use, at most three);
+    /// `None` when all are in flight: the sums then stay on the GPU and keep accumulating
+    /// (carried over, never dropped).
+    fn free_slot(&mut self) -> Option<usize> {
+        if let Some(i) = self
             .slots
             .iter()
-            .position(|s| s.status.load(Ordering::Acquire) == FREE);
-        let i = match free {
-            Some(i) => i,
-            None if self.slots.len() < 3 => {
-                self.slots.push(Slot {
-                    buffer: gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some("impulse read back"),
-                        size: bytes,
-                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                        mapped_at_creation: false,
-                    }),
-                    status: Arc::new(AtomicU8::new(FREE)),
-                    handles: Vec::new(),
-                });
-                self.slots.len() - 1
-            }
-            None => return Ok(()),
-        };
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(
-            &self.contact.accum.buffer,
-            0,
-            &self.slots[i].buffer,
-            0,
-            bytes,
-        );
-        enc.clear_buffer(&self.contact.accum.buffer, 0, None);
-        enc.clear_buffer(&self.contact.seen.buffer, 0, None);
-        gpu.queue.submit([enc.finish()]);
+            .position(|s| s.status.load(Ordering::Acquire) == FREE)
+        {
+            return Some(i);
+        }
+        if self.slots.len() >= 3 {
+            return None;
+        }
+        let gpu = self.fluid.gpu();
+        self.slots.push(Slot {
+            buffer: gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("impulse read back"),
+                size: self.contact.accum.len() * 4,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            status: Arc::new(AtomicU8::new(FREE)),
+            handles: Vec::new(),
+        });
+        Some(self.slots.len() - 1)
+    }
+
+    /// Starts mapping slot `i` after the frame's submission copied the sums into it.
+    fn map_slot(&mut self, i: usize) {
         let slot = &mut self.slots[i];
-        slot.handles = self.table.handles.clone();
+        slot.handles.clone_from(&self.table.handles);
         slot.status.store(PENDING, Ordering::Release);
         let st = slot.status.clone();
         slot.buffer
@@ -254,7 +275,6 @@ impl WaterWorld {
             .map_async(wgpu::MapMode::Read, move |r| {
                 st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
             });
-        Ok(())
     }
 
     /// Applies every batch that finished mapping, with `apply_impulse` and

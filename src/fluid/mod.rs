@@ -236,18 +236,30 @@ impl GpuFluid {
     /// on the CPU from the latest (one frame old) statistics, capped by `max_substeps`; time a
     /// frame could not cover is carried into the next ([`FluidStats::time_debt`]).
     pub fn step(&mut self, dt: f32) -> Result<()> {
+        self.step_with(dt, &mut |_| {}, &mut |_| {})
+    }
+
+    /// [`GpuFluid::step`] with more work in the same submission: `before` records into the
+    /// encoder ahead of the substeps (a heightmap draw, say) and `after` behind them (copies
+    /// for read-back). One submission per frame saves the caller a queue submit each.
+    pub fn step_with(
+        &mut self,
+        dt: f32,
+        before: &mut dyn FnMut(&mut wgpu::CommandEncoder),
+        after: &mut dyn FnMut(&mut wgpu::CommandEncoder),
+    ) -> Result<()> {
         validate_dt(dt)?;
         self.harvest()?;
         let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
         let n = substeps_for(dt + self.known.remaining, limit, self.params.max_substeps);
-        self.run(dt, n, 0, None)
+        self.run(dt, n, 0, None, before, after)
     }
 
     /// Advances exactly one substep of `dt` seconds, with no stability limit (benchmarks).
     pub fn step_fixed(&mut self, dt: f32) -> Result<()> {
         validate_dt(dt)?;
         self.harvest()?;
-        self.run(dt, 1, 1, None)
+        self.run(dt, 1, 1, None, &mut |_| {}, &mut |_| {})
     }
 
     /// Advances `n` substeps of `dt` seconds each in one submission, with no stability limit
@@ -255,7 +267,7 @@ impl GpuFluid {
     pub fn step_substeps(&mut self, dt: f32, n: u32) -> Result<()> {
         validate_dt(dt)?;
         self.harvest()?;
-        self.run(dt, n, 1, None)
+        self.run(dt, n, 1, None, &mut |_| {}, &mut |_| {})
     }
 
     /// Substeps the next `step(dt)` would take, from the latest statistics.
@@ -272,7 +284,15 @@ impl GpuFluid {
             })
     }
 
-    fn run(&mut self, dt: f32, substeps: u32, mode: u32, stages: Option<&[Stage]>) -> Result<()> {
+    fn run(
+        &mut self,
+        dt: f32,
+        substeps: u32,
+        mode: u32,
+        stages: Option<&[Stage]>,
+        before: &mut dyn FnMut(&mut wgpu::CommandEncoder),
+        after: &mut dyn FnMut(&mut wgpu::CommandEncoder),
+    ) -> Result<()> {
         self.serial = self.serial.wrapping_add(1);
         let frame = FrameGpu {
             dt,
@@ -283,6 +303,7 @@ impl GpuFluid {
         let scope = self.gpu.scope();
         self.bufs.frame.write(&self.gpu, 0, &[frame]);
         let mut enc = self.encoder();
+        before(&mut enc);
         let mut prof = if self.profiling {
             self.profiler.take()
         } else {
@@ -301,6 +322,7 @@ impl GpuFluid {
                 self.encode_stages(&mut pass, true, stages);
             }
         }
+        after(&mut enc);
         let slot = self.ring.record(&mut enc, &self.bufs.state.buffer);
         if let Some(p) = &prof {
             p.resolve(&mut enc);
@@ -500,7 +522,7 @@ impl GpuFluid {
     #[doc(hidden)]
     pub fn debug_stages(&mut self, dt: f32, stages: &[Stage]) -> Result<()> {
         validate_dt(dt)?;
-        self.run(dt, 1, 1, Some(stages))
+        self.run(dt, 1, 1, Some(stages), &mut |_| {}, &mut |_| {})
     }
 
     /// Test hook: reads the raw sorted arrays.
