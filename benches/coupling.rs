@@ -1,7 +1,9 @@
 //! Coupling cost: particles (65k, 262k, 1M) x bodies (1, 100, 1000) x heightmap resolution
 //! (256^2, 1024^2). Water: a dam-break column as in `benches/sph.rs`; bodies: boxes on a grid
-//! above and in the water. Reports ms per frame of `WaterWorld::step` (one 1/60 s frame with
-//! its adaptive substeps, waited for) against `GpuFluid::step` alone, the coupling's share,
+//! above and in the water, and one fixed box in the far corner. Reports ms per frame of `WaterWorld::step` (one 1/60 s frame with
+//! its adaptive substeps, waited for) against `GpuFluid::step` alone, the substeps per frame
+//! of each (fluid / coupled), the coupling's share per substep (the bodies stir the water, which
+//! then takes more substeps),
 //! and the CPU time the frame call itself takes (measured without waiting) against
 //! `GpuFluid::step`'s alone (recording ~90 substeps of ~14 dispatches). Per stage: the
 //! heightmap draw alone (wall ms, waited for; its CPU us), and from one profiled frame the GPU
@@ -39,6 +41,14 @@ fn scene(n: u32, bodies_n: u32) -> (FluidParams, u32, Vec3, RigidBodySet, Collid
             &mut bodies,
         );
     }
+    // A fixed rock in the far corner, so the ground support passes run as with terrain.
+    colliders.insert(
+        ColliderBuilder::cuboid(0.1 * w, 0.05, 0.1 * w).translation(Vector::new(
+            0.85 * w,
+            0.05,
+            0.85 * w,
+        )),
+    );
     (params, side, corner, bodies, colliders)
 }
 
@@ -52,12 +62,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("adapter: {}", gpu.adapter_name());
     println!(
-        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
         "N",
         "bodies",
         "res",
         "fluid ms",
         "coupled ms",
+        "substeps",
         "coupling",
         "raster ms",
         "support",
@@ -74,7 +85,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut f = GpuFluid::new(&gpu, params)?;
         f.spawn_block(corner, [side, 9 * side, side])?;
         f.step(ip.dt)?;
-        f.wait()?;
+        let s0 = f.stats_sync()?.substeps;
         let (mut fluid_cpu, t) = (0.0, Instant::now());
         for _ in 0..frames {
             let c = Instant::now();
@@ -83,6 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         f.wait()?;
         let fluid_ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+        let fluid_sub = (f.stats_sync()?.substeps - s0) as f64 / frames as f64;
         let fluid_cpu = fluid_cpu * 1e6 / frames as f64;
         drop(f);
         for &nb in body_counts {
@@ -97,7 +109,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .fluid
                     .spawn_block(Vec3::new(0.1, 0.0, 0.1), [side, 9 * side, side])?;
                 water.step(&mut bodies, &colliders, &ip)?;
-                water.fluid.wait()?;
+                let s0 = water.fluid.stats_sync()?.substeps;
                 let (mut cpu, t) = (0.0, Instant::now());
                 for _ in 0..frames {
                     let c = Instant::now();
@@ -106,6 +118,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.wait()?;
                 }
                 let ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+                let sub = (water.fluid.stats_sync()?.substeps - s0) as f64 / frames as f64;
+                // The bodies stir the water, which may then take more substeps: the coupling's
+                // share is taken per substep.
+                let share = 1.0 - (fluid_ms / fluid_sub) / (ms / sub);
                 // Stages: the heightmap alone (wall time, waited for), and the coupled passes'
                 // GPU time over one profiled frame (support = ground density + ground forces;
                 // contact includes the per-body update and the impulse sums).
@@ -127,13 +143,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.set_profiling(false);
                 }
                 println!(
-                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1} {:>10.1}",
+                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>4.0}/{:<4.0} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1} {:>10.1}",
                     side * side * side * 9,
                     nb,
                     res,
                     fluid_ms,
                     ms,
-                    (ms - fluid_ms) / ms * 100.0,
+                    fluid_sub,
+                    sub,
+                    share * 100.0,
                     raster_ms,
                     support,
                     contact,

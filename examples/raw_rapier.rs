@@ -1,5 +1,5 @@
-//! The frame loop with a raw rapier world (headless): boxes dropped into a basin of water and
-//! a fixed ramp. Each frame `water.step(...)` uploads the bodies, rasterizes the heightmap,
+//! The frame loop with a raw rapier world (headless): a light box and a heavy ball dropped
+//! into a basin of water, beside a fixed wedge (a ramp standing on the floor). Each frame `water.step(...)` uploads the bodies, rasterizes the heightmap,
 //! steps the water and applies its impulses; then rapier's own pipeline steps. Prints the
 //! bodies' positions.
 //!
@@ -30,15 +30,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         heavy,
         &mut bodies,
     );
-    // The basin floor for rapier, and a fixed ramp above the water (water spawned inside a
-    // solid is pushed out all at once and splashes).
+    // The basin for rapier: a floor with its top at y = 0 and walls just outside the water's
+    // domain, so the bodies stay where the water is.
     colliders
         .insert(ColliderBuilder::cuboid(1.0, 0.05, 1.0).translation(Vector::new(0.5, -0.05, 0.5)));
-    colliders.insert(
-        ColliderBuilder::cuboid(0.15, 0.02, 0.3)
-            .translation(Vector::new(0.8, 0.35, 0.2))
-            .rotation(Vector::new(0.0, 0.0, 0.3)),
-    );
+    for (x, z, hx, hz) in [
+        (-0.05, 0.5, 0.05, 0.6),
+        (1.05, 0.5, 0.05, 0.6),
+        (0.5, -0.05, 0.6, 0.05),
+        (0.5, 1.05, 0.6, 0.05),
+    ] {
+        colliders.insert(ColliderBuilder::cuboid(hx, 0.5, hz).translation(Vector::new(x, 0.5, z)));
+    }
+    // A fixed wedge on the floor beside the water. It is solid down to the floor: the heightmap
+    // cannot represent a fixed overhang (water under one would be pushed on top of it).
+    let wedge: Vec<Vector> = [(0.7, 0.0), (0.98, 0.0), (0.98, 0.2)]
+        .iter()
+        .flat_map(|&(x, y)| [Vector::new(x, y, 0.05), Vector::new(x, y, 0.95)])
+        .collect();
+    colliders.insert(ColliderBuilder::convex_hull(&wedge).expect("a wedge"));
     let gpu = Gpu::new()?;
     println!("adapter: {}", gpu.adapter_name());
     let params = FluidParams {
@@ -47,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     let mut water = WaterWorld::new(&gpu, params, CouplingParams::default())?;
-    water.fluid.spawn_block(Vec3::ZERO, [50, 6, 50])?;
+    water.fluid.spawn_block(Vec3::ZERO, [34, 6, 50])?;
     let mut pipeline = PhysicsPipeline::new();
     let mut islands = IslandManager::new();
     let mut broad = DefaultBroadPhase::new();

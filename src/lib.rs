@@ -8,7 +8,8 @@
 //! - [`surface::GpuSurface`]: the water surface by marching cubes on the GPU, into buffers a
 //!   renderer draws directly; [`render::Renderer`]: a headless renderer (PNG);
 //! - [`coupling::WaterWorld`]: the rapier world rasterized into a GPU heightmap every frame,
-//!   particles colliding with it, their impulses applied back to the bodies (in progress).
+//!   fixed colliders supporting the water as a virtual fluid, particles colliding with every
+//!   solid, their impulses applied back to the bodies (buoyancy, pushing, carrying).
 //!
 //! Units are SI (m, kg, s); Y is up.
 //!

@@ -11,6 +11,19 @@ use rapier3d::prelude::*;
 /// `density` released at rest, after the water settled for 0.5 s, with its bottom on the water. Returns the box's bottom height
 /// (m) over the last `average` of `seconds`, and the water's still level without the box (m).
 fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams) {
+    let r = drop_box_with(density, seconds, average, Readback::Sync, 0.0);
+    (r.mean_bottom, r.level, r.params)
+}
+
+struct Drop {
+    mean_bottom: f32,
+    highest_after_entry: f32,
+    level: f32,
+    params: FluidParams,
+}
+
+/// `drop_box` with the read-back mode and the release height above the water (m).
+fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, above: f32) -> Drop {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     let (side, height) = (0.6, 0.5);
@@ -40,7 +53,7 @@ fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams)
     };
     let cp = CouplingParams {
         resolution: [96, 96],
-        readback: Readback::Sync,
+        readback,
         ..Default::default()
     };
     let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
@@ -57,7 +70,7 @@ fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams)
     }
     let body = w.bodies.insert(
         RigidBodyBuilder::dynamic()
-            .translation(Vector::new(0.3, level + s + 0.05, 0.3))
+            .translation(Vector::new(0.3, level + s + above + 0.05, 0.3))
             .can_sleep(false),
     );
     w.colliders.insert_with_parent(
@@ -70,6 +83,8 @@ fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams)
     let frames = (seconds / w.ip.dt).round() as u32;
     let last = (average / w.ip.dt).round() as u32;
     let mut sum = 0.0;
+    let mut highest = f32::MIN;
+    let mut entered = false;
     for f in 0..frames {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
@@ -77,13 +92,22 @@ fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams)
         if f % 10 == 0 {
             eprintln!("frame {f}: box bottom {y:.4} m");
         }
+        entered |= y < level;
+        if entered {
+            highest = highest.max(y);
+        }
         if f >= frames - last {
             sum += y;
         }
     }
     let stats = water.fluid.stats_sync().unwrap();
     assert_eq!(stats.alive, 24 * 24 * layers, "particles lost: {stats:?}");
-    (sum / last as f32, level, p)
+    Drop {
+        mean_bottom: sum / last as f32,
+        highest_after_entry: highest,
+        level,
+        params: p,
+    }
 }
 
 /// Archimedes' draft from the box's bottom (m), the still level without the box (m) and the
@@ -115,5 +139,27 @@ fn a_dense_box_sinks_to_the_floor() {
     assert!(
         bottom < 2.0 * p.spacing,
         "the box's bottom stays at {bottom:.4} m"
+    );
+}
+
+#[test]
+fn a_box_dropped_with_async_readback_is_not_thrown_out() {
+    // Impulses one frame late: the body must still not overrun the water and be thrown back.
+    let above = 0.1;
+    let d = drop_box_with(500.0, 1.0, 0.3, Readback::Async, above);
+    let release = d.level + d.params.spacing + above;
+    eprintln!(
+        "highest after entry {:.4} m (released at {release:.4} m), mean bottom {:.4} m",
+        d.highest_after_entry, d.mean_bottom
+    );
+    assert!(
+        d.highest_after_entry < d.level + d.params.spacing,
+        "thrown out: bottom rose to {:.4} m after entering the water",
+        d.highest_after_entry
+    );
+    assert!(
+        d.mean_bottom > 2.0 * d.params.spacing && d.mean_bottom < d.level,
+        "not afloat: bottom {:.4} m",
+        d.mean_bottom
     );
 }

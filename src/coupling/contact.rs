@@ -7,6 +7,7 @@ use crate::fluid::{GpuFluid, SubstepHook};
 use crate::gpu::{Binding, ComputeKernel, GpuArray, shader_module};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Contact settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,6 +153,8 @@ pub struct ContactPass {
     kernel: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
     support: SupportPass,
+    /// Whether the ground layer holds any collider (else the support passes are skipped).
+    ground: AtomicBool,
     radius: f32,
     update: ComputeKernel,
     update_group: wgpu::BindGroup,
@@ -291,6 +294,7 @@ impl ContactPass {
             kernel,
             groups,
             support,
+            ground: AtomicBool::new(true),
             radius: u.radius,
             update,
             update_group,
@@ -299,6 +303,13 @@ impl ContactPass {
             accum,
             _uniform: uniform,
         })
+    }
+
+    /// Tells the pass whether the heightmap's ground layer holds any collider this frame; the
+    /// ground support passes are skipped when not (a fixed collider under every texel is not
+    /// needed: empty texels add nothing).
+    pub fn set_ground(&self, any: bool) {
+        self.ground.store(any, Ordering::Relaxed);
     }
 
     /// The particle radius kept off moving bodies (m).
@@ -314,10 +325,14 @@ impl ContactPass {
 
 impl SubstepHook for ContactPass {
     fn encode_density(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.support.encode_density(pass, cur, upper);
+        if self.ground.load(Ordering::Relaxed) {
+            self.support.encode_density(pass, cur, upper);
+        }
     }
     fn encode_forces(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.support.encode_forces(pass, cur, upper);
+        if self.ground.load(Ordering::Relaxed) {
+            self.support.encode_forces(pass, cur, upper);
+        }
     }
     fn encode_contact(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);

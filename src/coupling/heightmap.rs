@@ -145,18 +145,21 @@ pub fn visible_colliders(
         if c.is_sensor() || !c.is_enabled() || !c.collision_groups().test(groups) {
             continue;
         }
-        let (moving, owner) = match c.parent() {
-            Some(b) => {
-                let moving = bodies.get(b).is_some_and(|rb| !rb.is_fixed());
-                (moving, table.id(b) + 1)
+        // The pose from the parent body's, which is current even when the body was moved since
+        // rapier's last step (the collider's own pose is updated only by the next step).
+        let (moving, owner, pose) = match (c.parent(), c.parent().and_then(|b| bodies.get(b))) {
+            (Some(b), Some(rb)) => {
+                let local = c.position_wrt_parent().copied().unwrap_or_default();
+                (!rb.is_fixed(), table.id(b) + 1, *rb.position() * local)
             }
-            None => (false, 0),
+            (Some(b), None) => (false, table.id(b) + 1, *c.position()),
+            (None, _) => (false, 0, *c.position()),
         };
         out.push(Visible {
             handle: h,
             moving,
             owner,
-            pose: c.position().to_mat4(),
+            pose: pose.to_mat4(),
         });
     }
     out

@@ -18,7 +18,11 @@ use std::sync::atomic::{AtomicU8, Ordering};
 /// How the impulse sums come back from the GPU.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Readback {
-    /// Through a ring of staging buffers, applied one frame later; never blocks.
+    /// Through a ring of staging buffers, applied at the next call, one frame later (and the
+    /// body moved by what it missed in that frame). If the GPU has not finished the previous
+    /// frame by then, the call waits for it: with more latency the water keeps stopping a body
+    /// that rapier has not slowed yet, and a falling box is thrown back out. A game that is
+    /// not GPU-bound never waits.
     Async,
     /// Waits at the end of every step and applies them at once (tests).
     Sync,
@@ -55,6 +59,8 @@ struct Slot {
     buffer: wgpu::Buffer,
     status: Arc<AtomicU8>,
     handles: Vec<RigidBodyHandle>,
+    /// The frame whose sums it holds.
+    frame: u64,
 }
 
 /// SPH water coupled to a rapier world.
@@ -67,6 +73,8 @@ pub struct WaterWorld {
     params: CouplingParams,
     slots: Vec<Slot>,
     applied: u64,
+    /// Frames stepped so far.
+    frame: u64,
 }
 
 const FREE: u8 = 0;
@@ -101,6 +109,7 @@ impl WaterWorld {
             params,
             slots: Vec::new(),
             applied: 0,
+            frame: 0,
         })
     }
 
@@ -129,7 +138,15 @@ impl WaterWorld {
         colliders: &ColliderSet,
         ip: &IntegrationParameters,
     ) -> Result<()> {
-        self.apply_ready(bodies)?;
+        if self
+            .slots
+            .iter()
+            .any(|s| s.status.load(Ordering::Acquire) == PENDING)
+        {
+            // The previous frame's impulses must be in before its successor sees the bodies.
+            self.fluid.gpu().wait()?;
+        }
+        self.apply_ready(bodies, ip.dt)?;
         let visible = self.upload_bodies(bodies, colliders)?;
         let slot = self.free_slot();
         let (raster, contact) = (&mut self.raster, &self.contact);
@@ -150,8 +167,9 @@ impl WaterWorld {
         }
         if self.params.readback == Readback::Sync {
             self.fluid.gpu().wait()?;
-            self.apply_ready(bodies)?;
+            self.apply_ready(bodies, ip.dt)?;
         }
+        self.frame += 1;
         Ok(())
     }
 
@@ -222,6 +240,7 @@ impl WaterWorld {
         self.contact.bodies.write(&gpu, 0, &data);
         // Colliders of bodies past the buffers' capacity wait for the next growth.
         let visible: Vec<_> = visible.into_iter().filter(|v| v.owner <= n).collect();
+        self.contact.set_ground(visible.iter().any(|v| !v.moving));
         Ok(visible)
     }
 
@@ -260,6 +279,7 @@ impl WaterWorld {
             }),
             status: Arc::new(AtomicU8::new(FREE)),
             handles: Vec::new(),
+            frame: 0,
         });
         Some(self.slots.len() - 1)
     }
@@ -268,6 +288,7 @@ impl WaterWorld {
     fn map_slot(&mut self, i: usize) {
         let slot = &mut self.slots[i];
         slot.handles.clone_from(&self.table.handles);
+        slot.frame = self.frame;
         slot.status.store(PENDING, Ordering::Release);
         let st = slot.status.clone();
         slot.buffer
@@ -278,13 +299,19 @@ impl WaterWorld {
     }
 
     /// Applies every batch that finished mapping, with `apply_impulse` and
-    /// `apply_torque_impulse` (waking the bodies).
-    fn apply_ready(&mut self, bodies: &mut RigidBodySet) -> Result<()> {
+    /// `apply_torque_impulse` (waking the bodies). A batch that comes back after rapier already
+    /// stepped without it (`missed` steps of `dt`, one in `Readback::Async`) also moves the
+    /// body by what it would have done in those steps, x += missed dt J / m and a rotation by
+    /// missed dt I^-1 T about the centre of mass, so the late impulse does not let a body
+    /// overrun the water (a box slamming into the water would otherwise sink a frame's travel
+    /// too deep and be thrown out).
+    fn apply_ready(&mut self, bodies: &mut RigidBodySet, dt: f32) -> Result<()> {
         self.fluid.gpu().poll()?;
         for s in &mut self.slots {
             if s.status.load(Ordering::Acquire) != READY {
                 continue;
             }
+            let late = self.frame.saturating_sub(s.frame) as f32 * dt;
             let words: Vec<u32> =
                 bytemuck::pod_collect_to_vec(&s.buffer.slice(..).get_mapped_range()[..]);
             s.buffer.unmap();
@@ -298,15 +325,36 @@ impl WaterWorld {
                 if let Some(rb) = bodies.get_mut(h)
                     && rb.is_dynamic()
                 {
-                    rb.apply_impulse(Vec3::new(imp[0] as f32, imp[1] as f32, imp[2] as f32), true);
-                    rb.apply_torque_impulse(
-                        Vec3::new(imp[3] as f32, imp[4] as f32, imp[5] as f32),
-                        true,
-                    );
+                    let j = Vec3::new(imp[0] as f32, imp[1] as f32, imp[2] as f32);
+                    let t = Vec3::new(imp[3] as f32, imp[4] as f32, imp[5] as f32);
+                    rb.apply_impulse(j, true);
+                    rb.apply_torque_impulse(t, true);
+                    if late > 0.0 {
+                        catch_up(rb, j, t, late);
+                    }
                 }
             }
             self.applied += 1;
         }
         Ok(())
     }
+}
+
+/// Moves `rb` by what impulse `j` and angular impulse `t` would have done over `time` seconds:
+/// x += time J / m, and a rotation by time I^-1 T about the centre of mass.
+fn catch_up(rb: &mut rapier3d::prelude::RigidBody, j: Vec3, t: Vec3, time: f32) {
+    let mp = rb.mass_properties();
+    let ii = mp.effective_world_inv_inertia;
+    let dw = Vec3::new(
+        ii.m11 * t.x + ii.m12 * t.y + ii.m13 * t.z,
+        ii.m12 * t.x + ii.m22 * t.y + ii.m23 * t.z,
+        ii.m13 * t.x + ii.m23 * t.y + ii.m33 * t.z,
+    );
+    let dv = j * mp.effective_inv_mass;
+    let turn = glam::Quat::from_scaled_axis(dw * time);
+    let com = rb.center_of_mass();
+    let x = com + turn * (rb.translation() - com) + dv * time;
+    let rot = (turn * rb.rotation()).normalize();
+    rb.set_translation(x, true);
+    rb.set_rotation(rot, true);
 }
