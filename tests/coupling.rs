@@ -337,3 +337,64 @@ fn a_stream_falling_off_centre_pushes_a_ball_away() {
         "the ball moved {dx:.4} m along x, want it pushed away from the stream (+x)"
     );
 }
+
+#[test]
+fn body_buffers_grow_past_their_first_capacity() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::ZERO);
+    // Five free boxes, buffers made for two: every box must still be pushed by the rain.
+    let boxes: Vec<_> = (0..5)
+        .map(|k| {
+            let b = w.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(0.1 + 0.15 * k as f32, 0.2, 0.2))
+                    .can_sleep(false),
+            );
+            w.colliders.insert_with_parent(
+                ColliderBuilder::cuboid(0.05, 0.05, 0.05).density(300.0),
+                b,
+                &mut w.bodies,
+            );
+            b
+        })
+        .collect();
+    let p = FluidParams {
+        gravity: Vec3::ZERO,
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.5, 0.4)),
+        capacity: 2000,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [128, 64],
+        readback: Readback::Sync,
+        max_bodies: 2,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    let mut pos = Vec::new();
+    for &b in &boxes {
+        let c = w.bodies[b].translation();
+        for i in 0..4 {
+            for j in 0..4 {
+                pos.push(Vec3::new(
+                    c.x - 0.03 + 0.02 * i as f32,
+                    0.35,
+                    c.z - 0.03 + 0.02 * j as f32,
+                ));
+            }
+        }
+    }
+    water
+        .fluid
+        .spawn(&pos, &vec![Vec3::new(0.0, -2.0, 0.0); pos.len()])
+        .unwrap();
+    for _ in 0..10 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    assert!(water.contact().max_bodies() >= 5);
+    for (k, &b) in boxes.iter().enumerate() {
+        let v = w.bodies[b].linvel();
+        assert!(v.y < -0.01, "box {k} was not pushed down: {v}");
+    }
+}
