@@ -2,7 +2,6 @@
 
 mod common;
 use cascata::coupling::contact::*;
-use cascata::coupling::heightmap::*;
 use cascata::fluid::{Stage, SubstepHook};
 use cascata::{Domain, FluidParams, GpuFluid};
 use glam::{Quat, Vec3};
@@ -44,17 +43,11 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
     let moving =
         bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(0.75, 0.3, 0.75)));
     colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.05, 0.1), moving, &mut bodies);
-    let spec = HeightmapSpec {
-        domain,
-        resolution: [128, 128],
-        y_margin: 1.0,
-    };
-    let mut table = BodyTable::default();
-    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
-    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
-    let mut enc = gpu.device.create_command_encoder(&Default::default());
-    raster.encode(&mut enc, &colliders, &visible);
-    gpu.queue.submit([enc.finish()]);
+    let common::heightmap::Drawn {
+        raster,
+        spec,
+        table,
+    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
     // Particles raining down everywhere, fast enough to cross surfaces in one substep.
     let p = FluidParams {
         domain,
@@ -113,9 +106,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
     let before = f.debug_read().unwrap();
     f.debug_stages(dt, &[Stage::Contact]).unwrap();
     let after = f.debug_read().unwrap();
-    let ground = raster.read_layer(Layer::Ground).unwrap();
-    let top = raster.read_layer(Layer::MovingTop).unwrap();
-    let bottom = raster.read_layer(Layer::MovingBottom).unwrap();
+    let [ground, top, bottom] = common::heightmap::read(&raster);
     let layers = Layers {
         spec: &spec,
         ground: &ground,

@@ -4,7 +4,6 @@
 
 mod common;
 use cascata::coupling::contact::*;
-use cascata::coupling::heightmap::*;
 use cascata::coupling::support::{support_acceleration, support_density};
 use cascata::fluid::{Stage, SubstepHook};
 use cascata::{Domain, FluidParams, GpuFluid};
@@ -40,17 +39,11 @@ fn support_terms_and_body_update_match_cpu() {
         );
         colliders.insert_with_parent(ColliderBuilder::new(shape), b, &mut bodies);
     }
-    let spec = HeightmapSpec {
-        domain,
-        resolution: [96, 96],
-        y_margin: 1.0,
-    };
-    let mut table = BodyTable::default();
-    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
-    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
-    let mut enc = gpu.device.create_command_encoder(&Default::default());
-    raster.encode(&mut enc, &colliders, &visible);
-    gpu.queue.submit([enc.finish()]);
+    let common::heightmap::Drawn {
+        raster,
+        spec,
+        table,
+    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [96, 96]);
     let p = FluidParams {
         domain,
         capacity: 4000,
@@ -107,11 +100,7 @@ fn support_terms_and_body_update_match_cpu() {
     pass.bodies.write(&gpu, 0, &body_data);
     f.set_hook(Some(pass.clone() as Arc<dyn SubstepHook>));
     let dt = 2e-4;
-    let (ground, top, bottom) = (
-        raster.read_layer(Layer::Ground).unwrap(),
-        raster.read_layer(Layer::MovingTop).unwrap(),
-        raster.read_layer(Layer::MovingBottom).unwrap(),
-    );
+    let [ground, top, bottom] = common::heightmap::read(&raster);
     let layers = Layers {
         spec: &spec,
         ground: &ground,
