@@ -9,6 +9,9 @@
 //! heightmap draw alone (wall ms, waited for; its CPU us), and from one profiled frame the GPU
 //! ms of the support passes (ground density + ground forces) and of the contact pass (with the
 //! per-body update and the impulse sums); the impulse read-back is one copy of 96 B per body.
+//! "own": the share per substep against the same stirred water stepped with the coupling
+//! detached, so only the coupling's own passes count; "own CPU": the frame call's CPU time
+//! beyond recording as many fluid substeps.
 //!
 //! `cargo bench --bench coupling -- [N ...]` (default 8192 with 1 and 100 bodies at 256^2 on a
 //! CPU adapter).
@@ -62,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("adapter: {}", gpu.adapter_name());
     println!(
-        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}",
+        "{:>9} {:>7} {:>6} {:>9} {:>10} {:>9} {:>8} {:>6} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>10}",
         "N",
         "bodies",
         "res",
@@ -70,11 +73,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "coupled ms",
         "substeps",
         "coupling",
+        "own",
         "raster ms",
         "support",
         "contact",
         "CPU us",
         "fluid CPU",
+        "own CPU",
         "raster CPU"
     );
     let ip = IntegrationParameters::default();
@@ -142,8 +147,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     contact = tt.get("contact");
                     water.fluid.set_profiling(false);
                 }
+                // The same stirred water without the coupling's passes: their own cost.
+                water.fluid.set_hook(None);
+                water.fluid.step(ip.dt)?;
+                let s0 = water.fluid.stats_sync()?.substeps;
+                let (mut alone_cpu, t) = (0.0, Instant::now());
+                for _ in 0..frames {
+                    let c = Instant::now();
+                    water.fluid.step(ip.dt)?;
+                    alone_cpu += c.elapsed().as_secs_f64();
+                    water.fluid.wait()?;
+                }
+                let alone_ms = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+                let alone_sub = (water.fluid.stats_sync()?.substeps - s0) as f64 / frames as f64;
+                let own = 1.0 - (alone_ms / alone_sub) / (ms / sub);
+                // The frame call's CPU time beyond recording the same number of fluid substeps.
+                let own_cpu = (cpu - alone_cpu * sub / alone_sub) * 1e6 / frames as f64;
                 println!(
-                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>4.0}/{:<4.0} {:>7.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1} {:>10.1}",
+                    "{:>9} {:>7} {:>6} {:>9.3} {:>10.3} {:>4.0}/{:<4.0} {:>7.1}% {:>5.1}% {:>9.3} {:>9.3} {:>9.3} {:>9.1} {:>10.1} {:>10.1} {:>10.1}",
                     side * side * side * 9,
                     nb,
                     res,
@@ -152,11 +173,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     fluid_sub,
                     sub,
                     share * 100.0,
+                    own * 100.0,
                     raster_ms,
                     support,
                     contact,
                     cpu * 1e6 / frames as f64,
                     fluid_cpu,
+                    own_cpu,
                     raster_cpu * 1e6 / frames as f64
                 );
             }
