@@ -306,8 +306,7 @@ impl ContactPass {
     }
 
     /// Tells the pass whether the heightmap's ground layer holds any collider this frame; the
-    /// ground support passes are skipped when not (a fixed collider under every texel is not
-    /// needed: empty texels add nothing).
+    /// ground support passes are skipped when it holds none (they would add nothing).
     pub fn set_ground(&self, any: bool) {
         self.ground.store(any, Ordering::Relaxed);
     }
