@@ -143,12 +143,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     water.fluid.reset_timings();
                     water.step(&mut bodies, &colliders, &ip)?;
                     let tt = water.fluid.timings();
-                    support = tt.get("ground density") + tt.get("ground forces");
-                    contact = tt.get("contact");
+                    support = tt.get("ground_density") + tt.get("ground_forces");
+                    contact = tt.get("contact") + tt.get("body_update");
                     water.fluid.set_profiling(false);
                 }
                 // The same stirred water without the coupling's passes: their own cost.
-                water.fluid.set_hook(None);
                 water.fluid.step(ip.dt)?;
                 let s0 = water.fluid.stats_sync()?.substeps;
                 let (mut alone_cpu, t) = (0.0, Instant::now());

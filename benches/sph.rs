@@ -9,6 +9,7 @@
 
 mod common;
 
+use cascata::fluid::Rows;
 use cascata::{Gpu, GpuFluid};
 use std::time::Instant;
 
@@ -19,10 +20,10 @@ struct Row {
     substeps_per_frame: u32,
 }
 
-fn bench(gpu: &Gpu, target: u32, split: Option<bool>) -> Result<Row, cascata::CascataError> {
+fn bench(gpu: &Gpu, target: u32, rows: Option<Rows>) -> Result<Row, cascata::CascataError> {
     let (params, side, corner) = common::column(target);
     let mut f = GpuFluid::new(gpu, params)?;
-    f.set_split_rows(split);
+    f.set_rows(rows);
     f.spawn_block(corner, [side, 9 * side, side])?;
     let n = f.stats_sync()?.alive;
     let dt = 4e-4;
@@ -68,7 +69,9 @@ fn main() {
     let sizes = common::sizes(cpu, &[8192], &[8192, 65536, 262144, 1048576, 4194304]);
     let mut rows = Vec::new();
     // CASCATA_SPLIT=0/1 forces one or nine invocations per particle in density and forces.
-    let split = std::env::var("CASCATA_SPLIT").ok().map(|v| v == "1");
+    let split = std::env::var("CASCATA_SPLIT")
+        .ok()
+        .map(|v| if v == "1" { Rows::Split } else { Rows::Whole });
     for &n in &sizes {
         match bench(&gpu, n, split) {
             Ok(r) => {

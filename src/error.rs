@@ -63,6 +63,18 @@ pub enum CascataError {
         context: &'static str,
         message: String,
     },
+    /// The last surface update needed more room than the buffers had: it drew the mesh before
+    /// it, and the buffers grow for the next update.
+    #[error(
+        "surface frame overflowed its buffers: needs {nodes} nodes, {vertices} vertices, \
+         {triangles} triangles; capacities {capacities:?}"
+    )]
+    SurfaceOverflow {
+        nodes: u32,
+        vertices: u32,
+        triangles: u32,
+        capacities: [u32; 3],
+    },
     /// The device was lost (driver reset, removal).
     #[error("GPU device lost: {0}")]
     DeviceLost(String),

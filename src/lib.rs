@@ -29,11 +29,15 @@ pub mod coupling;
 pub mod error;
 pub mod fluid;
 pub mod gpu;
+pub mod heightmap;
 pub mod params;
 pub mod particles;
 pub mod render;
 pub mod sph;
 pub mod surface;
+
+#[cfg(test)]
+mod contract;
 
 pub use error::{CascataError, Result};
 pub use fluid::GpuFluid;
@@ -41,3 +45,14 @@ pub use gpu::Gpu;
 pub use params::{Domain, FluidParams, OpenSides};
 pub use particles::{FluidStats, Particles, block_positions};
 pub use sph::cpu::CpuFluid;
+
+/// The types a bevy resource (or any other thread) holds are `Send + Sync`: checked when the
+/// crate compiles.
+const _: fn() = || {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<Gpu>();
+    send_sync::<GpuFluid>();
+    send_sync::<coupling::WaterWorld>();
+    send_sync::<surface::GpuSurface>();
+    send_sync::<render::Renderer>();
+};

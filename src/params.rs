@@ -96,6 +96,12 @@ pub struct FluidParams {
     pub courant: f32,
     /// Most substeps one `step(dt)` may take (the remainder is carried to the next call).
     pub max_substeps: u32,
+    /// Most simulated time carried into the next call when a frame's `max_substeps` could not
+    /// cover it (s). A hitch (`step(10.0)` after a debugger pause or a loading screen) is then
+    /// dropped past this, not paid back at `max_substeps` a frame for seconds. Default 0.05 s,
+    /// three frames at 60 Hz; 0 drops every uncovered remainder. `clear_time_debt` drops it
+    /// all at once.
+    pub max_time_debt: f32,
 }
 
 impl Default for FluidParams {
@@ -115,6 +121,7 @@ impl Default for FluidParams {
             capacity: 65536,
             courant: 0.2,
             max_substeps: 256,
+            max_time_debt: 0.05,
         }
     }
 }
@@ -224,6 +231,7 @@ impl FluidParams {
                 value: 0.0,
             });
         }
+        in_range("max_time_debt", self.max_time_debt, 0.0, 10.0)?;
         let names = [
             ["domain.min.x", "domain.min.y", "domain.min.z"],
             ["domain.max.x", "domain.max.y", "domain.max.z"],

@@ -20,10 +20,27 @@ struct Drop {
     highest_after_entry: f32,
     level: f32,
     params: FluidParams,
+    /// |linvel| of the body (m/s) in each of the last `average` frames, as rapier reports it
+    /// after its step (what game code reads).
+    speeds: Vec<f32>,
 }
 
 /// `drop_box` with the read-back mode and the release height above the water (m).
 fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, above: f32) -> Drop {
+    let plate = SharedShape::cuboid(0.2, 0.05, 0.2);
+    drop_body(plate, 0.05, density, seconds, average, readback, above)
+}
+
+/// `drop_box_with` for any shape of half-height `half` (m) about its centre.
+fn drop_body(
+    shape: SharedShape,
+    half: f32,
+    density: f32,
+    seconds: f32,
+    average: f32,
+    readback: Readback,
+    above: f32,
+) -> Drop {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     let (side, height) = (0.6, 0.5);
@@ -70,13 +87,11 @@ fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, a
     }
     let body = w.bodies.insert(
         RigidBodyBuilder::dynamic()
-            .translation(Vector::new(0.3, level + s + above + 0.05, 0.3))
+            .translation(Vector::new(0.3, level + s + above + half, 0.3))
             .can_sleep(false),
     );
     w.colliders.insert_with_parent(
-        ColliderBuilder::cuboid(0.2, 0.05, 0.2)
-            .density(density)
-            .friction(0.0),
+        ColliderBuilder::new(shape).density(density).friction(0.0),
         body,
         &mut w.bodies,
     );
@@ -85,10 +100,11 @@ fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, a
     let mut sum = 0.0;
     let mut highest = f32::MIN;
     let mut entered = false;
+    let mut speeds = Vec::new();
     for f in 0..frames {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
-        let y = w.bodies[body].translation().y - 0.05;
+        let y = w.bodies[body].translation().y - half;
         if f % 10 == 0 {
             eprintln!("frame {f}: box bottom {y:.4} m");
         }
@@ -98,6 +114,7 @@ fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, a
         }
         if f >= frames - last {
             sum += y;
+            speeds.push(w.bodies[body].linvel().length());
         }
     }
     let stats = water.fluid.stats_sync().unwrap();
@@ -107,6 +124,7 @@ fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, a
         highest_after_entry: highest,
         level,
         params: p,
+        speeds,
     }
 }
 
@@ -161,5 +179,35 @@ fn a_box_dropped_with_async_readback_is_not_thrown_out() {
         d.mean_bottom > 2.0 * d.params.spacing && d.mean_bottom < d.level,
         "not afloat: bottom {:.4} m",
         d.mean_bottom
+    );
+}
+
+#[test]
+fn a_ball_floating_at_rest_reads_at_rest() {
+    // The impulses come back a frame late; with the latest one applied ahead as a prediction,
+    // a ball at rest on the water reads at rest after rapier's step (it used to read about
+    // -g dt = -0.16 m/s every frame while its height held).
+    let r = 0.08;
+    let d = drop_body(
+        SharedShape::ball(r),
+        r,
+        500.0,
+        2.5,
+        0.5,
+        Readback::Async,
+        0.0,
+    );
+    let worst = d.speeds.iter().cloned().fold(0.0, f32::max);
+    let mean = d.speeds.iter().sum::<f32>() / d.speeds.len() as f32;
+    eprintln!("ball at rest: |v| mean {mean:.4} m/s, worst {worst:.4} m/s");
+    assert!(
+        d.mean_bottom > 0.0 && d.mean_bottom < d.level,
+        "the ball is not afloat: bottom {:.4} m, level {:.4} m",
+        d.mean_bottom,
+        d.level
+    );
+    assert!(
+        worst < 0.02,
+        "a ball at rest reads |v| up to {worst:.4} m/s"
     );
 }

@@ -2,12 +2,13 @@
 
 mod common;
 use cascata::coupling::contact::*;
-use cascata::fluid::{Stage, SubstepHook};
+use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
+use cascata::fluid::Stage;
+use cascata::heightmap::Layers;
 use cascata::{Domain, FluidParams, GpuFluid};
 use glam::{Quat, Vec3};
 use rand::Rng;
 use rapier3d::prelude::*;
-use std::sync::Arc;
 
 #[test]
 fn contact_matches_cpu_and_leaves_no_particle_inside() {
@@ -75,10 +76,10 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         restitution: r.random_range(0.0..1.0),
         ..Default::default()
     };
-    let pass =
-        Arc::new(ContactPass::new(&f, &raster, &settings, table.handles.len() as u32).unwrap());
+    let gpu_bodies = BodyBuffers::new(&f, &raster, &settings, table.len() as u32).unwrap();
+    let pass = ContactPass::new(&f, &raster, &gpu_bodies);
     let body_data: Vec<BodyGpu> = table
-        .handles
+        .handles()
         .iter()
         .map(|&h| {
             let rb = &bodies[h];
@@ -95,8 +96,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
             }
         })
         .collect();
-    pass.bodies.write(&gpu, 0, &body_data);
-    f.set_hook(Some(pass.clone() as Arc<dyn SubstepHook>));
+    gpu_bodies.upload(&gpu, &body_data);
     let dt = 4e-3;
     f.debug_stages(
         dt,
@@ -104,7 +104,9 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
     )
     .unwrap();
     let before = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::Contact]).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        pass.resolve_contacts(frame, f, &raster, &gpu_bodies)
+    });
     let after = f.debug_read().unwrap();
     let [ground, top, bottom] = common::heightmap::read(&raster);
     let layers = Layers {
@@ -113,9 +115,9 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         top: &top,
         bottom: &bottom,
         bodies: &body_data,
-        radius: pass.radius(),
+        radius: gpu_bodies.params().radius,
     };
-    let mut imp = vec![[0.0f64; 6]; table.handles.len()];
+    let mut imp = vec![[0.0f64; 6]; table.len()];
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     let (mut hits, mut close) = (0, 0);
     for i in 0..before.count as usize {
@@ -153,7 +155,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         "{close} of {} particles agree",
         before.count
     );
-    let gpu_imp = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
+    let gpu_imp = gpu_bodies.read_impulses(&gpu).unwrap();
     let scale: f64 = imp.iter().flatten().map(|x| x.abs()).sum();
     let diff: f64 = imp
         .iter()

@@ -1,8 +1,8 @@
 //! Two-way coupling with a rapier world: momentum exchange, floating and sinking, removal.
 
 mod common;
-use cascata::coupling::heightmap::Layer;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::heightmap::Layer;
 use cascata::{Domain, FluidParams};
 use common::world::World;
 use glam::{DVec3, Vec3};
@@ -124,8 +124,7 @@ fn a_removed_body_leaves_the_heightmap_next_frame() {
 
 #[test]
 fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
-    use cascata::coupling::contact::Layers;
-    use cascata::coupling::heightmap::HeightmapSpec;
+    use cascata::heightmap::{HeightmapSpec, Layers};
     let gpu = common::gpu();
     let mut r = common::rng("rain_on_solids_and_a_moving_box_leaves_no_particle_inside");
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
@@ -204,15 +203,15 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
             hm.read_layer(Layer::MovingBottom).unwrap(),
         );
         // The bodies where the water saw them last (moved since the heightmap was drawn).
-        let c = water.contact();
-        let seen = c.bodies.read(&gpu, c.bodies.len()).unwrap();
+        let c = water.gpu_bodies();
+        let seen = c.read_bodies(&gpu).unwrap();
         let layers = Layers {
             spec: &spec,
             ground: &g,
             top: &t,
             bottom: &b,
             bodies: &seen,
-            radius: c.radius(),
+            radius: c.params().radius,
         };
         let ps = water.fluid.particles().unwrap();
         assert_eq!(ps.len(), 2675, "frame {frame}");
@@ -392,7 +391,7 @@ fn body_buffers_grow_past_their_first_capacity() {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
     }
-    assert!(water.contact().max_bodies() >= 5);
+    assert!(water.gpu_bodies().capacity() >= 5);
     for (k, &b) in boxes.iter().enumerate() {
         let v = w.bodies[b].linvel();
         assert!(v.y < -0.01, "box {k} was not pushed down: {v}");

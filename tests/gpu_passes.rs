@@ -1,7 +1,7 @@
 //! Every GPU pass against its CPU twin on fresh random input.
 
 mod common;
-use cascata::fluid::Stage;
+use cascata::fluid::{Rows, Stage};
 use cascata::gpu::{GpuArray, PrefixScan, compute_pass};
 use cascata::sph::grid::{GridSpec, NeighbourGrid, exclusive_scan};
 use cascata::sph::muller2003::{self, flag};
@@ -21,10 +21,10 @@ fn prefix_scan_matches_cpu() {
     for n in [1u32, 777, 1024, 1025, 70_001, 1_100_000] {
         let data: Vec<u32> = (0..n).map(|_| r.random_range(0..64)).collect();
         let buf = GpuArray::from_slice(&gpu, "scan test", &data, wgpu::BufferUsages::empty());
-        let scan = PrefixScan::new(&gpu, &buf.buffer, n);
+        let scan = PrefixScan::new(&gpu, buf.raw(), n);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         scan.encode(&mut compute_pass(&mut enc, None, "scan"));
-        gpu.queue.submit([enc.finish()]);
+        gpu.submit([enc.finish()]);
         let got = buf.read(&gpu, n as u64).unwrap();
         let mut want = data.clone();
         exclusive_scan(&mut want);
@@ -139,7 +139,7 @@ fn forces_match_cpu() {
 
 fn forces_case(split: bool) {
     let (mut f, p, _, _) = random_fluid("forces_match_cpu", 1500, OpenSides::default());
-    f.set_split_rows(Some(split));
+    f.set_rows(Some(if split { Rows::Split } else { Rows::Whole }));
     f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
     let d = f.debug_read().unwrap();

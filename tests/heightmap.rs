@@ -1,7 +1,8 @@
 //! GPU heightmap against parry ray casts, for every shape type, rotated.
 
 mod common;
-use cascata::coupling::heightmap::*;
+use cascata::coupling::bodies::{BodyTable, solids, visible_colliders};
+use cascata::heightmap::*;
 use cascata::params::Domain;
 use glam::{Quat, Vec3};
 use rand::Rng;
@@ -122,19 +123,26 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
         y_margin: 1.0,
     };
     let mut table = BodyTable::default();
-    let visible = visible_colliders(&bodies, &colliders, InteractionGroups::all(), &mut table);
+    let visible = visible_colliders(
+        &bodies,
+        &colliders,
+        InteractionGroups::all(),
+        &mut table,
+        &mut Vec::new(),
+    );
     assert_eq!(visible.len(), 16, "the sensor is left out");
+    let solids = solids(&colliders, &visible);
     let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
     let scope = gpu.scope();
     let mut enc = gpu.device.create_command_encoder(&Default::default());
-    raster.encode(&mut enc, &colliders, &visible);
-    gpu.queue.submit([enc.finish()]);
+    raster.encode(&mut enc, &solids);
+    gpu.submit([enc.finish()]);
     scope.finish("raster").unwrap();
     assert!(raster.skipped().is_empty());
     let [nx, nz] = spec.resolution;
     for layer in [Layer::Ground, Layer::MovingTop, Layer::MovingBottom] {
         let g = raster.read_layer(layer).unwrap();
-        let c = cpu_heightmap(&spec, &colliders, &visible, layer);
+        let c = cpu_heightmap(&spec, &solids, layer);
         let mut compared = 0;
         let mut worst: Vec<f32> = Vec::new();
         for k in 0..nz as i32 {

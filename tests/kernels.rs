@@ -1,6 +1,6 @@
 //! Kernel properties: normalisation, derivative constants, compact support, wall integrals.
 
-use cascata::sph::kernels::Kernels;
+use cascata::sph::kernels::SmoothingKernels;
 use cascata::sph::walls;
 use std::f64::consts::PI;
 
@@ -23,7 +23,7 @@ fn radial_integral(f: impl Fn(f32) -> f32, h: f32) -> f64 {
 
 #[test]
 fn poly6_spiky_and_visc_integrate_to_one() {
-    let k = Kernels::new(H);
+    let k = SmoothingKernels::new(H);
     let poly6 = radial_integral(|r| k.poly6(r * r), H);
     let spiky = radial_integral(|r| k.spiky(r), H);
     let visc = radial_integral(|r| k.visc(r), H);
@@ -34,7 +34,7 @@ fn poly6_spiky_and_visc_integrate_to_one() {
 
 #[test]
 fn spiky_gradient_matches_finite_differences() {
-    let k = Kernels::new(H);
+    let k = SmoothingKernels::new(H);
     for i in 1..20 {
         let r = H * i as f32 / 20.0;
         let e = 1e-3 * H;
@@ -49,7 +49,7 @@ fn spiky_gradient_matches_finite_differences() {
 
 #[test]
 fn viscosity_laplacian_matches_finite_differences() {
-    let k = Kernels::new(H);
+    let k = SmoothingKernels::new(H);
     // lap W = W'' + 2 W' / r for a radial function, by central differences in f64 of f32 W.
     // f32 evaluation noise of W over e^2 limits how small e can be.
     for i in 4..19 {
@@ -69,7 +69,7 @@ fn viscosity_laplacian_matches_finite_differences() {
 
 #[test]
 fn kernels_have_compact_support() {
-    let k = Kernels::new(H);
+    let k = SmoothingKernels::new(H);
     for r in [H, H * (1.0 + 1e-4), 1.5 * H, 10.0 * H] {
         assert_eq!(k.poly6(r * r), 0.0, "poly6 at {r}");
         assert_eq!(k.spiky(r), 0.0, "spiky at {r}");
@@ -83,7 +83,7 @@ fn kernels_have_compact_support() {
 
 #[test]
 fn wall_density_fraction_is_the_half_space_integral() {
-    let k = Kernels::new(H);
+    let k = SmoothingKernels::new(H);
     assert!((walls::density_fraction(0.0, H) - 0.5).abs() < 1e-5);
     assert_eq!(walls::density_fraction(H, H), 0.0);
     for i in 0..10 {

@@ -4,13 +4,14 @@
 
 mod common;
 use cascata::coupling::contact::*;
-use cascata::coupling::support::{support_acceleration, support_density};
-use cascata::fluid::{Stage, SubstepHook};
+use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
+use cascata::coupling::support::{SupportPass, support_acceleration, support_density};
+use cascata::fluid::Stage;
+use cascata::heightmap::{Layers, NO_SURFACE};
 use cascata::{Domain, FluidParams, GpuFluid};
 use glam::Vec3;
 use rand::Rng;
 use rapier3d::prelude::*;
-use std::sync::Arc;
 
 #[test]
 fn support_terms_and_body_update_match_cpu() {
@@ -50,25 +51,45 @@ fn support_terms_and_body_update_match_cpu() {
         ..Default::default()
     };
     let mut f = GpuFluid::new(&gpu, p).unwrap();
-    // Jittered water around the bodies, so densities (and pressures) vary.
-    let pos: Vec<Vec3> = common::jittered_block(
+    // Jittered water in a band 0.2 m deep over the slab, whatever its tilt, so that about a
+    // fifth of the particles lie within h of the ground (the terms under test), and densities
+    // (and pressures) vary.
+    let [ground, top, bottom] = common::heightmap::read(&raster);
+    let ground_only = Layers {
+        spec: &spec,
+        ground: &ground,
+        top: &top,
+        bottom: &bottom,
+        bodies: &[],
+        radius: 0.0,
+    };
+    let over_slab = |x: &Vec3| {
+        let g = ground_only.at(&ground, ground_only.texel_of(*x)).height;
+        g > 0.1 * NO_SURFACE && x.y > g + 0.25 * p.spacing && x.y < g + 0.2
+    };
+    let band: Vec<Vec3> = common::jittered_block(
         &mut r,
         Vec3::new(0.02, 0.02, 0.02),
-        [28, 20, 28],
+        [28, 24, 28],
         p.spacing,
         0.3,
     )
     .into_iter()
-    .filter(|x| domain.contains(*x))
-    .take(4000)
+    .filter(|x| domain.contains(*x) && over_slab(x))
     .collect();
+    let pos: Vec<Vec3> = band
+        .iter()
+        .step_by(band.len().div_ceil(4000))
+        .copied()
+        .collect();
     f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
-    let pass = Arc::new(
-        ContactPass::new(&f, &raster, &Default::default(), table.handles.len() as u32).unwrap(),
-    );
+    let gpu_bodies =
+        BodyBuffers::new(&f, &raster, &Default::default(), table.len() as u32).unwrap();
+    let pass = ContactPass::new(&f, &raster, &gpu_bodies);
+    let support = SupportPass::new(&f, &raster);
     // Bodies that moved a little since the heightmap was drawn.
     let body_data: Vec<BodyGpu> = table
-        .handles
+        .handles()
         .iter()
         .map(|&h| {
             let rb = &bodies[h];
@@ -97,23 +118,23 @@ fn support_terms_and_body_update_match_cpu() {
             }
         })
         .collect();
-    pass.bodies.write(&gpu, 0, &body_data);
-    f.set_hook(Some(pass.clone() as Arc<dyn SubstepHook>));
+    gpu_bodies.upload(&gpu, &body_data);
     let dt = 2e-4;
-    let [ground, top, bottom] = common::heightmap::read(&raster);
     let layers = Layers {
         spec: &spec,
         ground: &ground,
         top: &top,
         bottom: &bottom,
         bodies: &body_data,
-        radius: pass.radius(),
+        radius: gpu_bodies.params().radius,
     };
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     // Density: the pass adds exactly the CPU twin's share.
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
     let d0 = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::GroundDensity]).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        support.add_solid_density(frame, f, &raster)
+    });
     let d1 = f.debug_read().unwrap();
     let n = d0.count as usize;
     let (mut touched, mut agree) = (0, 0);
@@ -137,7 +158,9 @@ fn support_terms_and_body_update_match_cpu() {
     // Forces: the added acceleration.
     f.debug_stages(dt, &[Stage::Forces]).unwrap();
     let a0 = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::GroundForces]).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        support.add_solid_forces(frame, f, &raster)
+    });
     let a1 = f.debug_read().unwrap();
     let mut agree = 0;
     for i in 0..n {
@@ -152,9 +175,14 @@ fn support_terms_and_body_update_match_cpu() {
         "forces: {agree} of {n} agree"
     );
     // Contact with bodies moved since the heightmap, then the body update: v += J / m + g dt,
-    // w += I^-1 T, offset += v dt with J the contact's sums.
+    // w += I^-1 T, offset += v dt with J the contact's sums. The contact's input is a real
+    // substep's: each particle's segment from before integrate to after it.
+    f.debug_stages(dt, &[Stage::Integrate]).unwrap();
     let moved = f.debug_read().unwrap();
-    f.debug_stages(dt, &[Stage::Contact]).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        pass.resolve_contacts(frame, f, &raster, &gpu_bodies);
+        gpu_bodies.update_bodies(frame, f, &raster);
+    });
     let after = f.debug_read().unwrap();
     let mut imp = vec![[0.0f64; 6]; body_data.len()];
     let mut agree = 0;
@@ -175,7 +203,9 @@ fn support_terms_and_body_update_match_cpu() {
         assert_eq!(
             layers.solid_at(v3(&after.pos[i])),
             0,
-            "particle {i} left inside"
+            "particle {i} left inside: {} -> {} (CPU twin {d})",
+            v3(&moved.prev[i]),
+            v3(&after.pos[i]),
         );
         if (v3(&after.pos[i]) - d).length() < 1e-5 && (v3(&after.vel[i]) - v).length() < 1e-4 {
             agree += 1;
@@ -185,8 +215,8 @@ fn support_terms_and_body_update_match_cpu() {
         agree as f64 >= 0.995 * n as f64,
         "contact: {agree} of {n} agree"
     );
-    let sums = decode_impulses(&pass.accum.read(&gpu, pass.accum.len()).unwrap());
-    let got = pass.bodies.read(&gpu, body_data.len() as u64).unwrap();
+    let sums = gpu_bodies.read_impulses(&gpu).unwrap();
+    let got = gpu_bodies.read_bodies(&gpu).unwrap();
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
         let mut want = *b;
         let s = sums[k].map(|x| x as f32);

@@ -139,7 +139,7 @@ fn random_fields_give_closed_manifolds() {
                 }
             }
         }
-        let m = cpu::marching_cubes(&grid, &phi, 0.5);
+        let m = cpu::marching_cubes(&grid, &phi, 0.5, None);
         if let Err(e) = m.check_closed_manifold() {
             panic!("trial {trial}: open or non-manifold edge {e:?}");
         }

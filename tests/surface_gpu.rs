@@ -17,6 +17,11 @@ fn fluid_with(pos: &[Vec3], capacity: u32) -> (GpuFluid, FluidParams) {
     (f, p)
 }
 
+/// The domain, which the GPU clamps the mesh into.
+fn clip(p: &FluidParams) -> Option<(Vec3, Vec3)> {
+    Some((p.domain.min, p.domain.max))
+}
+
 fn random_clusters(r: &mut rand::rngs::StdRng) -> Vec<Vec3> {
     let mut pos = Vec::new();
     for _ in 0..r.random_range(2..5) {
@@ -67,7 +72,7 @@ fn field_and_marching_cubes_match_cpu() {
             assert!((a - b).abs() <= 1e-4 * scale, "node {i}: gpu {a} cpu {b}");
         }
         // Classification, scan and emission: exactly the CPU mesh of the GPU's field.
-        let cm = cpu::marching_cubes(&grid, &phi_gpu, iso);
+        let cm = cpu::marching_cubes(&grid, &phi_gpu, iso, clip(&p));
         assert_eq!(gm.indices, cm.indices);
         assert_eq!(gm.positions.len(), cm.positions.len());
         for (a, b) in gm.positions.iter().zip(&cm.positions) {
@@ -78,7 +83,7 @@ fn field_and_marching_cubes_match_cpu() {
         }
         // Whole pipeline against the all-CPU mesh: equal unless a node sits in the guard band
         // |phi - iso| < 1e-4 scale, where the two fields may classify it differently.
-        let full = cpu::marching_cubes(&grid, &phi_cpu, iso);
+        let full = cpu::marching_cubes(&grid, &phi_cpu, iso, clip(&p));
         let guard = phi_cpu
             .iter()
             .filter(|&&v| (v - iso).abs() < 1e-4 * scale)
@@ -139,25 +144,50 @@ fn no_fluid_gives_an_empty_mesh_and_no_error() {
 }
 
 #[test]
-fn overflow_is_reported_and_the_next_frame_holds_the_whole_mesh() {
-    let mut r = common::rng("overflow_is_reported_and_the_next_frame_holds_the_whole_mesh");
+fn overflow_keeps_the_last_mesh_and_the_next_frame_holds_the_whole_mesh() {
+    let mut r = common::rng("overflow_keeps_the_last_mesh_and_the_next_frame_holds_the_whole_mesh");
     let pos = random_clusters(&mut r);
-    let (f, _) = fluid_with(&pos, pos.len() as u32);
-    // Output buffers far too small: reported, nothing drawn, whole mesh the next frame.
+    let (mut f, p) = fluid_with(&pos, pos.len() as u32 + 2000);
+    // Buffers far too small for the first frame: with no mesh drawn yet, the update grows
+    // them and redoes the frame at once, so even the first frame has water.
     let small = SurfaceParams {
+        max_nodes: 64,
         max_vertices: 16,
         max_triangles: 16,
         ..Default::default()
     };
     let mut s = GpuSurface::new(&f, small).unwrap();
     s.update(&f).unwrap();
+    assert!(s.overflows() >= 1, "the first frame did not overflow");
+    let (grid, phi) = s.read_field().unwrap();
+    let want = cpu::marching_cubes(&grid, &phi, 0.5, clip(&p));
+    assert!(want.triangles() > 16);
+    assert_eq!(s.read_mesh().unwrap().indices, want.indices);
+    assert_eq!(s.drawn_indices().unwrap() as usize, want.indices.len());
+    // Water splashes out (a second, distant blob): the frame overflows the grown buffers.
+    // The buffers and the draw arguments keep the last mesh, and the overflow is explicit.
+    let far = common::ball_lattice(Vec3::new(0.52, 0.52, 0.52), 0.05, p.spacing);
+    let near = common::ball_lattice(Vec3::new(0.08, 0.08, 0.08), 0.05, p.spacing);
+    let splash = [far, near].concat();
+    f.spawn(&splash, &vec![Vec3::ZERO; splash.len()]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
+    let before = s.overflows();
+    s.update(&f).unwrap();
     let st = s.state_sync().unwrap();
-    assert_eq!(st.overflow, 6, "{st:?}");
-    assert_eq!(
-        s.read_mesh().unwrap().triangles(),
+    assert_ne!(
+        st.overflow,
         0,
-        "nothing drawn on overflow"
+        "the splash fitted: {st:?}, {:?}",
+        s.capacities()
     );
+    assert_eq!(s.overflows(), before + 1);
+    assert_eq!(s.drawn_indices().unwrap() as usize, want.indices.len());
+    assert!(matches!(
+        s.read_mesh(),
+        Err(cascata::CascataError::SurfaceOverflow { .. })
+    ));
+    // The next frame grows and holds the whole mesh.
     s.update(&f).unwrap();
     let st = s.state_sync().unwrap();
     assert_eq!(
@@ -167,25 +197,49 @@ fn overflow_is_reported_and_the_next_frame_holds_the_whole_mesh() {
         s.capacities()
     );
     let (grid, phi) = s.read_field().unwrap();
-    let want = cpu::marching_cubes(&grid, &phi, 0.5);
-    assert!(want.triangles() > 16);
+    let want = cpu::marching_cubes(&grid, &phi, 0.5, clip(&p));
     assert_eq!(s.read_mesh().unwrap().indices, want.indices);
-    assert_eq!(s.overflows(), 1);
-    // A field grid too small: reported; nodes grow the next frame, then the output buffers.
+    assert_eq!(s.update_exact(&f).unwrap().indices, want.indices);
+}
+
+#[test]
+fn a_growing_splash_never_draws_an_empty_frame_and_stays_in_the_domain() {
+    // A dam break spreading over the floor from small buffers: every frame's draw arguments
+    // hold a mesh, and no vertex lies outside the domain (the field's padding would put the
+    // mesh up to a cell below the floor).
+    let p = common::box_params(Vec3::new(0.8, 0.4, 0.4), 3000);
+    let mut f = GpuFluid::new(&common::gpu(), p).unwrap();
+    f.spawn_block(Vec3::splat(0.0), [10, 14, 18]).unwrap();
     let mut s = GpuSurface::new(
         &f,
         SurfaceParams {
-            max_nodes: 64,
-            max_vertices: 16,
-            max_triangles: 16,
+            max_nodes: 4096,
+            max_vertices: 256,
+            max_triangles: 512,
             ..Default::default()
         },
     )
     .unwrap();
-    for frame in 0..3 {
+    let mut lowest = f32::MAX;
+    for frame in 0..24 {
+        f.step(1.0 / 60.0).unwrap();
         s.update(&f).unwrap();
-        let st = s.state_sync().unwrap();
-        assert_eq!(st.overflow == 0, frame == 2, "frame {frame}: {st:?}");
+        let drawn = s.drawn_indices().unwrap();
+        assert!(drawn > 0, "frame {frame} drew no water");
+        if let Ok(m) = s.read_mesh() {
+            for x in &m.positions {
+                assert!(
+                    p.domain.contains(*x)
+                        || (x.clamp(p.domain.min, p.domain.max) - *x).length() < 1e-6,
+                    "frame {frame}: vertex {x} outside the domain"
+                );
+                lowest = lowest.min(x.y);
+            }
+        }
     }
-    assert_eq!(s.read_mesh().unwrap().indices, want.indices);
+    assert!(s.overflows() >= 1, "the splash never outgrew the buffers");
+    assert!(
+        lowest <= p.domain.min.y + 1e-5,
+        "the mesh never reached the floor: {lowest}"
+    );
 }

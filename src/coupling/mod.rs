@@ -1,9 +1,56 @@
 //! Two-way coupling of the water with a rapier3d world through a GPU heightmap.
+//!
+//! - [`bodies`]: the rapier glue (visible colliders, body packing, quarantine, impulses back);
+//! - [`gpu_bodies`]: the bodies on the GPU (group 2) and the per-substep body update;
+//! - [`support`]: fixed solids as a virtual fluid (density and pressure terms);
+//! - [`contact`]: the contact search against the heightmap;
+//! - [`world`]: [`WaterWorld`], the coupled frame.
 
+pub mod bodies;
 pub mod contact;
-pub mod heightmap;
-pub mod shapes;
+pub mod gpu_bodies;
 pub mod support;
 pub mod world;
 
+pub use gpu_bodies::BodyGpu;
 pub use world::{CouplingParams, Readback, WaterWorld};
+
+/// The coupling's WGSL preludes, after the gpu prelude: the fluid's prelude and read-write
+/// group (0), the heightmap's group (1), the coupling's structs and group (2).
+const PRELUDES: [&str; 4] = [
+    crate::fluid::passes::PRELUDE,
+    include_str!("../../shaders/fluid/access.wgsl"),
+    include_str!("../../shaders/heightmap/sample.wgsl"),
+    include_str!("../../shaders/coupling/prelude.wgsl"),
+];
+
+/// Compiles a coupling pass: the preludes, then `src`.
+fn shader(gpu: &crate::gpu::Gpu, label: &str, src: &str) -> wgpu::ShaderModule {
+    let mut parts = PRELUDES.to_vec();
+    parts.push(src);
+    crate::gpu::shader_module(gpu, label, &parts)
+}
+
+/// Every coupling shader's full source (shader contract tests).
+#[doc(hidden)]
+pub fn shader_sources() -> Vec<(&'static str, String)> {
+    let with = |src: &'static str| {
+        let mut parts = PRELUDES.to_vec();
+        parts.push(src);
+        crate::gpu::shader_source(&parts)
+    };
+    vec![
+        (
+            "contact",
+            with(include_str!("../../shaders/coupling/contact.wgsl")),
+        ),
+        (
+            "ground_support",
+            with(include_str!("../../shaders/coupling/ground_support.wgsl")),
+        ),
+        (
+            "body_update",
+            with(include_str!("../../shaders/coupling/body_update.wgsl")),
+        ),
+    ]
+}

@@ -1,4 +1,5 @@
-//! Fixed colliders as a virtual fluid (`shaders/ground_support.wgsl`) and its CPU twin.
+//! Fixed colliders as a virtual fluid (`shaders/coupling/ground_support.wgsl`) and its CPU
+//! twin.
 //!
 //! The closed domain walls already count the fluid they hide ([`crate::sph::walls`]); this
 //! does the same for the heightmap's ground layer (terrain, fixed boxes, ramps), so water rests
@@ -16,10 +17,10 @@
 //! 2000 kg/m^3 plate stalled above the floor. Bodies meet the water through the contact pass,
 //! with particles kept a particle radius away from them ([`super::contact::ContactSettings`]).
 
-use super::contact::Layers;
-use super::heightmap::NO_SURFACE;
-use crate::fluid::buffers::FluidBuffers;
-use crate::gpu::{Binding, ComputeKernel, Gpu};
+use crate::fluid::GpuFluid;
+use crate::fluid::frame::Frame;
+use crate::gpu::ComputeKernel;
+use crate::heightmap::{HeightmapRaster, Layers, NO_SURFACE};
 use crate::params::FluidParams;
 use crate::sph::muller2003::pressure;
 use crate::sph::walls::{density_fraction, density_fraction_slope, wall_density};
@@ -69,74 +70,51 @@ pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> V
     }
 }
 
-/// The two GPU kernels, bound to the fluid's buffers (both particle arrays).
-pub(crate) struct SupportPass {
+/// The two GPU kernels, over the fluid's read-write group and the heightmap's group.
+pub struct SupportPass {
     density: ComputeKernel,
     forces: ComputeKernel,
-    density_groups: [wgpu::BindGroup; 2],
-    forces_groups: [wgpu::BindGroup; 2],
 }
 
 impl SupportPass {
-    /// `shared` are the contact pass's bindings 1 and 6..=12 (contact uniform, bodies, sums,
-    /// the five layer views), in that order.
-    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, shared: &[wgpu::BindingResource<'_>]) -> Self {
-        use Binding::*;
-        let m = crate::gpu::shader_module(
+    /// Builds the kernels for `fluid` and `raster`'s layers.
+    pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster) -> Self {
+        let gpu = fluid.gpu();
+        let m = super::shader(
             gpu,
             "ground_support",
-            concat!(
-                include_str!("../../shaders/coupling_common.wgsl"),
-                include_str!("../../shaders/heightmap_sample.wgsl"),
-                include_str!("../../shaders/ground_support.wgsl")
-            ),
+            include_str!("../../shaders/coupling/ground_support.wgsl"),
         );
-        let layout = [
-            Uniform,
-            Uniform,
-            ReadOnly,
-            ReadOnly,
-            ReadWrite,
-            ReadWrite,
-            ReadOnly,
-            ReadWrite,
-            FloatTexture,
-            FloatTexture,
-            FloatTexture,
-            UintTexture,
-            UintTexture,
-            ReadWrite,
-        ];
-        let density = ComputeKernel::new(gpu, &m, "ground_density", &layout);
-        let forces = ComputeKernel::new(gpu, &m, "ground_forces", &layout);
-        let entries = |c: usize| {
-            let mut r = vec![
-                b.params.buffer.as_entire_binding(),
-                shared[0].clone(),
-                b.cells.buffer.as_entire_binding(),
-                b.pos[c].buffer.as_entire_binding(),
-                b.density.buffer.as_entire_binding(),
-                b.accel.buffer.as_entire_binding(),
-            ];
-            r.extend(shared[1..].iter().cloned());
-            r.push(b.state.buffer.as_entire_binding());
-            r
-        };
-        let density_groups = [0, 1].map(|c| density.bind_resources(gpu, entries(c)));
-        let forces_groups = [0, 1].map(|c| forces.bind_resources(gpu, entries(c)));
+        let groups = [Some(fluid.groups().access_layout()), Some(raster.layout())];
         Self {
-            density,
-            forces,
-            density_groups,
-            forces_groups,
+            density: ComputeKernel::with_groups(gpu, &m, "ground_density", &groups),
+            forces: ComputeKernel::with_groups(gpu, &m, "ground_forces", &groups),
         }
     }
 
-    pub(crate) fn encode_density(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, n: u32) {
-        self.density.dispatch(pass, &self.density_groups[cur], n);
+    /// Stage, after the density: the fixed solids' share of each particle's density.
+    pub fn add_solid_density(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
+        Self::run(&self.density, "ground_density", frame, fluid, raster);
     }
 
-    pub(crate) fn encode_forces(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, n: u32) {
-        self.forces.dispatch(pass, &self.forces_groups[cur], n);
+    /// Stage, after the forces: the fixed solids' pressure force.
+    pub fn add_solid_forces(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
+        Self::run(&self.forces, "ground_forces", frame, fluid, raster);
+    }
+
+    fn run(
+        k: &ComputeKernel,
+        name: &'static str,
+        frame: &mut Frame,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+    ) {
+        frame.recorder().stage(name, |p| {
+            k.dispatch_groups(
+                p,
+                &[Some(fluid.access_group()), Some(raster.group())],
+                fluid.dispatch_bound(),
+            )
+        });
     }
 }

@@ -1,8 +1,10 @@
-//! GPU structs (mirrors of `shaders/common.wgsl`) and the buffers of one fluid.
+//! GPU structs (mirrors of `shaders/fluid/prelude.wgsl`, checked by the shader contract
+//! test), the buffers of one fluid, and the bind groups through which passes of other modules
+//! see them ([`FluidGroups`]).
 
-use crate::gpu::{Gpu, GpuArray};
+use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot};
 use crate::params::FluidParams;
-use crate::sph::kernels::Kernels;
+use crate::sph::kernels::SmoothingKernels;
 use crate::sph::muller2003::COINCIDENT;
 use bytemuck::{Pod, Zeroable};
 
@@ -31,13 +33,15 @@ pub struct SimParamsGpu {
     pub sound_speed: f32,
     pub coincident: f32,
     pub negative_scale: f32,
-    pub _pad: [f32; 3],
+    pub max_debt: f32,
+    pub _p1: f32,
+    pub _p2: f32,
 }
 
 impl SimParamsGpu {
     /// Packs validated parameters.
     pub fn new(p: &FluidParams) -> Self {
-        let k = Kernels::new(p.h);
+        let k = SmoothingKernels::new(p.h);
         let dims = p.grid_dims();
         Self {
             domain_min: p.domain.min.into(),
@@ -61,23 +65,36 @@ impl SimParamsGpu {
             sound_speed: p.sound_speed(),
             coincident: COINCIDENT * p.h,
             negative_scale: p.negative_pressure_scale,
-            _pad: [0.0; 3],
+            max_debt: p.max_time_debt,
+            _p1: 0.0,
+            _p2: 0.0,
         }
     }
 }
 
-/// `FrameParams` of common.wgsl: what one step call asks for (uniform).
+/// How a step call picks its substeps' dt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum StepMode {
+    /// dt_sub from the stability limit, covering the frame's dt (and the carried debt).
+    Adaptive = 0,
+    /// Every substep takes the requested dt, with no stability limit (tests, benchmarks).
+    Fixed = 1,
+}
+
+/// `FrameParams` of the fluid prelude: what one step call asks for (uniform).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, Default)]
 pub struct FrameGpu {
     pub dt: f32,
     pub substeps: u32,
     pub serial: u32,
-    /// 0 adaptive, 1 fixed.
+    /// A [`StepMode`].
     pub mode: u32,
 }
 
-/// `SimState` of common.wgsl: counters and reductions kept on the GPU.
+/// `SimState` of the fluid prelude: counters and reductions kept on the GPU. `v_max`, `a_max`
+/// and `penetration` are f32s (their bits atomic u32s on the GPU).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable, Default, PartialEq)]
 pub struct StateGpu {
@@ -116,36 +133,40 @@ impl StateGpu {
     }
 }
 
+/// Byte offset of [`StateGpu::remaining`], for clearing the time debt in place.
+pub(crate) const REMAINING_OFFSET: u64 = std::mem::offset_of!(StateGpu, remaining) as u64;
+
 /// Every buffer of one fluid. Particle arrays are double-buffered: the grid pass scatters
-/// `[cur]` into `[1 - cur]` in cell order.
-pub struct FluidBuffers {
-    pub params: GpuArray<SimParamsGpu>,
-    pub frame: GpuArray<FrameGpu>,
-    pub state: GpuArray<StateGpu>,
+/// `[cur]` into `[1 - cur]` in cell order. Only the fluid's own passes bind these directly;
+/// other modules go through [`FluidGroups`].
+pub(crate) struct FluidBuffers {
+    pub(crate) params: GpuArray<SimParamsGpu>,
+    pub(crate) frame: GpuArray<FrameGpu>,
+    pub(crate) state: GpuArray<StateGpu>,
     /// xyz position (m), w flag.
-    pub pos: [GpuArray<[f32; 4]>; 2],
+    pub(crate) pos: [GpuArray<[f32; 4]>; 2],
     /// xyz velocity (m/s).
-    pub vel: [GpuArray<[f32; 4]>; 2],
+    pub(crate) vel: [GpuArray<[f32; 4]>; 2],
     /// Stable particle ids.
-    pub ids: [GpuArray<u32>; 2],
+    pub(crate) ids: [GpuArray<u32>; 2],
     /// Density (kg/m^3) in sorted order.
-    pub density: GpuArray<f32>,
+    pub(crate) density: GpuArray<f32>,
     /// Neighbour count (r < h, self included) in sorted order.
-    pub neighbours: GpuArray<u32>,
+    pub(crate) neighbours: GpuArray<u32>,
     /// Acceleration (m/s^2) in sorted order.
-    pub accel: GpuArray<[f32; 4]>,
+    pub(crate) accel: GpuArray<[f32; 4]>,
     /// Position before the last integrate (m): the start A of each particle's segment A -> B
     /// for the contact search.
-    pub prev: GpuArray<[f32; 4]>,
+    pub(crate) prev: GpuArray<[f32; 4]>,
     /// (cell, rank in cell) of each unsorted particle.
-    pub cellrank: GpuArray<[u32; 2]>,
+    pub(crate) cellrank: GpuArray<[u32; 2]>,
     /// Cell counts, scanned in place into cell starts (num_cells + 1 entries).
-    pub cells: GpuArray<u32>,
+    pub(crate) cells: GpuArray<u32>,
 }
 
 impl FluidBuffers {
     /// Allocates for `p.capacity` particles.
-    pub fn new(gpu: &Gpu, p: &FluidParams) -> Self {
+    pub(crate) fn new(gpu: &Gpu, p: &FluidParams) -> Self {
         let cap = p.capacity as u64;
         let none = wgpu::BufferUsages::empty();
         let sp = SimParamsGpu::new(p);
@@ -179,8 +200,103 @@ impl FluidBuffers {
     }
 
     /// Largest single binding (bytes), for the device-limit check.
-    pub fn largest_binding(p: &FluidParams) -> u64 {
+    pub(crate) fn largest_binding(p: &FluidParams) -> u64 {
         let cap = p.capacity as u64 * 16;
         cap.max((p.grid_cells() + 1) * 4)
+    }
+}
+
+/// The fluid's group 0 for passes of other modules, at both parities:
+/// - **read** (`shaders/fluid/view.wgsl`, read-only): params, cell starts, positions,
+///   densities; for passes that only look (the surface);
+/// - **access** (`shaders/fluid/access.wgsl`, read-write): params, state, cell starts,
+///   positions, velocities, previous positions, densities, accelerations; for passes that act
+///   on the particles inside a substep (the coupling).
+pub struct FluidGroups {
+    read_layout: GroupLayout,
+    access_layout: GroupLayout,
+    read: [wgpu::BindGroup; 2],
+    access: [wgpu::BindGroup; 2],
+}
+
+impl FluidGroups {
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let read_layout = GroupLayout::new(
+            gpu,
+            "fluid view",
+            &[
+                Slot::uniform::<SimParamsGpu>(),
+                Slot::read::<u32>(),
+                Slot::read::<[f32; 4]>(),
+                Slot::read::<f32>(),
+            ],
+        );
+        let v4 = Slot::read_write::<[f32; 4]>();
+        let access_layout = GroupLayout::new(
+            gpu,
+            "fluid access",
+            &[
+                Slot::uniform::<SimParamsGpu>(),
+                Slot::read_write::<StateGpu>(),
+                Slot::read_write::<u32>(),
+                v4,
+                v4,
+                v4,
+                Slot::read_write::<f32>(),
+                v4,
+            ],
+        );
+        let read = [0, 1].map(|c| {
+            read_layout.bind_buffers(
+                gpu,
+                &[
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.density.raw(),
+                ],
+            )
+        });
+        let access = [0, 1].map(|c| {
+            access_layout.bind_buffers(
+                gpu,
+                &[
+                    b.params.raw(),
+                    b.state.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.prev.raw(),
+                    b.density.raw(),
+                    b.accel.raw(),
+                ],
+            )
+        });
+        Self {
+            read_layout,
+            access_layout,
+            read,
+            access,
+        }
+    }
+
+    /// The read-only layout.
+    pub fn read_layout(&self) -> &GroupLayout {
+        &self.read_layout
+    }
+
+    /// The read-write layout.
+    pub fn access_layout(&self) -> &GroupLayout {
+        &self.access_layout
+    }
+
+    /// The read-only group over particle array `cur`.
+    pub(crate) fn read(&self, cur: usize) -> &wgpu::BindGroup {
+        &self.read[cur]
+    }
+
+    /// The read-write group over particle array `cur`.
+    pub(crate) fn access(&self, cur: usize) -> &wgpu::BindGroup {
+        &self.access[cur]
     }
 }

@@ -1,59 +1,23 @@
-//! The GPU solver. One substep reads like the paper:
-//! plan -> neighbour grid -> density -> forces -> integrate (+ walls); with a coupling hook,
-//! the fixed solids' density and force terms follow density and forces, and the contact search
-//! follows integrate.
+//! The GPU solver (Müller 2003). A frame is recorded as one flat list of named stages
+//! ([`frame`]): plan -> neighbour grid -> density -> forces -> integrate per substep. The
+//! solver's stages are public so that a coupling records its own work between them
+//! ([`crate::coupling::WaterWorld::step`]); the solver names none of the coupling's stages.
 
-pub mod buffers;
-pub mod passes;
-mod readback;
+pub(crate) mod buffers;
+pub mod frame;
+pub(crate) mod passes;
+
+pub use buffers::{FluidGroups, StepMode};
+pub use frame::{Frame, Stage};
+pub use passes::Rows;
 
 use crate::error::{CascataError, Result};
-use crate::gpu::{Gpu, Profiler, Requirements, TimingTable, compute_pass};
-use crate::params::{FluidParams, validate_dt};
+use crate::gpu::{Gpu, Profiler, ReadbackRing, Requirements, TimingTable};
+use crate::params::FluidParams;
 use crate::particles::{FluidStats, Particles, block_positions, check_spawn};
-use crate::sph::timestep::{substep_limit, substeps_for};
-use buffers::{FluidBuffers, FrameGpu, StateGpu};
+use buffers::{FluidBuffers, StateGpu};
 use glam::Vec3;
 use passes::*;
-use readback::StatsRing;
-
-/// Stages of a substep, for tests that run them one by one.
-#[doc(hidden)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stage {
-    Grid,
-    Density,
-    /// The coupling's share of density (fixed solids as virtual fluid).
-    GroundDensity,
-    Forces,
-    /// The coupling's pressure force from fixed solids.
-    GroundForces,
-    Integrate,
-    Contact,
-}
-
-/// Every stage of a substep, in order.
-const ALL_STAGES: [Stage; 7] = [
-    Stage::Grid,
-    Stage::Density,
-    Stage::GroundDensity,
-    Stage::Forces,
-    Stage::GroundForces,
-    Stage::Integrate,
-    Stage::Contact,
-];
-
-/// Work a coupling adds to every substep: after density and after forces (the fixed solids'
-/// share of density and their pressure force), and after integrate (the contact search against the
-/// world). `cur` is the particle array holding the latest data, `upper` the dispatch bound.
-pub trait SubstepHook {
-    /// After density: adds to each particle's density.
-    fn encode_density(&self, _pass: &mut wgpu::ComputePass<'_>, _cur: usize, _upper: u32) {}
-    /// After forces: adds to each particle's acceleration.
-    fn encode_forces(&self, _pass: &mut wgpu::ComputePass<'_>, _cur: usize, _upper: u32) {}
-    /// After integrate: moves particles out of solids.
-    fn encode_contact(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32);
-}
 
 /// Raw sorted GPU arrays, for tests that compare passes with their CPU twins.
 #[doc(hidden)]
@@ -68,15 +32,16 @@ pub struct DebugArrays {
     pub accel: Vec<[f32; 4]>,
     pub prev: Vec<[f32; 4]>,
     pub cell_start: Vec<u32>,
-    pub state: StateGpu,
+    pub state: buffers::StateGpu,
 }
 
 /// SPH water simulated entirely on the GPU (Müller 2003). Particle data never leaves the GPU
-/// on the per-frame path; statistics come back a frame late through a staging ring.
+/// on the per-frame path; statistics come back a frame late through a read-back ring.
 pub struct GpuFluid {
     gpu: Gpu,
     params: FluidParams,
     bufs: FluidBuffers,
+    groups: FluidGroups,
     plan: PlanPass,
     grid: GridPass,
     density: DensityPass,
@@ -90,16 +55,18 @@ pub struct GpuFluid {
     next_id: u32,
     serial: u32,
     known: StateGpu,
-    ring: StatsRing,
+    ring: ReadbackRing<u32>,
     profiler: Option<Profiler>,
     profiling: bool,
     profiled_steps: u64,
-    hook: Option<std::sync::Arc<dyn SubstepHook>>,
-    split: Option<bool>,
+    rows: Option<Rows>,
 }
 
 /// Below this many particles the density and force passes use nine invocations per particle.
 pub const SPLIT_BELOW: u32 = 400_000;
+
+/// Storage buffers the fluid's passes bind in one stage at most.
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 8;
 
 impl GpuFluid {
     /// Validates `params`, checks the device limits, allocates and builds the pipelines.
@@ -107,7 +74,7 @@ impl GpuFluid {
         params.validate()?;
         gpu.check(&Requirements {
             storage_binding: FluidBuffers::largest_binding(&params),
-            storage_buffers_per_stage: 8,
+            storage_buffers_per_stage: STORAGE_BUFFERS_PER_STAGE,
         })?;
         let scope = gpu.scope();
         let bufs = FluidBuffers::new(gpu, &params);
@@ -118,7 +85,12 @@ impl GpuFluid {
             forces: ForcesPass::new(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
             spawner: SpawnPass::new(gpu),
-            ring: StatsRing::new(gpu, 3),
+            groups: FluidGroups::new(gpu, &bufs),
+            ring: ReadbackRing::new(
+                "cascata stats ring",
+                std::mem::size_of::<StateGpu>() as u64,
+                3,
+            ),
             profiler: None,
             bufs,
             gpu: gpu.clone(),
@@ -133,8 +105,7 @@ impl GpuFluid {
             },
             profiling: false,
             profiled_steps: 0,
-            hook: None,
-            split: None,
+            rows: None,
         };
         scope.finish("creating the fluid")?;
         Ok(fluid)
@@ -145,20 +116,18 @@ impl GpuFluid {
         &self.params
     }
 
-    /// Sets the work run after integrate in every substep (a coupling's contact search).
-    pub fn set_hook(&mut self, hook: Option<std::sync::Arc<dyn SubstepHook>>) {
-        self.hook = hook;
+    /// Forces the density and force passes to one invocation per particle or nine, or lets the
+    /// count decide (`None`: [`Rows::Split`] below [`SPLIT_BELOW`] particles).
+    pub fn set_rows(&mut self, rows: Option<Rows>) {
+        self.rows = rows;
     }
 
-    /// Forces the density and force passes to one invocation per particle (`Some(false)`), nine
-    /// per particle (`Some(true)`), or lets the count decide (`None`: split below
-    /// [`SPLIT_BELOW`] particles).
-    pub fn set_split_rows(&mut self, split: Option<bool>) {
-        self.split = split;
-    }
-
-    fn split_rows(&self) -> bool {
-        self.split.unwrap_or(self.upper < SPLIT_BELOW)
+    fn rows(&self) -> Rows {
+        self.rows.unwrap_or(if self.upper < SPLIT_BELOW {
+            Rows::Split
+        } else {
+            Rows::Whole
+        })
     }
 
     /// Upper bound on the particle count used for dispatch sizes.
@@ -171,14 +140,25 @@ impl GpuFluid {
         &self.gpu
     }
 
-    /// The buffers (positions for rendering, say: `buffers().pos[current()]`).
-    pub fn buffers(&self) -> &FluidBuffers {
-        &self.bufs
+    /// The fluid's bind groups for passes of other modules (group 0 of their pipelines).
+    pub fn groups(&self) -> &FluidGroups {
+        &self.groups
     }
 
-    /// Index of the particle arrays holding the latest data.
-    pub fn current(&self) -> usize {
-        self.cur
+    /// The read-only group over the particle arrays holding the latest data.
+    pub fn read_group(&self) -> &wgpu::BindGroup {
+        self.groups.read(self.cur)
+    }
+
+    /// The read-write group over the particle arrays holding the latest data.
+    pub fn access_group(&self) -> &wgpu::BindGroup {
+        self.groups.access(self.cur)
+    }
+
+    /// Sorted particle positions (`vec4<f32>`: xyz in m, w the flag, 0 alive), the first
+    /// [`GpuFluid::dispatch_bound`] entries valid; for drawing particles. Read only.
+    pub fn positions(&self) -> &wgpu::Buffer {
+        self.bufs.pos[self.cur].raw()
     }
 
     /// Spawns particles; returns the id of the first. Ids are stable for a particle's life.
@@ -213,10 +193,15 @@ impl GpuFluid {
             ids: (first..first + n as u32).collect(),
         };
         let scope = self.gpu.scope();
-        let mut enc = self.encoder();
+        let mut enc = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cascata spawn"),
+            });
         self.spawner
             .encode(&self.gpu, &mut enc, &self.bufs, self.cur, &batch);
-        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.submit([enc.finish()]);
         scope.finish("spawn")?;
         self.next_id += n as u32;
         self.upper += n as u32;
@@ -230,203 +215,10 @@ impl GpuFluid {
         self.spawn(&pos, &vel)
     }
 
-    /// Advances by `dt` seconds in adaptive substeps: each substep takes
-    /// dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left),
-    /// chosen on the GPU from the previous substep's reductions. The substep count is estimated
-    /// on the CPU from the latest (one frame old) statistics, capped by `max_substeps`; time a
-    /// frame could not cover is carried into the next ([`FluidStats::time_debt`]).
-    pub fn step(&mut self, dt: f32) -> Result<()> {
-        self.step_with(dt, &mut |_| {}, &mut |_| {})
-    }
-
-    /// [`GpuFluid::step`] with more work in the same submission: `before` records into the
-    /// encoder ahead of the substeps (a heightmap draw, say) and `after` behind them (copies
-    /// for read-back). One submission per frame saves the caller a queue submit each.
-    pub fn step_with(
-        &mut self,
-        dt: f32,
-        before: &mut dyn FnMut(&mut wgpu::CommandEncoder),
-        after: &mut dyn FnMut(&mut wgpu::CommandEncoder),
-    ) -> Result<()> {
-        validate_dt(dt)?;
-        self.harvest()?;
-        let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
-        let n = substeps_for(dt + self.known.remaining, limit, self.params.max_substeps);
-        self.run(dt, n, 0, None, before, after)
-    }
-
-    /// Advances exactly one substep of `dt` seconds, with no stability limit (benchmarks).
-    pub fn step_fixed(&mut self, dt: f32) -> Result<()> {
-        validate_dt(dt)?;
-        self.harvest()?;
-        self.run(dt, 1, 1, None, &mut |_| {}, &mut |_| {})
-    }
-
-    /// Advances `n` substeps of `dt` seconds each in one submission, with no stability limit
-    /// (benchmarks: amortises the per-submit cost).
-    pub fn step_substeps(&mut self, dt: f32, n: u32) -> Result<()> {
-        validate_dt(dt)?;
-        self.harvest()?;
-        self.run(dt, n, 1, None, &mut |_| {}, &mut |_| {})
-    }
-
-    /// Substeps the next `step(dt)` would take, from the latest statistics.
-    pub fn planned_substeps(&self, dt: f32) -> u32 {
-        let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
-        substeps_for(dt + self.known.remaining, limit, self.params.max_substeps)
-    }
-
-    fn encoder(&self) -> wgpu::CommandEncoder {
-        self.gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cascata step"),
-            })
-    }
-
-    fn run(
-        &mut self,
-        dt: f32,
-        substeps: u32,
-        mode: u32,
-        stages: Option<&[Stage]>,
-        before: &mut dyn FnMut(&mut wgpu::CommandEncoder),
-        after: &mut dyn FnMut(&mut wgpu::CommandEncoder),
-    ) -> Result<()> {
-        self.serial = self.serial.wrapping_add(1);
-        let frame = FrameGpu {
-            dt,
-            substeps,
-            serial: self.serial,
-            mode,
-        };
-        let scope = self.gpu.scope();
-        self.bufs.frame.write(&self.gpu, 0, &[frame]);
-        let mut enc = self.encoder();
-        before(&mut enc);
-        let mut prof = if self.profiling {
-            self.profiler.take()
-        } else {
-            None
-        };
-        if prof.is_some() {
-            // One compute pass per stage, each timed.
-            for _ in 0..substeps {
-                self.encode_substep(&mut enc, &mut prof, stages);
-            }
-        } else {
-            // The whole step in one compute pass: wgpu still orders the dispatches (a barrier
-            // between dependent ones) but pass boundaries cost about 15 us each on an H100.
-            let mut pass = compute_pass(&mut enc, None, "step");
-            for _ in 0..substeps {
-                self.encode_stages(&mut pass, true, stages);
-            }
-        }
-        after(&mut enc);
-        let slot = self.ring.record(&mut enc, &self.bufs.state.buffer);
-        if let Some(p) = &prof {
-            p.resolve(&mut enc);
-        }
-        self.gpu.queue.submit([enc.finish()]);
-        if let Some(i) = slot {
-            self.ring.map(i);
-        }
-        if let Some(mut p) = prof {
-            let r = p.collect(&self.gpu);
-            self.profiler = Some(p);
-            r?;
-            self.profiled_steps += 1;
-        }
-        scope.finish("step")
-    }
-
-    /// One substep in timed passes (one per stage).
-    fn encode_substep(
-        &mut self,
-        enc: &mut wgpu::CommandEncoder,
-        prof: &mut Option<Profiler>,
-        stages: Option<&[Stage]>,
-    ) {
-        let upper = self.upper;
-        compute_pass(enc, prof.as_mut(), "plan").pipeline_and(|p| self.plan.encode(p));
-        for &stage in stages.unwrap_or(&ALL_STAGES) {
-            if stage == Stage::Grid {
-                // Three timed parts; the order and dispatches are those of `encode_stages`.
-                compute_pass(enc, prof.as_mut(), "grid_count").pipeline_and(|p| {
-                    self.grid.encode_clear(p);
-                    self.grid.encode_count(p, self.cur, upper)
-                });
-                compute_pass(enc, prof.as_mut(), "grid_scan")
-                    .pipeline_and(|p| self.grid.scan.encode(p));
-                compute_pass(enc, prof.as_mut(), "grid_scatter")
-                    .pipeline_and(|p| self.grid.encode_scatter(p, self.cur, upper));
-                self.cur = 1 - self.cur;
-                continue;
-            }
-            let coupled = matches!(
-                stage,
-                Stage::GroundDensity | Stage::GroundForces | Stage::Contact
-            );
-            if coupled && self.hook.is_none() {
-                continue;
-            }
-            let name = match stage {
-                Stage::Density => "density",
-                Stage::GroundDensity => "ground density",
-                Stage::Forces => "forces",
-                Stage::GroundForces => "ground forces",
-                Stage::Integrate => "integrate",
-                _ => "contact",
-            };
-            let mut p = compute_pass(enc, prof.as_mut(), name);
-            self.encode_stages(&mut p, false, Some(&[stage]));
-        }
-    }
-
-    /// One substep, as the paper: plan -> neighbour grid -> density (+ ground) -> forces
-    /// (+ ground) -> integrate -> contact (the last three parts when coupled), into `pass`.
-    fn encode_stages(
-        &mut self,
-        pass: &mut wgpu::ComputePass<'_>,
-        plan: bool,
-        stages: Option<&[Stage]>,
-    ) {
-        let upper = self.upper;
-        let list = stages.unwrap_or(&ALL_STAGES);
-        if plan {
-            self.plan.encode(pass);
-        }
-        for &stage in list {
-            match stage {
-                Stage::Grid => {
-                    self.grid.encode_clear(pass);
-                    self.grid.encode_count(pass, self.cur, upper);
-                    self.grid.scan.encode(pass);
-                    self.grid.encode_scatter(pass, self.cur, upper);
-                    self.cur = 1 - self.cur;
-                }
-                Stage::Density => self
-                    .density
-                    .encode(pass, self.cur, upper, self.split_rows()),
-                Stage::Forces => self.forces.encode(pass, self.cur, upper, self.split_rows()),
-                Stage::Integrate => self.integrate.encode(pass, self.cur, upper),
-                Stage::GroundDensity | Stage::GroundForces | Stage::Contact => {
-                    if let Some(h) = &self.hook {
-                        match stage {
-                            Stage::GroundDensity => h.encode_density(pass, self.cur, upper),
-                            Stage::GroundForces => h.encode_forces(pass, self.cur, upper),
-                            _ => h.encode_contact(pass, self.cur, upper),
-                        }
-                    }
-                }
-            }
-        }
-    }
-
     fn harvest(&mut self) -> Result<()> {
         self.gpu.poll()?;
-        if let Some(s) = self.ring.harvest() {
-            self.known = s;
+        if let Some((_, bytes)) = self.ring.newest() {
+            self.known = bytemuck::pod_read_unaligned(&bytes);
         }
         Ok(())
     }
@@ -450,7 +242,7 @@ impl GpuFluid {
         Ok(self.known.stats())
     }
 
-    /// Waits for all submitted work.
+    /// Waits for this crate's submitted work (not the rest of a shared device's).
     pub fn wait(&self) -> Result<()> {
         self.gpu.wait()
     }
@@ -518,11 +310,15 @@ impl GpuFluid {
         }
     }
 
-    /// Test hook: runs `plan` (fixed dt) then the given stages once.
-    #[doc(hidden)]
-    pub fn debug_stages(&mut self, dt: f32, stages: &[Stage]) -> Result<()> {
-        validate_dt(dt)?;
-        self.run(dt, 1, 1, Some(stages), &mut |_| {}, &mut |_| {})
+    /// Drops the simulated time carried into the next frame ([`FluidStats::time_debt`]), as a
+    /// game does after a pause or a loading screen.
+    pub fn clear_time_debt(&mut self) {
+        self.gpu.queue.write_buffer(
+            self.bufs.state.raw(),
+            buffers::REMAINING_OFFSET,
+            bytemuck::bytes_of(&0.0f32),
+        );
+        self.known.remaining = 0.0;
     }
 
     /// Test hook: reads the raw sorted arrays.
@@ -544,15 +340,5 @@ impl GpuFluid {
             cell_start: self.bufs.cells.read(g, self.bufs.cells.len())?,
             state: self.known,
         })
-    }
-}
-
-trait PassExt {
-    fn pipeline_and(self, f: impl FnOnce(&mut Self));
-}
-
-impl PassExt for wgpu::ComputePass<'_> {
-    fn pipeline_and(mut self, f: impl FnOnce(&mut Self)) {
-        f(&mut self);
     }
 }

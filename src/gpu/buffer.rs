@@ -9,7 +9,7 @@ use std::marker::PhantomData;
 #[derive(Debug)]
 pub struct GpuArray<T: Pod> {
     /// The buffer (STORAGE | COPY_SRC | COPY_DST, plus any extra usage asked for).
-    pub buffer: wgpu::Buffer,
+    pub(crate) buffer: wgpu::Buffer,
     len: u64,
     _t: PhantomData<T>,
 }
@@ -49,6 +49,16 @@ impl<T: Pod> GpuArray<T> {
         (len * std::mem::size_of::<T>() as u64).div_ceil(4) * 4
     }
 
+    /// The wgpu buffer.
+    pub fn raw(&self) -> &wgpu::Buffer {
+        &self.buffer
+    }
+
+    /// The whole buffer as a binding resource.
+    pub fn binding(&self) -> wgpu::BindingResource<'_> {
+        self.buffer.as_entire_binding()
+    }
+
     /// Element count.
     pub fn len(&self) -> u64 {
         self.len
@@ -81,85 +91,118 @@ impl<T: Pod> GpuArray<T> {
     }
 }
 
-/// Copies `size` bytes at `offset` of `buffer` into a staging buffer and maps it (blocking).
+/// Copies `size` bytes at `offset` of `buffer` into a staging buffer and maps it (blocking;
+/// for tests, tools and rare reads, never the per-frame path).
 pub fn read_buffer(gpu: &Gpu, buffer: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
     let padded = size.div_ceil(4) * 4;
-    let scope = gpu.scope();
-    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("cascata readback"),
-        size: padded,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
+    let staging = staging_buffer(gpu, "cascata readback", padded);
     let mut enc = gpu
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
     enc.copy_buffer_to_buffer(buffer, offset, &staging, 0, padded);
-    gpu.queue.submit([enc.finish()]);
+    map_blocking(gpu, &staging, enc, |bytes| bytes[..size as usize].to_vec())
+}
+
+fn staging_buffer(gpu: &Gpu, label: &str, size: u64) -> wgpu::Buffer {
+    gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// Submits `enc` (which fills `staging`), waits for it, maps `staging` and hands its bytes
+/// to `f`.
+fn map_blocking<R>(
+    gpu: &Gpu,
+    staging: &wgpu::Buffer,
+    enc: wgpu::CommandEncoder,
+    f: impl FnOnce(&[u8]) -> R,
+) -> Result<R> {
+    let scope = gpu.scope();
+    gpu.submit([enc.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
     staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
     gpu.wait()?;
     scope.finish("read back")?;
-    match rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => {
-            return Err(CascataError::Gpu {
+    let mut got = rx.try_recv();
+    if got.is_err() {
+        // The callback may wait for a later poll: wait for all of the device's work.
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| CascataError::Gpu {
                 context: "map read back",
                 message: e.to_string(),
-            });
-        }
-        Err(_) => {
-            return Err(CascataError::Gpu {
-                context: "map read back",
-                message: "map callback never ran".into(),
-            });
-        }
+            })?;
+        got = rx.try_recv();
     }
-    let data = staging.slice(..).get_mapped_range()[..size as usize].to_vec();
+    let message = match got {
+        Ok(Ok(())) => None,
+        Ok(Err(e)) => Some(e.to_string()),
+        Err(_) => Some("map callback never ran".into()),
+    };
+    if let Some(message) = message {
+        return Err(CascataError::Gpu {
+            context: "map read back",
+            message,
+        });
+    }
+    let out = f(&staging.slice(..).get_mapped_range());
     staging.unmap();
-    Ok(data)
+    Ok(out)
 }
 
-/// Copies a 2-D texture into a CPU vector of `T` (blocking).
-pub fn read_texture<T: Pod>(
-    gpu: &Gpu,
-    tex: &wgpu::Texture,
-    w: u32,
-    h: u32,
-    texel_bytes: u32,
-) -> Result<Vec<T>> {
-    let row = (w * texel_bytes).div_ceil(256) * 256;
-    let buf = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("texture read back"),
-        size: row as u64 * h as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let mut enc = gpu.device.create_command_encoder(&Default::default());
-    enc.copy_texture_to_buffer(
-        tex.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buf,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(row),
-                rows_per_image: None,
+/// Blocking reads of a 2-D texture (tests, debugging, PNG output) through one staging buffer,
+/// kept for the next read of the same size.
+#[derive(Debug, Default)]
+pub struct TextureReader {
+    staging: std::sync::Mutex<Option<wgpu::Buffer>>,
+}
+
+impl TextureReader {
+    /// Copies a `w` x `h` texture of `texel_bytes` per texel into a CPU vector of `T`.
+    pub fn read<T: Pod>(
+        &self,
+        gpu: &Gpu,
+        tex: &wgpu::Texture,
+        w: u32,
+        h: u32,
+        texel_bytes: u32,
+    ) -> Result<Vec<T>> {
+        let row = (w * texel_bytes).div_ceil(256) * 256;
+        let size = row as u64 * h as u64;
+        let mut cached = self.staging.lock().unwrap();
+        if cached.as_ref().is_none_or(|b| b.size() != size) {
+            *cached = Some(staging_buffer(gpu, "texture read back", size));
+        }
+        let buf = cached.as_ref().unwrap();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_texture_to_buffer(
+            tex.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: buf,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: None,
+                },
             },
-        },
-        wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-    );
-    gpu.queue.submit([enc.finish()]);
-    let bytes = read_buffer(gpu, &buf, 0, row as u64 * h as u64)?;
-    let mut out = Vec::with_capacity((w * h) as usize);
-    for y in 0..h as usize {
-        let r = &bytes[y * row as usize..y * row as usize + (w * texel_bytes) as usize];
-        out.extend(bytemuck::pod_collect_to_vec::<u8, T>(r));
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        map_blocking(gpu, buf, enc, |bytes| {
+            let mut out = Vec::with_capacity((w * h) as usize);
+            for y in 0..h as usize {
+                let r = &bytes[y * row as usize..y * row as usize + (w * texel_bytes) as usize];
+                out.extend(bytemuck::pod_collect_to_vec::<u8, T>(r));
+            }
+            out
+        })
     }
-    Ok(out)
 }

@@ -1,83 +1,63 @@
-//! One compute pipeline with its bind-group layout, declared once at creation.
+//! One compute pipeline and the bind-group layouts it reads, declared once at creation.
 
-use super::{Gpu, WORKGROUP};
+use super::{Gpu, GroupLayout, Slot, WORKGROUP};
 
-/// Kind of one binding, in binding order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Binding {
-    /// `var<uniform>`.
-    Uniform,
-    /// `var<storage, read>`.
-    ReadOnly,
-    /// `var<storage, read_write>`.
-    ReadWrite,
-    /// `texture_2d<f32>` (unfilterable, read with `textureLoad`).
-    FloatTexture,
-    /// `texture_2d<u32>`.
-    UintTexture,
-}
-
-/// A compute pipeline and its bind-group layout (group 0, bindings 0..n in order).
+/// A compute pipeline over bind groups `0..n`. A kernel made by [`ComputeKernel::new`] owns
+/// its one group (group 0); one made by [`ComputeKernel::with_groups`] reads groups owned by
+/// other modules (the fluid's view, the heightmap, the coupling's bodies), one per owner.
 #[derive(Debug)]
 pub struct ComputeKernel {
     /// The pipeline.
     pub pipeline: wgpu::ComputePipeline,
-    /// Its only bind-group layout.
-    pub layout: wgpu::BindGroupLayout,
+    /// Its own group's layout (kernels made by [`ComputeKernel::new`] or
+    /// [`ComputeKernel::with_own`]).
+    own: Option<GroupLayout>,
     /// Entry-point name, used as the pass label.
     pub label: &'static str,
 }
 
 impl ComputeKernel {
-    /// Builds `entry` of `module` with the given bindings.
+    /// Builds `entry` of `module` with one group of its own (group 0) holding `slots`.
     pub fn new(
         gpu: &Gpu,
         module: &wgpu::ShaderModule,
         entry: &'static str,
-        bindings: &[Binding],
+        slots: &[Slot],
     ) -> Self {
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupLayoutEntry {
-                binding: i as u32,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: match b {
-                    Binding::FloatTexture | Binding::UintTexture => wgpu::BindingType::Texture {
-                        sample_type: if *b == Binding::UintTexture {
-                            wgpu::TextureSampleType::Uint
-                        } else {
-                            wgpu::TextureSampleType::Float { filterable: false }
-                        },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    _ => wgpu::BindingType::Buffer {
-                        ty: match b {
-                            Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                            Binding::ReadOnly => {
-                                wgpu::BufferBindingType::Storage { read_only: true }
-                            }
-                            _ => wgpu::BufferBindingType::Storage { read_only: false },
-                        },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                },
-                count: None,
-            })
-            .collect();
-        let layout = gpu
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some(entry),
-                entries: &entries,
-            });
+        Self::with_own(gpu, module, entry, &[], slots)
+    }
+
+    /// Builds `entry` of `module` over other modules' groups `0..shared.len()` (`None`: a
+    /// group it skips) and a group of its own after them, holding `slots`.
+    pub fn with_own(
+        gpu: &Gpu,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        shared: &[Option<&GroupLayout>],
+        slots: &[Slot],
+    ) -> Self {
+        let own = GroupLayout::new(gpu, entry, slots);
+        let mut groups = shared.to_vec();
+        groups.push(Some(&own));
+        let mut k = Self::with_groups(gpu, module, entry, &groups);
+        k.own = Some(own);
+        k
+    }
+
+    /// Builds `entry` of `module` over the given groups (`None`: a group index it skips).
+    pub fn with_groups(
+        gpu: &Gpu,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        groups: &[Option<&GroupLayout>],
+    ) -> Self {
+        let layouts: Vec<Option<&wgpu::BindGroupLayout>> =
+            groups.iter().map(|g| g.map(GroupLayout::raw)).collect();
         let pl = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(entry),
-                bind_group_layouts: &[Some(&layout)],
+                bind_group_layouts: &layouts,
                 immediate_size: 0,
             });
         let pipeline = gpu
@@ -92,64 +72,91 @@ impl ComputeKernel {
             });
         Self {
             pipeline,
-            layout,
+            own: None,
             label: entry,
         }
     }
 
-    /// Bind group over whole buffers, in binding order.
-    pub fn bind(&self, gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(self.label),
-            layout: &self.layout,
-            entries: &entries,
-        })
+    fn own(&self) -> &GroupLayout {
+        self.own
+            .as_ref()
+            .expect("a kernel over shared groups binds them with their owners' layouts")
     }
 
-    /// Bind group over arbitrary resources, in binding order.
+    /// A bind group of its own group over whole buffers, in binding order.
+    pub fn bind(&self, gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        self.own().bind_buffers(gpu, buffers)
+    }
+
+    /// A bind group of its own group over arbitrary resources, in binding order.
     pub fn bind_resources(
         &self,
         gpu: &Gpu,
         resources: Vec<wgpu::BindingResource<'_>>,
     ) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = resources
-            .into_iter()
-            .enumerate()
-            .map(|(i, resource)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource,
-            })
-            .collect();
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(self.label),
-            layout: &self.layout,
-            entries: &entries,
-        })
+        self.own().bind(gpu, resources)
     }
 
     /// Records one dispatch of `threads` invocations (1-D, [`WORKGROUP`] per group, spread over
-    /// a 2-D grid when more than 65535 groups are needed).
+    /// a 2-D grid when more than 65535 groups are needed) with `group` as group 0.
     pub fn dispatch(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         group: &wgpu::BindGroup,
         threads: u32,
     ) {
+        self.dispatch_groups(pass, &[Some(group)], threads);
+    }
+
+    /// [`ComputeKernel::dispatch`] with groups `0..n` (`None`: not set).
+    pub fn dispatch_groups(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        groups: &[Option<&wgpu::BindGroup>],
+        threads: u32,
+    ) {
         let (x, y) = dispatch_grid(threads.div_ceil(WORKGROUP));
         if x == 0 {
             return;
         }
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, group, &[]);
+        self.set(pass, groups);
         pass.dispatch_workgroups(x, y, 1);
+    }
+
+    /// Records a single workgroup of the kernel with `group` as group 0.
+    pub fn dispatch_one(&self, pass: &mut wgpu::ComputePass<'_>, group: &wgpu::BindGroup) {
+        self.dispatch_groups_one(pass, &[Some(group)]);
+    }
+
+    /// Records a single workgroup of the kernel with groups `0..n`.
+    pub fn dispatch_groups_one(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        groups: &[Option<&wgpu::BindGroup>],
+    ) {
+        self.set(pass, groups);
+        pass.dispatch_workgroups(1, 1, 1);
+    }
+
+    /// Records an indirect dispatch (arguments at `offset` of `args`) with groups `0..n`.
+    pub fn dispatch_indirect(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        groups: &[Option<&wgpu::BindGroup>],
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
+        self.set(pass, groups);
+        pass.dispatch_workgroups_indirect(args, offset);
+    }
+
+    fn set(&self, pass: &mut wgpu::ComputePass<'_>, groups: &[Option<&wgpu::BindGroup>]) {
+        pass.set_pipeline(&self.pipeline);
+        for (i, g) in groups.iter().enumerate() {
+            if let Some(g) = g {
+                pass.set_bind_group(i as u32, *g, &[]);
+            }
+        }
     }
 }
 
@@ -165,12 +172,26 @@ pub fn dispatch_grid(groups: u32) -> (u32, u32) {
     }
 }
 
-/// Compiles `common.wgsl` + `source` into one module.
-pub fn shader_module(gpu: &Gpu, label: &str, source: &str) -> wgpu::ShaderModule {
-    let full = format!("{}\n{}", include_str!("../../shaders/common.wgsl"), source);
+/// The WGSL every compute shader starts with: the workgroup size and the linear invocation
+/// index of [`dispatch_grid`]'s 2-D grids (`shaders/gpu/prelude.wgsl`). Nothing else: each
+/// module adds its own prelude.
+pub const PRELUDE: &str = include_str!("../../shaders/gpu/prelude.wgsl");
+
+/// Compiles [`PRELUDE`] followed by `parts` (a module's prelude, then the pass) into one module.
+pub fn shader_module(gpu: &Gpu, label: &str, parts: &[&str]) -> wgpu::ShaderModule {
     gpu.device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(label),
-            source: wgpu::ShaderSource::Wgsl(full.into()),
+            source: wgpu::ShaderSource::Wgsl(shader_source(parts).into()),
         })
+}
+
+/// The full WGSL text [`shader_module`] compiles (shader contract tests parse it with naga).
+pub fn shader_source(parts: &[&str]) -> String {
+    let mut s = String::from(PRELUDE);
+    for p in parts {
+        s.push('\n');
+        s.push_str(p);
+    }
+    s
 }

@@ -3,12 +3,17 @@
 
 mod buffer;
 mod kernel;
-mod scan;
+mod layout;
+mod readback;
+mod recorder;
+pub(crate) mod scan;
 mod timer;
 
-pub use buffer::{GpuArray, read_buffer, read_texture};
-pub use kernel::shader_module;
-pub use kernel::{Binding, ComputeKernel, dispatch_grid};
+pub use buffer::{GpuArray, TextureReader, read_buffer};
+pub use kernel::{ComputeKernel, PRELUDE, dispatch_grid, shader_module, shader_source};
+pub use layout::{GroupLayout, Slot};
+pub use readback::ReadbackRing;
+pub use recorder::Recorder;
 pub use scan::PrefixScan;
 pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
 
@@ -28,6 +33,9 @@ pub struct Requirements {
 }
 
 /// A wgpu device and queue, created headless or borrowed from the caller (e.g. bevy's).
+/// Clones share the device and the record of this crate's latest submission, so
+/// [`Gpu::wait`] waits for the crate's own work only, never for the whole device (on a shared
+/// device, the game's rendering goes on).
 #[derive(Clone)]
 pub struct Gpu {
     /// The device.
@@ -36,6 +44,7 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     info: Option<wgpu::AdapterInfo>,
     lost: Arc<Mutex<Option<String>>>,
+    last: Arc<Mutex<Option<wgpu::SubmissionIndex>>>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -112,18 +121,29 @@ impl Gpu {
             queue,
             info: Some(info),
             lost,
+            last: Arc::default(),
         })
     }
 
     /// Wraps a device the caller already has (bevy's, say). Its features and limits are
-    /// whatever the caller requested; [`Gpu::check`] compares them with what is needed.
+    /// whatever the caller requested; [`Gpu::check`] compares them with what is needed. No
+    /// device-lost or uncaptured-error callback is installed on a device the caller owns.
     pub fn from_device(device: wgpu::Device, queue: wgpu::Queue) -> Self {
         Self {
             device,
             queue,
             info: None,
             lost: Arc::new(Mutex::new(None)),
+            last: Arc::default(),
         }
+    }
+
+    /// Submits command buffers and remembers the submission, for [`Gpu::wait`].
+    pub fn submit(&self, commands: impl IntoIterator<Item = wgpu::CommandBuffer>) {
+        // Held across the submit, so that the index kept is always the latest of this crate's
+        // submissions (threads submitting at once would otherwise store them out of order).
+        let mut last = self.last.lock().unwrap();
+        *last = Some(self.queue.submit(commands));
     }
 
     /// Adapter description, when this context created the device.
@@ -198,10 +218,18 @@ impl Gpu {
         }
     }
 
-    /// Blocks until the queue is idle.
+    /// Blocks until this crate's latest submission (through any clone of this context) has
+    /// finished, and runs the callbacks of finished work. Work submitted by others after it
+    /// is not waited for.
     pub fn wait(&self) -> Result<()> {
+        let Some(index) = self.last.lock().unwrap().clone() else {
+            return self.poll();
+        };
         self.device
-            .poll(wgpu::PollType::wait_indefinitely())
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: None,
+            })
             .map(|_| ())
             .map_err(|e| self.poll_error(e))
     }

@@ -1,16 +1,23 @@
 //! GPU exclusive prefix scan over a `u32` buffer (used by the neighbour grid's counting sort
 //! and reusable by any compaction). CPU twin: [`crate::sph::grid::exclusive_scan`].
 
-use super::{Binding, ComputeKernel, Gpu, GpuArray, WORKGROUP, kernel::shader_module};
+use super::{ComputeKernel, Gpu, GpuArray, Slot, WORKGROUP, kernel::shader_module};
 
 const BLOCK: u64 = 1024;
 
+/// `ScanParams` of `shaders/gpu/scan.wgsl` (uniform).
 #[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ScanParams {
-    n: u32,
-    _pad: [u32; 3],
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct ScanParams {
+    pub(crate) n: u32,
+    pub(crate) _pad: [u32; 3],
 }
+
+/// `shaders/gpu/scan.wgsl`.
+pub(crate) const SOURCE: &str = include_str!("../../shaders/gpu/scan.wgsl");
+
+/// Elements one scan workgroup covers (`SCAN_BLOCK` of the shader).
+pub(crate) const SCAN_BLOCK: u64 = BLOCK;
 
 struct Level {
     n: u32,
@@ -31,8 +38,12 @@ pub struct PrefixScan {
 impl PrefixScan {
     /// Prepares the levels for `n` elements of `data` (a STORAGE buffer of at least n u32).
     pub fn new(gpu: &Gpu, data: &wgpu::Buffer, n: u32) -> Self {
-        let module = shader_module(gpu, "scan", include_str!("../../shaders/scan.wgsl"));
-        let b = [Binding::Uniform, Binding::ReadWrite, Binding::ReadWrite];
+        let module = shader_module(gpu, "scan", &[SOURCE]);
+        let b = [
+            Slot::uniform::<ScanParams>(),
+            Slot::read_write::<u32>(),
+            Slot::read_write::<u32>(),
+        ];
         let scan_blocks = ComputeKernel::new(gpu, &module, "scan_blocks", &b);
         let add_offsets = ComputeKernel::new(gpu, &module, "add_offsets", &b);
         let mut sizes = vec![n.max(1) as u64];

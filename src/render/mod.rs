@@ -50,16 +50,22 @@ impl Camera {
     }
 }
 
+/// `Globals` of `shaders/render/prelude.wgsl` (uniform).
 #[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Globals {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    light_dir: [f32; 4],
-    shallow: [f32; 4],
-    deep: [f32; 4],
-    near_far: [f32; 4],
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub(crate) struct Globals {
+    pub(crate) view_proj: [[f32; 4]; 4],
+    pub(crate) eye: [f32; 4],
+    pub(crate) light_dir: [f32; 4],
+    pub(crate) shallow: [f32; 4],
+    pub(crate) deep: [f32; 4],
+    pub(crate) near_far: [f32; 4],
 }
+
+/// The renderer's WGSL: its prelude, then each pipeline's.
+pub(crate) const PRELUDE: &str = include_str!("../../shaders/render/prelude.wgsl");
+pub(crate) const SOLID: &str = include_str!("../../shaders/render/solid.wgsl");
+pub(crate) const WATER: &str = include_str!("../../shaders/render/water.wgsl");
 
 /// Solids' vertex data and indices with their GPU buffers.
 type UploadedSolids = (
@@ -84,6 +90,7 @@ pub struct Renderer {
     water_group: wgpu::BindGroup,
     /// The last solids drawn (vertex data, indices) and their GPU buffers.
     solids: Option<UploadedSolids>,
+    reader: crate::gpu::TextureReader,
 }
 
 impl Renderer {
@@ -187,7 +194,7 @@ impl Renderer {
                         blend| {
             let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
+                source: wgpu::ShaderSource::Wgsl(format!("{PRELUDE}\n{src}").into()),
             });
             let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -231,7 +238,7 @@ impl Renderer {
         };
         let solid = pipeline(
             "render_solid",
-            include_str!("../../shaders/render_solid.wgsl"),
+            SOLID,
             &solid_layout,
             "solid_vs",
             "solid_fs",
@@ -244,7 +251,7 @@ impl Renderer {
         );
         let water = pipeline(
             "render_water",
-            include_str!("../../shaders/render_water.wgsl"),
+            WATER,
             &water_layout,
             "water_vs",
             "water_fs",
@@ -269,6 +276,7 @@ impl Renderer {
             solid_group,
             water_group,
             solids: None,
+            reader: Default::default(),
         })
     }
 
@@ -401,9 +409,10 @@ impl Renderer {
             rp.set_index_buffer(w.indices().slice(..), wgpu::IndexFormat::Uint32);
             rp.draw_indexed_indirect(w.draw_args(), 0);
         }
-        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.submit([enc.finish()]);
         let px: Vec<[u8; 4]> =
-            crate::gpu::read_texture(&self.gpu, &self.color, self.width, self.height, 4)?;
+            self.reader
+                .read(&self.gpu, &self.color, self.width, self.height, 4)?;
         scope.finish("render")?;
         let img =
             image::RgbaImage::from_raw(self.width, self.height, bytemuck::cast_slice(&px).to_vec())

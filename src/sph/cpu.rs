@@ -82,7 +82,7 @@ impl CpuFluid {
     /// Advances by `dt` seconds in adaptive substeps (see [`substep_limit`]).
     pub fn step(&mut self, dt: f32) -> Result<()> {
         validate_dt(dt)?;
-        let mut remaining = dt + self.stats.time_debt;
+        let mut remaining = dt + self.stats.time_debt.min(self.params.max_time_debt);
         self.stats.max_wall_penetration = 0.0;
         let n = substeps_for(
             remaining,
@@ -180,6 +180,12 @@ impl CpuFluid {
         }
         p.sort_by_id();
         p
+    }
+
+    /// Drops the simulated time carried into the next step (as
+    /// [`crate::GpuFluid::clear_time_debt`]).
+    pub fn clear_time_debt(&mut self) {
+        self.stats.time_debt = 0.0;
     }
 
     /// Counters and reductions.

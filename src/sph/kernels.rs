@@ -5,7 +5,7 @@ use std::f32::consts::PI;
 
 /// Kernel normalisation constants for one support radius h.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kernels {
+pub struct SmoothingKernels {
     /// h (m).
     pub h: f32,
     /// 315 / (64 pi h^9).
@@ -20,7 +20,7 @@ pub struct Kernels {
     pub visc_lap: f32,
 }
 
-impl Kernels {
+impl SmoothingKernels {
     /// Constants for support radius `h` (m).
     pub fn new(h: f32) -> Self {
         let h3 = h * h * h;

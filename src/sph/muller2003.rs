@@ -3,7 +3,7 @@
 //! All arrays are in grid-sorted order (see [`NeighbourGrid`]).
 
 use super::grid::NeighbourGrid;
-use super::kernels::Kernels;
+use super::kernels::SmoothingKernels;
 use super::walls;
 use crate::params::FluidParams;
 use glam::Vec3;
@@ -32,7 +32,7 @@ pub mod flag {
 /// closed walls' share rho0 Phi(d) ([`walls`]), kg/m^3. Also returns each particle's
 /// neighbour count (self included).
 pub fn density(grid: &NeighbourGrid, pos: &[Vec3], p: &FluidParams) -> (Vec<f32>, Vec<u32>) {
-    let k = Kernels::new(p.h);
+    let k = SmoothingKernels::new(p.h);
     let m = p.particle_mass();
     let h2 = p.h * p.h;
     pos.iter()
@@ -71,7 +71,7 @@ pub fn accelerations(
     rho: &[f32],
     p: &FluidParams,
 ) -> (Vec<Vec3>, Vec<f32>) {
-    let k = Kernels::new(p.h);
+    let k = SmoothingKernels::new(p.h);
     let m = p.particle_mass();
     let h2 = p.h * p.h;
     let eps = COINCIDENT * p.h;

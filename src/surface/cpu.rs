@@ -4,7 +4,7 @@ use super::tables::{CORNERS, edge, edge_end, triangle_table};
 use super::{FieldGrid, SurfaceMesh, SurfaceParams};
 use crate::params::FluidParams;
 use crate::sph::grid::{GridSpec, NeighbourGrid};
-use crate::sph::kernels::Kernels;
+use crate::sph::kernels::SmoothingKernels;
 use glam::Vec3;
 
 /// phi at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h), x-fastest order;
@@ -24,7 +24,7 @@ pub fn field(grid: &FieldGrid, pos: &[Vec3], density: &[f32], p: &FluidParams) -
             }
         })
         .collect();
-    let k = Kernels::new(p.h);
+    let k = SmoothingKernels::new(p.h);
     let h2 = p.h * p.h;
     let [nx, ny, nz] = grid.dims;
     let mut out = Vec::with_capacity(grid.nodes() as usize);
@@ -62,9 +62,16 @@ fn node_gradient(phi: &[f32], dims: [u32; 3], c: [u32; 3]) -> Vec3 {
     g
 }
 
-/// Marching cubes over `phi` (from [`field`]) at `iso`. Vertices are ordered by owner node,
-/// then axis; triangles by cell, then table order: the GPU emits the same order.
-pub fn marching_cubes(grid: &FieldGrid, phi: &[f32], iso: f32) -> SurfaceMesh {
+/// Marching cubes over `phi` (from [`field`]) at `iso`, vertices clamped into `clip` (min,
+/// max; the GPU clamps into the domain). Vertices are ordered by owner node, then axis;
+/// triangles by cell, then table order: the GPU emits the same order.
+pub fn marching_cubes(
+    grid: &FieldGrid,
+    phi: &[f32],
+    iso: f32,
+    clip: Option<(Vec3, Vec3)>,
+) -> SurfaceMesh {
+    let (lo, hi) = clip.unwrap_or((Vec3::splat(f32::MIN), Vec3::splat(f32::MAX)));
     let table = triangle_table();
     let dims = grid.dims;
     let n = grid.nodes() as usize;
@@ -92,7 +99,7 @@ pub fn marching_cubes(grid: &FieldGrid, phi: &[f32], iso: f32) -> SurfaceMesh {
                     let pa = grid.origin + Vec3::new(x as f32, y as f32, z as f32) * grid.cell;
                     let mut step = Vec3::ZERO;
                     step[a] = grid.cell;
-                    mesh.positions.push(pa + step * t);
+                    mesh.positions.push((pa + step * t).clamp(lo, hi));
                     let g = node_gradient(phi, dims, c).lerp(node_gradient(phi, dims, d), t);
                     mesh.normals.push((-g).normalize_or_zero());
                 }
@@ -139,7 +146,8 @@ pub fn marching_cubes(grid: &FieldGrid, phi: &[f32], iso: f32) -> SurfaceMesh {
     mesh
 }
 
-/// The whole CPU surface of particles (positions, densities) with the given settings.
+/// The whole CPU surface of particles (positions, densities) with the given settings,
+/// clamped into the fluid's domain as the GPU's.
 pub fn extract(pos: &[Vec3], density: &[f32], p: &FluidParams, s: &SurfaceParams) -> SurfaceMesh {
     if pos.is_empty() {
         return SurfaceMesh::default();
@@ -150,5 +158,5 @@ pub fn extract(pos: &[Vec3], density: &[f32], p: &FluidParams, s: &SurfaceParams
     );
     let grid = FieldGrid::around(lo, hi, p.h, s.cell_factor * p.spacing);
     let phi = field(&grid, pos, density, p);
-    marching_cubes(&grid, &phi, s.iso)
+    marching_cubes(&grid, &phi, s.iso, Some((p.domain.min, p.domain.max)))
 }

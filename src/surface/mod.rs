@@ -5,9 +5,20 @@
 pub mod cpu;
 pub mod export;
 mod gpu;
+mod stages;
 pub mod tables;
 
 pub use gpu::{GpuSurface, SurfaceState, VERTEX_STRIDE};
+pub use stages::SurfaceParamsGpu;
+
+/// Every surface shader's full source, by entry point (shader contract tests).
+#[doc(hidden)]
+pub fn shader_sources() -> Vec<(&'static str, String)> {
+    stages::SOURCES
+        .iter()
+        .map(|(entry, src)| (*entry, stages::source(src)))
+        .collect()
+}
 
 use crate::error::{CascataError, Result};
 use glam::Vec3;

@@ -2,8 +2,9 @@
 //! compare the coupling passes with their CPU twins.
 
 use cascata::Domain;
-use cascata::coupling::heightmap::*;
+use cascata::coupling::bodies::{BodyTable, solids, visible_colliders};
 use cascata::gpu::Gpu;
+use cascata::heightmap::*;
 use rapier3d::prelude::*;
 
 /// The drawn heightmap, its spec and the body table (ids) it used.
@@ -27,11 +28,17 @@ pub fn draw(
         y_margin: 1.0,
     };
     let mut table = BodyTable::default();
-    let visible = visible_colliders(bodies, colliders, InteractionGroups::all(), &mut table);
+    let visible = visible_colliders(
+        bodies,
+        colliders,
+        InteractionGroups::all(),
+        &mut table,
+        &mut Vec::new(),
+    );
     let mut raster = HeightmapRaster::new(gpu, spec).unwrap();
     let mut enc = gpu.device.create_command_encoder(&Default::default());
-    raster.encode(&mut enc, colliders, &visible);
-    gpu.queue.submit([enc.finish()]);
+    raster.encode(&mut enc, &solids(colliders, &visible));
+    gpu.submit([enc.finish()]);
     Drawn {
         raster,
         spec,

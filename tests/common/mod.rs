@@ -104,3 +104,16 @@ pub fn ball_lattice(centre: Vec3, radius: f32, s: f32) -> Vec<Vec3> {
     }
     pos
 }
+
+/// Runs `stages` once in a fixed frame of `dt` (after the plan stage, which sets the
+/// substep's dt on the GPU), for the tests that compare single passes with their CPU twins.
+pub fn once(
+    f: &mut cascata::GpuFluid,
+    dt: f32,
+    stages: impl FnOnce(&mut cascata::GpuFluid, &mut cascata::fluid::Frame),
+) {
+    let mut frame = f.begin_fixed(dt, 1).unwrap();
+    f.plan_substep(&mut frame);
+    stages(f, &mut frame);
+    f.end_frame(frame).unwrap();
+}

@@ -1,44 +1,39 @@
-use crate::fluid::buffers::FluidBuffers;
-use crate::gpu::{Binding, ComputeKernel, Gpu, shader_module};
+use super::{Rows, shader, source};
+use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
+use crate::gpu::{ComputeKernel, Gpu, Slot};
 
-/// `forces.wgsl`: pressure + viscosity + gravity accelerations of particles `[cur]`.
-pub struct ForcesPass {
+/// `fluid/forces.wgsl`: pressure + viscosity + gravity accelerations of particles `[cur]`.
+pub(crate) struct ForcesPass {
     kernel: ComputeKernel,
     split: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
 }
 
 impl ForcesPass {
-    pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
-        use Binding::*;
-        let m = shader_module(gpu, "forces", include_str!("../../../shaders/forces.wgsl"));
-        let kernel = ComputeKernel::new(
-            gpu,
-            &m,
-            "forces_pass",
-            &[
-                Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
-            ],
-        );
-        let split = ComputeKernel::new(
-            gpu,
-            &m,
-            "forces_split",
-            &[
-                Uniform, ReadWrite, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite,
-            ],
-        );
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let m = shader(gpu, "forces", source("forces"));
+        let slots = [
+            Slot::uniform::<SimParamsGpu>(),
+            Slot::read_write::<StateGpu>(),
+            Slot::read::<u32>(),
+            Slot::read::<[f32; 4]>(),
+            Slot::read::<[f32; 4]>(),
+            Slot::read::<f32>(),
+            Slot::read_write::<[f32; 4]>(),
+        ];
+        let kernel = ComputeKernel::new(gpu, &m, "forces_pass", &slots);
+        let split = ComputeKernel::new(gpu, &m, "forces_split", &slots);
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
                 &[
-                    &b.params.buffer,
-                    &b.state.buffer,
-                    &b.cells.buffer,
-                    &b.pos[c].buffer,
-                    &b.vel[c].buffer,
-                    &b.density.buffer,
-                    &b.accel.buffer,
+                    b.params.raw(),
+                    b.state.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.density.raw(),
+                    b.accel.raw(),
                 ],
             )
         });
@@ -50,8 +45,14 @@ impl ForcesPass {
     }
 
     /// One invocation per particle, or (`split`) nine per particle, one per neighbour row.
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, split: bool) {
-        if split {
+    pub(crate) fn encode(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        cur: usize,
+        upper: u32,
+        rows: Rows,
+    ) {
+        if rows == Rows::Split {
             let groups = upper.div_ceil(28);
             self.split
                 .dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP);

@@ -1,15 +1,17 @@
-use crate::fluid::buffers::FluidBuffers;
-use crate::gpu::{Binding, ComputeKernel, Gpu, PrefixScan, shader_module};
+use super::{shader, source};
+use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
+use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
-/// `grid.wgsl` + `scan.wgsl` + `grid_scatter.wgsl` + `grid_commit.wgsl`: the neighbour grid
-/// by counting sort. Reads particles `[cur]`, writes them sorted into `[1 - cur]`.
-pub struct GridPass {
+/// `fluid/grid.wgsl` + `gpu/scan.wgsl` + `fluid/grid_scatter.wgsl` + `fluid/grid_commit.wgsl`:
+/// the neighbour grid by counting sort. Reads particles `[cur]`, writes them sorted into
+/// `[1 - cur]`.
+pub(crate) struct GridPass {
     clear: ComputeKernel,
     clear_group: wgpu::BindGroup,
     count: ComputeKernel,
     scatter: ComputeKernel,
     commit: ComputeKernel,
-    pub scan: PrefixScan,
+    scan: PrefixScan,
     count_groups: [wgpu::BindGroup; 2],
     scatter_groups: [wgpu::BindGroup; 2],
     commit_group: wgpu::BindGroup,
@@ -17,44 +19,47 @@ pub struct GridPass {
 }
 
 impl GridPass {
-    pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
-        use Binding::*;
-        let m = shader_module(gpu, "grid", include_str!("../../../shaders/grid.wgsl"));
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
+        let (ru, wu) = (Slot::read::<u32>(), Slot::read_write::<u32>());
+        let m = shader(gpu, "grid", source("grid"));
         let count = ComputeKernel::new(
             gpu,
             &m,
             "grid_count",
-            &[Uniform, ReadWrite, ReadOnly, ReadOnly, ReadWrite, ReadWrite],
+            &[
+                Slot::uniform::<SimParamsGpu>(),
+                Slot::read_write::<StateGpu>(),
+                r4,
+                r4,
+                wu,
+                Slot::read_write::<[u32; 2]>(),
+            ],
         );
-        let m = shader_module(
-            gpu,
-            "grid_scatter",
-            include_str!("../../../shaders/grid_scatter.wgsl"),
-        );
+        let m = shader(gpu, "grid_scatter", source("grid_scatter"));
         let scatter = ComputeKernel::new(
             gpu,
             &m,
             "grid_scatter",
-            &[
-                ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadOnly, ReadWrite, ReadWrite, ReadWrite,
-            ],
+            &[Slot::read::<[u32; 2]>(), ru, r4, r4, ru, w4, w4, wu],
         );
-        let m = shader_module(
+        let m = shader(gpu, "grid_commit", source("grid_commit"));
+        let commit = ComputeKernel::new(
             gpu,
+            &m,
             "grid_commit",
-            include_str!("../../../shaders/grid_commit.wgsl"),
+            &[Slot::read_write::<StateGpu>(), ru],
         );
-        let commit = ComputeKernel::new(gpu, &m, "grid_commit", &[ReadWrite, ReadOnly]);
         let count_groups = [0, 1].map(|c| {
             count.bind(
                 gpu,
                 &[
-                    &b.params.buffer,
-                    &b.state.buffer,
-                    &b.pos[c].buffer,
-                    &b.vel[c].buffer,
-                    &b.cells.buffer,
-                    &b.cellrank.buffer,
+                    b.params.raw(),
+                    b.state.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.cells.raw(),
+                    b.cellrank.raw(),
                 ],
             )
         });
@@ -62,26 +67,22 @@ impl GridPass {
             scatter.bind(
                 gpu,
                 &[
-                    &b.cellrank.buffer,
-                    &b.cells.buffer,
-                    &b.pos[c].buffer,
-                    &b.vel[c].buffer,
-                    &b.ids[c].buffer,
-                    &b.pos[1 - c].buffer,
-                    &b.vel[1 - c].buffer,
-                    &b.ids[1 - c].buffer,
+                    b.cellrank.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.ids[c].raw(),
+                    b.pos[1 - c].raw(),
+                    b.vel[1 - c].raw(),
+                    b.ids[1 - c].raw(),
                 ],
             )
         });
-        let commit_group = commit.bind(gpu, &[&b.state.buffer, &b.cells.buffer]);
-        let m = shader_module(
-            gpu,
-            "grid_clear",
-            include_str!("../../../shaders/grid_clear.wgsl"),
-        );
-        let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[ReadWrite]);
-        let clear_group = clear.bind(gpu, &[&b.cells.buffer]);
-        let scan = PrefixScan::new(gpu, &b.cells.buffer, b.cells.len() as u32);
+        let commit_group = commit.bind(gpu, &[b.state.raw(), b.cells.raw()]);
+        let m = shader(gpu, "grid_clear", source("grid_clear"));
+        let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[wu]);
+        let clear_group = clear.bind(gpu, &[b.cells.raw()]);
+        let scan = PrefixScan::new(gpu, b.cells.raw(), b.cells.len() as u32);
         Self {
             clear,
             clear_group,
@@ -96,22 +97,21 @@ impl GridPass {
         }
     }
 
-    /// Zeroes the cell counts.
-    pub fn encode_clear(&self, pass: &mut wgpu::ComputePass<'_>) {
+    /// Zeroes the cell counts, then the cell of each particle with per-cell atomic counts.
+    pub(crate) fn encode_count(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.clear.dispatch(pass, &self.clear_group, self.cells);
-    }
-
-    /// Cell of each particle with per-cell atomic counts (cells must be zeroed first).
-    pub fn encode_count(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.count.dispatch(pass, &self.count_groups[cur], upper);
     }
 
+    /// Cell counts into cell starts.
+    pub(crate) fn encode_scan(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.scan.encode(pass);
+    }
+
     /// Reorder into `[1 - cur]` and store the new count.
-    pub fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.scatter
             .dispatch(pass, &self.scatter_groups[cur], upper);
-        pass.set_pipeline(&self.commit.pipeline);
-        pass.set_bind_group(0, &self.commit_group, &[]);
-        pass.dispatch_workgroups(1, 1, 1);
+        self.commit.dispatch_one(pass, &self.commit_group);
     }
 }

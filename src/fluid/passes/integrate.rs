@@ -1,46 +1,49 @@
-use crate::fluid::buffers::FluidBuffers;
-use crate::gpu::{Binding, ComputeKernel, Gpu, shader_module};
+use super::{shader, source};
+use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
+use crate::gpu::{ComputeKernel, Gpu, Slot};
 
-/// `integrate.wgsl`: symplectic Euler and the domain walls, in place on particles `[cur]`.
-pub struct IntegratePass {
+/// `fluid/integrate.wgsl`: symplectic Euler and the domain walls, in place on particles `[cur]`.
+pub(crate) struct IntegratePass {
     kernel: ComputeKernel,
     groups: [wgpu::BindGroup; 2],
 }
 
 impl IntegratePass {
-    pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
-        use Binding::*;
-        let m = shader_module(
-            gpu,
-            "integrate",
-            include_str!("../../../shaders/integrate.wgsl"),
-        );
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let m = shader(gpu, "integrate", source("integrate"));
+        let v4 = Slot::read_write::<[f32; 4]>();
         let kernel = ComputeKernel::new(
             gpu,
             &m,
             "integrate_pass",
             &[
-                Uniform, ReadWrite, ReadOnly, ReadWrite, ReadWrite, ReadOnly, ReadWrite,
+                Slot::uniform::<SimParamsGpu>(),
+                Slot::read_write::<StateGpu>(),
+                Slot::read::<u32>(),
+                v4,
+                v4,
+                Slot::read::<[f32; 4]>(),
+                v4,
             ],
         );
         let groups = [0, 1].map(|c| {
             kernel.bind(
                 gpu,
                 &[
-                    &b.params.buffer,
-                    &b.state.buffer,
-                    &b.cells.buffer,
-                    &b.pos[c].buffer,
-                    &b.vel[c].buffer,
-                    &b.accel.buffer,
-                    &b.prev.buffer,
+                    b.params.raw(),
+                    b.state.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.accel.raw(),
+                    b.prev.raw(),
                 ],
             )
         });
         Self { kernel, groups }
     }
 
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);
     }
 }

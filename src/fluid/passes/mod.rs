@@ -1,5 +1,5 @@
-//! One wrapper per GPU pass: its kernel(s), declared once, and its bind groups for both
-//! buffer parities (`[cur]` = the array holding the latest particle data).
+//! One wrapper per GPU pass of the solver: its kernel(s), declared once, and its bind groups
+//! for both buffer parities (`[cur]` = the array holding the latest particle data).
 
 mod density;
 mod forces;
@@ -8,9 +8,64 @@ mod integrate;
 mod plan;
 mod spawn;
 
-pub use density::DensityPass;
-pub use forces::ForcesPass;
-pub use grid::GridPass;
-pub use integrate::IntegratePass;
-pub use plan::PlanPass;
-pub use spawn::{SpawnBatch, SpawnPass};
+pub(crate) use density::DensityPass;
+pub(crate) use forces::ForcesPass;
+pub(crate) use grid::GridPass;
+pub(crate) use integrate::IntegratePass;
+pub(crate) use plan::PlanPass;
+pub(crate) use spawn::{SpawnBatch, SpawnPass};
+
+/// The fluid's WGSL prelude (`shaders/fluid/prelude.wgsl`): its structs and helpers.
+pub const PRELUDE: &str = include_str!("../../../shaders/fluid/prelude.wgsl");
+
+/// How the density and force passes spread their work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rows {
+    /// One invocation per particle.
+    Whole,
+    /// Nine invocations per particle, one per neighbour row (faster below about 400k
+    /// particles on an H100).
+    Split,
+}
+
+/// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
+pub(crate) const SOURCES: [(&str, &str); 9] = [
+    ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
+    ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
+    (
+        "grid_clear",
+        include_str!("../../../shaders/fluid/grid_clear.wgsl"),
+    ),
+    (
+        "grid_scatter",
+        include_str!("../../../shaders/fluid/grid_scatter.wgsl"),
+    ),
+    (
+        "grid_commit",
+        include_str!("../../../shaders/fluid/grid_commit.wgsl"),
+    ),
+    (
+        "density",
+        include_str!("../../../shaders/fluid/density.wgsl"),
+    ),
+    ("forces", include_str!("../../../shaders/fluid/forces.wgsl")),
+    (
+        "integrate",
+        include_str!("../../../shaders/fluid/integrate.wgsl"),
+    ),
+    ("spawn", include_str!("../../../shaders/fluid/spawn.wgsl")),
+];
+
+/// The WGSL of solver pass `name` (one of [`SOURCES`]).
+pub(crate) fn source(name: &str) -> &'static str {
+    SOURCES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| *s)
+        .expect("a solver pass of SOURCES")
+}
+
+/// Compiles a solver pass: [`crate::gpu::PRELUDE`], the fluid prelude, `src`.
+pub(crate) fn shader(gpu: &crate::gpu::Gpu, label: &str, src: &str) -> wgpu::ShaderModule {
+    crate::gpu::shader_module(gpu, label, &[PRELUDE, src])
+}

@@ -1,28 +1,31 @@
-use crate::fluid::buffers::FluidBuffers;
-use crate::gpu::{Binding, ComputeKernel, Gpu, shader_module};
+use super::{shader, source};
+use crate::fluid::buffers::{FluidBuffers, FrameGpu, SimParamsGpu, StateGpu};
+use crate::gpu::{ComputeKernel, Gpu, Slot};
 
-/// `plan.wgsl`: picks the substep dt on the GPU (one invocation).
-pub struct PlanPass {
+/// `fluid/plan.wgsl`: picks the substep dt on the GPU (one invocation).
+pub(crate) struct PlanPass {
     kernel: ComputeKernel,
     group: wgpu::BindGroup,
 }
 
 impl PlanPass {
-    pub fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
-        let m = shader_module(gpu, "plan", include_str!("../../../shaders/plan.wgsl"));
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let m = shader(gpu, "plan", source("plan"));
         let kernel = ComputeKernel::new(
             gpu,
             &m,
             "plan",
-            &[Binding::Uniform, Binding::Uniform, Binding::ReadWrite],
+            &[
+                Slot::uniform::<SimParamsGpu>(),
+                Slot::uniform::<FrameGpu>(),
+                Slot::read_write::<StateGpu>(),
+            ],
         );
-        let group = kernel.bind(gpu, &[&b.params.buffer, &b.frame.buffer, &b.state.buffer]);
+        let group = kernel.bind(gpu, &[b.params.raw(), b.frame.raw(), b.state.raw()]);
         Self { kernel, group }
     }
 
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
-        pass.set_pipeline(&self.kernel.pipeline);
-        pass.set_bind_group(0, &self.group, &[]);
-        pass.dispatch_workgroups(1, 1, 1);
+    pub(crate) fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.kernel.dispatch_one(pass, &self.group);
     }
 }

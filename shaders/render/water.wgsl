@@ -1,16 +1,7 @@
 // Water mesh: Fresnel reflection of a sky colour (Schlick), Blinn-Phong specular, and a depth
 // tint from the water thickness in front of the solids (their depth, copied before this pass).
 
-struct Globals {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    shallow: vec4<f32>,
-    deep: vec4<f32>,
-    near_far: vec4<f32>,
-}
-
-@group(0) @binding(0) var<uniform> G: Globals;
+// After `render/prelude.wgsl` (Globals, G).
 @group(0) @binding(1) var solid_depth: texture_depth_2d;
 
 struct WaterIn {

@@ -1,7 +1,8 @@
-// Shared declarations of every cascata pass: GPU structs (mirrored by `src/fluid/buffers.rs`),
-// constants and pure helpers. Bindings are declared by each pass file.
+// The fluid's prelude: GPU structs (mirrored by `src/fluid/buffers.rs`), constants and pure
+// helpers of the solver, for its own passes and for the modules that read its particles
+// (the surface, the coupling). Bindings are declared by each pass file, or by `view.wgsl` /
+// `access.wgsl` for passes of other modules.
 
-const WG: u32 = 256u;
 const SKIP: u32 = 0xffffffffu;
 const FLAG_ALIVE: f32 = 0.0;
 const FLAG_ESCAPED: f32 = 1.0;
@@ -32,7 +33,7 @@ struct SimParams {
     sound_speed: f32,       // c = sqrt(k)
     coincident: f32,        // below this distance a pair pushes along COINCIDENT_DIR (m)
     negative_scale: f32,    // scale of negative pressures (0: clamped, 1: as is)
-    _p0: f32,
+    max_debt: f32,          // most simulated time carried into the next frame (s)
     _p1: f32,
     _p2: f32,
 }
@@ -51,9 +52,9 @@ struct SimState {
     pending: atomic<u32>,           // of which flagged for removal at the next grid build
     removed_non_finite: atomic<u32>,
     removed_escaped: atomic<u32>,
-    v_max_bits: atomic<u32>,        // max |v| of this substep (f32 bits, >= 0)
-    a_max_bits: atomic<u32>,        // max |a| of this substep
-    penetration_bits: atomic<u32>,  // deepest wall penetration this step (m)
+    v_max: atomic<u32>,        // max |v| of this substep (f32 bits, >= 0)
+    a_max: atomic<u32>,        // max |a| of this substep
+    penetration: atomic<u32>,  // deepest wall penetration this step (m)
     substeps_left: u32,
     dt: f32,                        // current substep (s)
     remaining: f32,                 // simulated time still owed (s)
@@ -63,10 +64,6 @@ struct SimState {
     substeps_lo: u32,
     substeps_hi: u32,
     _pad: u32,
-}
-
-fn linear_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> u32 {
-    return (wid.y * nwg.x + wid.x) * WG + lid;
 }
 
 // Exponent bits all set: inf or NaN. WGSL may assume NaN never occurs, so test the bits.
@@ -152,48 +149,3 @@ fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
     }
     return vec4<f32>(g, 1.0 - inside);
 }
-
-// ---- surface (marching cubes) ----
-
-// Surface settings (uniform).
-struct SurfaceParams {
-    cell: f32,              // field node pitch (m)
-    iso: f32,               // iso-level of the volume-fraction field
-    max_nodes: u32,         // capacity of the field grid
-    max_vertices: u32,
-    max_triangles: u32,
-    _s0: u32,
-    _s1: u32,
-    _s2: u32,
-}
-
-// Surface grid and counts of this frame (storage).
-struct SurfaceState {
-    origin: vec3<f32>,      // node (0, 0, 0) (m)
-    node_count: u32,
-    dims: vec3<u32>,        // nodes per axis
-    overflow: u32,          // bit 0 nodes, bit 1 vertices, bit 2 triangles
-    vertices: u32,          // vertices this frame needs
-    triangles: u32,         // triangles this frame needs
-    needed_nodes: u32,
-    _pad: u32,
-}
-
-// Order-preserving map of f32 to u32, for atomicMin / atomicMax on floats.
-fn float_to_ordered(f: f32) -> u32 {
-    let b = bitcast<u32>(f);
-    return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
-}
-
-fn ordered_to_float(u: u32) -> f32 {
-    return bitcast<f32>(select(~u, u & 0x7fffffffu, (u & 0x80000000u) != 0u));
-}
-
-fn node_coords(n: u32, dims: vec3<u32>) -> vec3<u32> {
-    return vec3<u32>(n % dims.x, (n / dims.x) % dims.y, n / (dims.x * dims.y));
-}
-
-fn node_id(c: vec3<u32>, dims: vec3<u32>) -> u32 {
-    return c.x + dims.x * (c.y + dims.y * c.z);
-}
-const MC_ROW: u32 = 18u;

@@ -2,16 +2,19 @@
 // offset and each cell's triangles at its scanned triangle offset. A triangle corner on edge
 // (owner node, axis) is vertex voff[owner] + rank of axis among the owner's crossed edges, so
 // cells sharing an edge share its vertex. Writes past the capacities are skipped (reported by
-// surface_finish). CPU twin: `surface::cpu::marching_cubes`.
+// surface_finish). A frame whose totals do not fit writes nothing, so the buffers keep the last
+// mesh that fitted (and the draw arguments still draw it). Vertices are clamped into the
+// domain (the field's padding would put the mesh up to a cell past the walls).
+// CPU twin: `surface::cpu::marching_cubes`.
 
-@group(0) @binding(0) var<uniform> S: SurfaceParams;
-@group(0) @binding(1) var<storage, read> st: SurfaceState;
-@group(0) @binding(2) var<storage, read> phi: array<f32>;
-@group(0) @binding(3) var<storage, read> table: array<u32>;
-@group(0) @binding(4) var<storage, read> voff: array<u32>;
-@group(0) @binding(5) var<storage, read> toff: array<u32>;
-@group(0) @binding(6) var<storage, read_write> vertices: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> indices: array<u32>;
+@group(1) @binding(0) var<uniform> S: SurfaceParams;
+@group(1) @binding(1) var<storage, read> st: SurfaceState;
+@group(1) @binding(2) var<storage, read> phi: array<f32>;
+@group(1) @binding(3) var<storage, read> table: array<u32>;
+@group(1) @binding(4) var<storage, read> voff: array<u32>;
+@group(1) @binding(5) var<storage, read> toff: array<u32>;
+@group(1) @binding(6) var<storage, read_write> vertices: array<vec4<f32>>;
+@group(1) @binding(7) var<storage, read_write> indices: array<u32>;
 
 fn crossed(c: vec3<u32>, a: u32) -> bool {
     var d = c;
@@ -42,7 +45,7 @@ fn surface_emit(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let n = linear_id(wid, nwg, lid);
-    if n >= st.node_count {
+    if n >= st.node_count || voff[S.max_nodes] > S.max_vertices || toff[S.max_nodes] > S.max_triangles {
         return;
     }
     let c = node_coords(n, st.dims);
@@ -61,7 +64,7 @@ fn surface_emit(
         let len = length(g);
         let nrm = select(vec3<f32>(0.0), -g / len, len > 0.0);
         if v < S.max_vertices {
-            vertices[2u * v] = vec4<f32>(x, 1.0);
+            vertices[2u * v] = vec4<f32>(clamp(x, S.clip_min, S.clip_max), 1.0);
             vertices[2u * v + 1u] = vec4<f32>(nrm, 0.0);
         }
         v += 1u;

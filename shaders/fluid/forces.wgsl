@@ -69,7 +69,7 @@ fn forces_pass(
     atomicMax(&wg_amax, bitcast<u32>(amax));
     workgroupBarrier();
     if lid == 0u {
-        atomicMax(&state.a_max_bits, atomicLoad(&wg_amax));
+        atomicMax(&state.a_max, atomicLoad(&wg_amax));
     }
 }
 
@@ -117,6 +117,6 @@ fn forces_split(
     atomicMax(&wg_amax, bitcast<u32>(amax));
     workgroupBarrier();
     if lid == 0u {
-        atomicMax(&state.a_max_bits, atomicLoad(&wg_amax));
+        atomicMax(&state.a_max, atomicLoad(&wg_amax));
     }
 }

@@ -2,12 +2,12 @@
 // and, where it is a cell's lowest corner, how many triangles that cell's case emits.
 // CPU twin: `surface::cpu::marching_cubes`.
 
-@group(0) @binding(0) var<uniform> S: SurfaceParams;
-@group(0) @binding(1) var<storage, read> st: SurfaceState;
-@group(0) @binding(2) var<storage, read> phi: array<f32>;
-@group(0) @binding(3) var<storage, read> table: array<u32>;
-@group(0) @binding(4) var<storage, read_write> vcount: array<u32>;
-@group(0) @binding(5) var<storage, read_write> tcount: array<u32>;
+@group(1) @binding(0) var<uniform> S: SurfaceParams;
+@group(1) @binding(1) var<storage, read> st: SurfaceState;
+@group(1) @binding(2) var<storage, read> phi: array<f32>;
+@group(1) @binding(3) var<storage, read> table: array<u32>;
+@group(1) @binding(4) var<storage, read_write> vcount: array<u32>;
+@group(1) @binding(5) var<storage, read_write> tcount: array<u32>;
 
 @compute @workgroup_size(256)
 fn surface_classify(

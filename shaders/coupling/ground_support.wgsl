@@ -10,12 +10,7 @@
 // - ground_forces (after forces): a += (p rho0 / rho^2) (-dPhi/dd) n.
 // Fixed colliders receive no impulses, so nothing is summed. CPU twin: `coupling::support`.
 
-@group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(3) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> density: array<f32>;
-@group(0) @binding(5) var<storage, read_write> accel: array<vec4<f32>>;
-@group(0) @binding(13) var<storage, read_write> state: SimState;
+// Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap (`heightmap/sample.wgsl`).
 
 const MIN_NY: f32 = 0.3;
 
@@ -25,7 +20,7 @@ fn ground_plane(x: vec3<f32>) -> vec4<f32> {
     let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
     let g = textureLoad(ground_s, texel_of(x), 0);
     let floor_closed = (P.open_mask & 4u) == 0u;
-    if g.w < -1.0e29 || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
+    if g.w < NO_SURFACE_BELOW || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
         return none;
     }
     let l = length(g.xyz);
@@ -78,6 +73,6 @@ fn ground_forces(
     let a = accel[i].xyz + scale * wall_density_slope(g.w, P.h) * g.xyz;
     accel[i] = vec4<f32>(a, 0.0);
     if finite3(a) {
-        atomicMax(&state.a_max_bits, bitcast<u32>(length(a)));
+        atomicMax(&state.a_max, bitcast<u32>(length(a)));
     }
 }

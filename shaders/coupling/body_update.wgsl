@@ -7,24 +7,26 @@
 // at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
 // moves its layers for the next substep's passes. rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
 
-@group(0) @binding(0) var<uniform> C: ContactParams;
-@group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
-@group(0) @binding(2) var<storage, read> accum: array<u32>;
-@group(0) @binding(3) var<storage, read_write> seen: array<u32>;
-@group(0) @binding(4) var<storage, read_write> state: SimState;
+// Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 
-// (hi, lo) - (phi, plo) as f32.
+// (hi, lo) - (phi, plo) as f32: the 64-bit change of a sum since the last update. A change
+// that fits in 32 bits (most: 2048 N s) is converted exactly from i32; only a larger one goes
+// through hi * 2^32 + lo (where f32(lo) would lose up to 128 units of a small negative change).
 fn delta(k: u32) -> f32 {
-    let lo = accum[k];
-    let hi = accum[k + 1u];
+    let lo = atomicLoad(&accum[k]);
+    let hi = atomicLoad(&accum[k + 1u]);
     let plo = seen[k];
     let phi = seen[k + 1u];
     let borrow = select(0u, 1u, lo < plo);
     let dlo = lo - plo;
-    let dhi = bitcast<i32>(hi - phi - borrow);
+    let dhi = hi - phi - borrow;
     seen[k] = lo;
     seen[k + 1u] = hi;
-    return f32(dhi) * 4294967296.0 + f32(dlo);
+    let small = (dhi == 0u && dlo < 0x80000000u) || (dhi == 0xffffffffu && dlo >= 0x80000000u);
+    if small {
+        return f32(bitcast<i32>(dlo));
+    }
+    return f32(bitcast<i32>(dhi)) * 4294967296.0 + f32(dlo);
 }
 
 @compute @workgroup_size(256)

@@ -2,13 +2,10 @@
 // gathered through the SPH neighbour grid (no float atomics); particles spawned since the
 // last density pass (rho = 0) are left out. CPU twin: `surface::cpu::field`.
 
-@group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(1) var<uniform> S: SurfaceParams;
-@group(0) @binding(2) var<storage, read> st: SurfaceState;
-@group(0) @binding(3) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(4) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> density: array<f32>;
-@group(0) @binding(6) var<storage, read_write> phi: array<f32>;
+// Groups: 0 the fluid's read-only view (`fluid/view.wgsl`), 1 this pass's own.
+@group(1) @binding(0) var<uniform> S: SurfaceParams;
+@group(1) @binding(1) var<storage, read> st: SurfaceState;
+@group(1) @binding(2) var<storage, read_write> phi: array<f32>;
 
 @compute @workgroup_size(256)
 fn surface_field(

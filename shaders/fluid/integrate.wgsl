@@ -76,7 +76,7 @@ fn integrate_pass(
     atomicMax(&wg_pen, bitcast<u32>(pen));
     workgroupBarrier();
     if lid == 0u {
-        atomicMax(&state.v_max_bits, atomicLoad(&wg_vmax));
-        atomicMax(&state.penetration_bits, atomicLoad(&wg_pen));
+        atomicMax(&state.v_max, atomicLoad(&wg_vmax));
+        atomicMax(&state.penetration, atomicLoad(&wg_pen));
     }
 }

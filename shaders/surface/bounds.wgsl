@@ -1,10 +1,8 @@
 // Bounds of the alive particles (atomic min / max of order-preserving float bits).
 // CPU twin: the fold in `surface::cpu::extract`.
 
-@group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(1) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> bounds: array<atomic<u32>, 6>;
+// Groups: 0 the fluid's read-only view (`fluid/view.wgsl`), 1 this pass's own.
+@group(1) @binding(0) var<storage, read_write> bounds: array<atomic<u32>, 6>;
 
 var<workgroup> wg: array<atomic<u32>, 6>;
 

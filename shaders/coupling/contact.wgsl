@@ -9,11 +9,19 @@
 // the opposite sign, to the body as impulse and angular impulse about its centre of mass,
 // summed in 64-bit fixed point (order-independent). CPU twin: `coupling::contact::contact_cpu`.
 
-@group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> vel: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
+// Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
+
+// Adds x (N s) to the 64-bit fixed-point sum at accum[slot], accum[slot + 1] (lo, hi).
+fn add64(slot: u32, x: f32) {
+    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+    let u = bitcast<u32>(v);
+    let old = atomicAdd(&accum[slot], u);
+    let carry = select(0u, 1u, old + u < old);
+    let hi = select(0u, 0xffffffffu, v < 0) + carry;
+    if hi != 0u {
+        atomicAdd(&accum[slot + 1u], hi);
+    }
+}
 
 @compute @workgroup_size(256)
 fn contact_pass(
@@ -36,11 +44,11 @@ fn contact_pass(
     var cpt = b;
     var owner = 0u;
     var d = b;
-    let big = max(C.texel.x, C.texel.y);
+    let big = max(H.texel.x, H.texel.y);
     if solid_at(a) == 0u {
         // Linear march, then bisection.
         let seg = b - a;
-        let steps = clamp(u32(ceil(length(seg.xz) / min(C.texel.x, C.texel.y))) + 1u, 1u, C.max_steps);
+        let steps = clamp(u32(ceil(length(seg.xz) / min(H.texel.x, H.texel.y))) + 1u, 1u, C.max_steps);
         var t0 = 0.0;
         var t1 = 1.0;
         for (var k = 1u; k <= steps; k++) {

@@ -3,11 +3,11 @@
 // than the capacity is reported (overflow bit 0) and skipped this frame.
 // CPU twin: `surface::FieldGrid::around`.
 
-@group(0) @binding(0) var<uniform> P: SimParams;
-@group(0) @binding(1) var<uniform> S: SurfaceParams;
-@group(0) @binding(2) var<storage, read> bounds: array<u32, 6>;
-@group(0) @binding(3) var<storage, read_write> st: SurfaceState;
-@group(0) @binding(4) var<storage, read_write> dispatch: array<u32, 6>;
+// Groups: 0 the fluid's read-only view (`fluid/view.wgsl`), 1 this pass's own.
+@group(1) @binding(0) var<uniform> S: SurfaceParams;
+@group(1) @binding(1) var<storage, read> bounds: array<u32, 6>;
+@group(1) @binding(2) var<storage, read_write> st: SurfaceState;
+@group(1) @binding(3) var<storage, read_write> dispatch: array<u32, 6>;
 
 @compute @workgroup_size(1)
 fn surface_plan() {

@@ -1,6 +1,8 @@
 // Substep planning (one invocation): reads the previous substep's v_max / a_max, picks
 // dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left)
-// (adaptive) or the requested dt (fixed). CPU twin: `sph::timestep` + `CpuFluid::step`.
+// (adaptive) or the requested dt (fixed). The time a frame could not cover is carried into the
+// next, at most P.max_debt of it (a hitch is dropped, not paid back over seconds).
+// CPU twin: `sph::timestep` + `CpuFluid::step`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<uniform> F: FrameParams;
@@ -8,16 +10,16 @@
 
 @compute @workgroup_size(1)
 fn plan() {
-    let v = bitcast<f32>(atomicExchange(&state.v_max_bits, 0u));
-    let a = bitcast<f32>(atomicExchange(&state.a_max_bits, 0u));
+    let v = bitcast<f32>(atomicExchange(&state.v_max, 0u));
+    let a = bitcast<f32>(atomicExchange(&state.a_max, 0u));
     state.v_max_prev = v;
     state.a_max_prev = a;
     if F.serial != state.serial {
         state.serial = F.serial;
         state.substeps_left = F.substeps;
-        atomicStore(&state.penetration_bits, 0u);
+        atomicStore(&state.penetration, 0u);
         if F.mode == 0u {
-            state.remaining += F.dt;
+            state.remaining = min(state.remaining, P.max_debt) + F.dt;
         }
     }
     var dt = F.dt;

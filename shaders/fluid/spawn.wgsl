@@ -1,5 +1,14 @@
-// Appends uploaded particles after the current count (atomic slot per particle).
+// Appends uploaded particles after the current count (atomic slot per particle). The upload
+// arrays are reused between spawns: `batch.count` says how many of their entries are new.
 
+struct SpawnBatch {
+    count: u32,
+    _b0: u32,
+    _b1: u32,
+    _b2: u32,
+}
+
+@group(0) @binding(8) var<uniform> batch: SpawnBatch;
 @group(0) @binding(0) var<storage, read_write> state: SimState;
 @group(0) @binding(1) var<storage, read> src_pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> src_vel: array<vec4<f32>>;
@@ -16,7 +25,7 @@ fn spawn(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    if i >= arrayLength(&src_id) {
+    if i >= batch.count {
         return;
     }
     let k = atomicAdd(&state.count, 1u);

@@ -1,19 +1,33 @@
-// Heightmap bindings and helpers shared by the passes that read the layers (contact,
-// ground_support): bindings 1 and 6..12 of group 0; each pass declares the others.
+// The coupling's prelude: its GPU structs (mirrored by `src/coupling/gpu_bodies.rs`), its group
+// (group 2: contact settings, bodies, impulse sums) and the solid test against the heightmap
+// (group 1, `heightmap/sample.wgsl`). CPU twin: `heightmap::cpu::Layers`.
 
-@group(0) @binding(1) var<uniform> C: ContactParams;
-@group(0) @binding(6) var<storage, read> bodies: array<Body>;
-@group(0) @binding(7) var<storage, read_write> accum: array<atomic<u32>>;
-@group(0) @binding(8) var ground_s: texture_2d<f32>;
-@group(0) @binding(9) var top_s: texture_2d<f32>;
-@group(0) @binding(10) var bot_s: texture_2d<f32>;
-@group(0) @binding(11) var ground_o: texture_2d<u32>;
-@group(0) @binding(12) var top_o: texture_2d<u32>;
-
-fn texel_of(p: vec3<f32>) -> vec2<i32> {
-    let t = floor((p.xz - C.min_xz) / C.texel);
-    return vec2<i32>(clamp(t, vec2<f32>(0.0), vec2<f32>(C.res - vec2<u32>(1u))));
+struct ContactParams {
+    restitution: f32,
+    skin: f32,
+    mass: f32,           // particle mass (kg)
+    scale: f32,          // fixed-point units per N s
+    bisect: u32,
+    max_steps: u32,
+    radius: f32,         // particle radius kept off moving bodies (m)
+    _c0: f32,
 }
+
+struct Body {
+    linvel: vec4<f32>,
+    angvel: vec4<f32>,
+    com: vec4<f32>,
+    inv_mass: vec4<f32>,
+    inv_inertia_a: vec4<f32>,
+    inv_inertia_b: vec4<f32>,
+    gravity: vec4<f32>,       // acceleration the body has besides the water (m/s^2)
+    offset: vec4<f32>,        // displacement since the frame's heightmap (m)
+}
+
+@group(2) @binding(0) var<uniform> C: ContactParams;
+@group(2) @binding(1) var<storage, read_write> bodies: array<Body>;
+@group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // 12 words a body
+@group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update
 
 // The moving layers at p as they are now: a body moves on within the frame (its velocity
 // changes every substep), so its layers are read at p - offset and raised by offset.y, where
@@ -53,15 +67,4 @@ fn solid_at(p: vec3<f32>) -> u32 {
         return 2u;
     }
     return 0u;
-}
-
-fn add64(slot: u32, x: f32) {
-    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
-    let u = bitcast<u32>(v);
-    let old = atomicAdd(&accum[slot], u);
-    let carry = select(0u, 1u, old + u < old);
-    let hi = select(0u, 0xffffffffu, v < 0) + carry;
-    if hi != 0u {
-        atomicAdd(&accum[slot + 1u], hi);
-    }
 }

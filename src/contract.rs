@@ -1,0 +1,308 @@
+//! Shader contract tests: every WGSL module the crate compiles parses and validates with naga;
+//! each struct shared by Rust and WGSL has the size and member offsets of its `#[repr(C)]`
+//! Rust mirror (members named alike; `_`-prefixed padding is not compared by name); and the
+//! constants shared by Rust and WGSL agree. Every file under `shaders/` is part of some
+//! module checked here.
+
+use crate::coupling::gpu_bodies::{BodyGpu, ContactParams};
+use crate::fluid::buffers::{FrameGpu, SimParamsGpu, StateGpu};
+use crate::fluid::passes::SpawnBatchGpu;
+use crate::heightmap::raster::{HeightmapGrid, RasterParams};
+use crate::render::Globals;
+use crate::surface::{SurfaceParamsGpu, SurfaceState};
+use std::mem::{offset_of, size_of};
+
+/// A Rust mirror: its WGSL struct name, size and named members' offsets.
+struct Mirror {
+    wgsl: &'static str,
+    size: usize,
+    fields: Vec<(&'static str, usize)>,
+}
+
+macro_rules! mirror {
+    ($t:ty, $wgsl:literal, [$($f:ident),* $(,)?]) => {
+        Mirror {
+            wgsl: $wgsl,
+            size: size_of::<$t>(),
+            fields: vec![$((stringify!($f), offset_of!($t, $f))),*],
+        }
+    };
+}
+
+fn mirrors() -> Vec<Mirror> {
+    vec![
+        mirror!(
+            SimParamsGpu,
+            "SimParams",
+            [
+                domain_min,
+                h,
+                domain_max,
+                mass,
+                gravity,
+                rest_density,
+                dims,
+                num_cells,
+                inv_cell,
+                stiffness,
+                viscosity,
+                restitution,
+                poly6,
+                spiky_grad,
+                visc_lap,
+                h2,
+                open_mask,
+                courant,
+                sound_speed,
+                coincident,
+                negative_scale,
+                max_debt,
+            ]
+        ),
+        mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),
+        mirror!(
+            StateGpu,
+            "SimState",
+            [
+                count,
+                pending,
+                removed_non_finite,
+                removed_escaped,
+                v_max,
+                a_max,
+                penetration,
+                substeps_left,
+                dt,
+                remaining,
+                v_max_prev,
+                a_max_prev,
+                serial,
+                substeps_lo,
+                substeps_hi,
+            ]
+        ),
+        mirror!(SpawnBatchGpu, "SpawnBatch", [count]),
+        mirror!(crate::gpu::scan::ScanParams, "ScanParams", [n]),
+        mirror!(
+            SurfaceParamsGpu,
+            "SurfaceParams",
+            [
+                clip_min,
+                cell,
+                clip_max,
+                iso,
+                max_nodes,
+                max_vertices,
+                max_triangles,
+            ]
+        ),
+        mirror!(
+            SurfaceState,
+            "SurfaceState",
+            [
+                origin,
+                node_count,
+                dims,
+                overflow,
+                vertices,
+                triangles,
+                needed_nodes,
+            ]
+        ),
+        mirror!(
+            ContactParams,
+            "ContactParams",
+            [restitution, skin, mass, scale, bisect, max_steps, radius,]
+        ),
+        mirror!(
+            BodyGpu,
+            "Body",
+            [
+                linvel,
+                angvel,
+                com,
+                inv_mass,
+                inv_inertia_a,
+                inv_inertia_b,
+                gravity,
+                offset,
+            ]
+        ),
+        mirror!(HeightmapGrid, "HeightmapGrid", [min_xz, texel, res]),
+        mirror!(
+            RasterParams,
+            "RasterParams",
+            [min_xz, inv_size, y_lo, y_hi, mode]
+        ),
+        mirror!(
+            Globals,
+            "Globals",
+            [view_proj, eye, light_dir, shallow, deep, near_far]
+        ),
+    ]
+}
+
+/// Every module the crate compiles, by label, with its full source.
+fn modules() -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = crate::fluid::passes::SOURCES
+        .iter()
+        .map(|(n, s)| {
+            let src = crate::gpu::shader_source(&[crate::fluid::passes::PRELUDE, s]);
+            (format!("fluid/{n}"), src)
+        })
+        .collect();
+    out.push((
+        "gpu/scan".into(),
+        crate::gpu::shader_source(&[crate::gpu::scan::SOURCE]),
+    ));
+    for (n, s) in crate::surface::shader_sources() {
+        out.push((format!("surface/{n}"), s));
+    }
+    for (n, s) in crate::coupling::shader_sources() {
+        out.push((format!("coupling/{n}"), s));
+    }
+    out.push((
+        "heightmap/raster".into(),
+        crate::heightmap::raster::SOURCE.into(),
+    ));
+    use crate::render::{PRELUDE, SOLID, WATER};
+    out.push(("render/solid".into(), format!("{PRELUDE}\n{SOLID}")));
+    out.push(("render/water".into(), format!("{PRELUDE}\n{WATER}")));
+    out
+}
+
+fn parse(label: &str, src: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("{label}: {}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{label}: {}", e.emit_to_string(src)));
+    module
+}
+
+/// (size, named members' (name, offset)) of struct `name` in `m`.
+fn wgsl_struct(m: &naga::Module, name: &str) -> Option<(usize, Vec<(String, usize)>)> {
+    m.types.iter().find_map(|(_, ty)| match &ty.inner {
+        naga::TypeInner::Struct { members, span } if ty.name.as_deref() == Some(name) => Some((
+            *span as usize,
+            members
+                .iter()
+                .filter_map(|mb| {
+                    let n = mb.name.clone()?;
+                    (!n.starts_with('_')).then_some((n, mb.offset as usize))
+                })
+                .collect(),
+        )),
+        _ => None,
+    })
+}
+
+#[test]
+fn every_shader_parses_and_validates() {
+    let modules = modules();
+    for (label, src) in &modules {
+        parse(label, src);
+    }
+    // Every file under shaders/ is in some module checked above.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files = Vec::new();
+    for dir in std::fs::read_dir(&root).unwrap() {
+        for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
+            files.push(f.unwrap().path());
+        }
+    }
+    assert!(files.len() > 20, "found only {} shader files", files.len());
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(
+            modules.iter().any(|(_, src)| src.contains(text.trim())),
+            "{} is in no checked module",
+            f.display()
+        );
+    }
+}
+
+#[test]
+fn shared_structs_match_their_rust_mirrors() {
+    let parsed: Vec<(String, naga::Module)> = modules()
+        .iter()
+        .map(|(l, s)| (l.clone(), parse(l, s)))
+        .collect();
+    for m in mirrors() {
+        let mut seen = 0;
+        for (label, module) in &parsed {
+            let Some((size, members)) = wgsl_struct(module, m.wgsl) else {
+                continue;
+            };
+            seen += 1;
+            assert_eq!(size, m.size, "{label}: size of {}", m.wgsl);
+            let rust: Vec<(String, usize)> =
+                m.fields.iter().map(|(n, o)| (n.to_string(), *o)).collect();
+            assert_eq!(members, rust, "{label}: members of {}", m.wgsl);
+        }
+        assert!(seen > 0, "no module declares {}", m.wgsl);
+    }
+}
+
+/// The value of WGSL constant `name` in `m`, as f64s (one per component).
+fn wgsl_const(m: &naga::Module, name: &str) -> Option<Vec<f64>> {
+    use naga::{Expression, Literal};
+    let c = m
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))?
+        .1;
+    let lit = |e: &Expression| match e {
+        Expression::Literal(Literal::F32(v)) => Some(*v as f64),
+        Expression::Literal(Literal::U32(v)) => Some(*v as f64),
+        Expression::Literal(Literal::I32(v)) => Some(*v as f64),
+        _ => None,
+    };
+    match &m.global_expressions[c.init] {
+        Expression::Compose { components, .. } => components
+            .iter()
+            .map(|h| lit(&m.global_expressions[*h]))
+            .collect(),
+        e => lit(e).map(|v| vec![v]),
+    }
+}
+
+#[test]
+fn shared_constants_agree() {
+    use crate::sph::muller2003::{COINCIDENT_DIR, flag};
+    let d = COINCIDENT_DIR;
+    let want: Vec<(&str, Vec<f64>)> = vec![
+        ("WG", vec![crate::gpu::WORKGROUP as f64]),
+        ("FLAG_ALIVE", vec![flag::ALIVE as f64]),
+        ("FLAG_ESCAPED", vec![flag::ESCAPED as f64]),
+        ("FLAG_NON_FINITE", vec![flag::NON_FINITE as f64]),
+        ("COINCIDENT_DIR", vec![d.x as f64, d.y as f64, d.z as f64]),
+        ("MIN_NY", vec![crate::coupling::support::MIN_NY as f64]),
+        (
+            "NO_SURFACE_BELOW",
+            vec![0.1 * crate::heightmap::NO_SURFACE as f64],
+        ),
+        (
+            "MC_ROW",
+            vec![3.0 * crate::surface::tables::MAX_TRIANGLES as f64],
+        ),
+        ("SCAN_BLOCK", vec![crate::gpu::scan::SCAN_BLOCK as f64]),
+    ];
+    let parsed: Vec<naga::Module> = modules().iter().map(|(l, s)| parse(l, s)).collect();
+    for (name, value) in want {
+        let found: Vec<Vec<f64>> = parsed.iter().filter_map(|m| wgsl_const(m, name)).collect();
+        assert!(!found.is_empty(), "no module declares {name}");
+        for v in found {
+            assert_eq!(v.len(), value.len(), "{name}");
+            for (a, b) in v.iter().zip(&value) {
+                assert!(
+                    (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+                    "{name}: WGSL {v:?}, Rust {value:?}"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,357 @@
+//! The rapier glue, in one place: which colliders the water sees ([`visible_colliders`]), the
+//! plain data handed to the GPU side (heightmap [`Solid`]s, [`BodyGpu`] per body), bodies the
+//! water cannot trust (non-finite poses, velocities or mass properties: quarantined, never
+//! uploaded), and the water's impulses applied back ([`ImpulseApplier`]).
+
+use super::gpu_bodies::BodyGpu;
+use crate::heightmap::Solid;
+use glam::Vec3;
+use rapier3d::prelude::{
+    Collider, ColliderHandle, ColliderSet, InteractionGroups, RigidBody, RigidBodyHandle,
+    RigidBodySet,
+};
+use std::collections::{HashMap, HashSet};
+
+/// Compact ids of the bodies the water sees; texel owners are id + 1. Ids are kept for a
+/// body's life (a removed body's id draws nothing and gets a zero [`BodyGpu`]).
+#[derive(Debug, Clone, Default)]
+pub struct BodyTable {
+    handles: Vec<RigidBodyHandle>,
+    index: HashMap<RigidBodyHandle, u32>,
+}
+
+impl BodyTable {
+    /// Id of `h`, adding it if new.
+    pub fn id(&mut self, h: RigidBodyHandle) -> u32 {
+        if let Some(&i) = self.index.get(&h) {
+            return i;
+        }
+        let i = self.handles.len() as u32;
+        self.handles.push(h);
+        self.index.insert(h, i);
+        i
+    }
+
+    /// Id of `h` if present.
+    pub fn get(&self, h: RigidBodyHandle) -> Option<u32> {
+        self.index.get(&h).copied()
+    }
+
+    /// Body of each id.
+    pub fn handles(&self) -> &[RigidBodyHandle] {
+        &self.handles
+    }
+
+    /// Ids handed out.
+    pub fn len(&self) -> usize {
+        self.handles.len()
+    }
+
+    /// True when no body has an id.
+    pub fn is_empty(&self) -> bool {
+        self.handles.is_empty()
+    }
+}
+
+/// A collider the water sees this frame: its layer, owner and world pose.
+#[derive(Debug, Clone, Copy)]
+pub struct Visible {
+    /// The collider.
+    pub handle: ColliderHandle,
+    /// Drawn into the moving layers (its body is dynamic or kinematic).
+    pub moving: bool,
+    /// Body id + 1 (0: no body).
+    pub owner: u32,
+    /// World pose, from the parent body's (current even when the body was moved by hand since
+    /// rapier's last step; the collider's own pose is updated only by the next step).
+    pub pose: rapier3d::math::Pose,
+}
+
+/// True when everything the water reads of `rb` is finite: pose, velocities, mass properties.
+pub fn body_is_sound(rb: &RigidBody) -> bool {
+    let mp = rb.mass_properties();
+    let ii = mp.effective_world_inv_inertia;
+    let v = [
+        rb.translation(),
+        rb.linvel(),
+        rb.angvel(),
+        rb.center_of_mass(),
+        mp.effective_inv_mass,
+    ];
+    v.iter().all(|x| x.is_finite())
+        && rb.rotation().is_finite()
+        && [ii.m11, ii.m12, ii.m13, ii.m22, ii.m23, ii.m33]
+            .iter()
+            .all(|x| x.is_finite())
+}
+
+/// The colliders the water sees (not sensors, enabled, collision groups passing `groups`,
+/// with a finite pose), with body ids assigned in `table` (fixed bodies get ids too, for
+/// owners). Colliders of bodies that are not [`body_is_sound`] are left out and their bodies
+/// added to `quarantined`.
+pub fn visible_colliders(
+    bodies: &RigidBodySet,
+    colliders: &ColliderSet,
+    groups: InteractionGroups,
+    table: &mut BodyTable,
+    quarantined: &mut Vec<RigidBodyHandle>,
+) -> Vec<Visible> {
+    let mut out = Vec::new();
+    for (h, c) in colliders.iter() {
+        if c.is_sensor() || !c.is_enabled() || !c.collision_groups().test(groups) {
+            continue;
+        }
+        let (moving, owner, pose) = match (c.parent(), c.parent().and_then(|b| bodies.get(b))) {
+            (Some(b), Some(rb)) => {
+                if !body_is_sound(rb) {
+                    if !quarantined.contains(&b) {
+                        quarantined.push(b);
+                    }
+                    continue;
+                }
+                let local = c.position_wrt_parent().copied().unwrap_or_default();
+                (!rb.is_fixed(), table.id(b) + 1, *rb.position() * local)
+            }
+            (Some(b), None) => (false, table.id(b) + 1, *c.position()),
+            (None, _) => (false, 0, *c.position()),
+        };
+        if !(pose.translation.is_finite() && pose.rotation.is_finite()) {
+            continue;
+        }
+        out.push(Visible {
+            handle: h,
+            moving,
+            owner,
+            pose,
+        });
+    }
+    out
+}
+
+/// Key of a collider's shape for the heightmap's tessellation cache (the shared shape's
+/// address: a shape replaced by `set_shape` gets a new key).
+pub fn shape_key(c: &Collider) -> u64 {
+    std::sync::Arc::as_ptr(&c.shared_shape().0) as *const () as usize as u64
+}
+
+/// The heightmap's plain-data view of the visible colliders.
+pub fn solids<'a>(colliders: &'a ColliderSet, visible: &[Visible]) -> Vec<Solid<'a>> {
+    visible
+        .iter()
+        .map(|v| {
+            let c = &colliders[v.handle];
+            Solid {
+                key: shape_key(c),
+                shape: c.shape(),
+                pose: v.pose,
+                owner: v.owner,
+                moving: v.moving,
+            }
+        })
+        .collect()
+}
+
+/// The GPU state of body `h` for this frame: velocities, centre of mass, inverse mass and
+/// inertia (world frame) and gravity for dynamic bodies; velocities and centre of mass for
+/// kinematic ones; the centre of mass for fixed ones; zero for removed or quarantined ones.
+pub fn pack_body(bodies: &RigidBodySet, h: RigidBodyHandle, gravity: Vec3) -> BodyGpu {
+    let v4 = |v: Vec3| v.extend(0.0).into();
+    match bodies.get(h) {
+        Some(rb) if !body_is_sound(rb) => BodyGpu::default(),
+        Some(rb) if !rb.is_fixed() => {
+            let mp = rb.mass_properties();
+            let (im, ii) = if rb.is_dynamic() {
+                (mp.effective_inv_mass, mp.effective_world_inv_inertia)
+            } else {
+                (Vec3::ZERO, Default::default())
+            };
+            BodyGpu {
+                linvel: v4(rb.linvel()),
+                angvel: v4(rb.angvel()),
+                com: v4(rb.center_of_mass()),
+                inv_mass: v4(im),
+                inv_inertia_a: [ii.m11, ii.m12, ii.m13, ii.m22],
+                inv_inertia_b: [ii.m23, ii.m33, 0.0, 0.0],
+                gravity: if rb.is_dynamic() {
+                    v4(gravity * rb.gravity_scale())
+                } else {
+                    [0.0; 4]
+                },
+                offset: [0.0; 4],
+            }
+        }
+        Some(rb) => BodyGpu {
+            com: v4(rb.center_of_mass()),
+            ..Default::default()
+        },
+        None => BodyGpu::default(),
+    }
+}
+
+/// An impulse and angular impulse (N s, N m s): J then T.
+pub type Impulse = [f32; 6];
+
+/// What a read-back batch of impulse sums covers: the frame it was summed in, the body of
+/// each id then, and the impulse already applied to each body for that frame by prediction.
+#[derive(Debug, Clone, Default)]
+pub struct Batch {
+    /// Frame the sums were taken in.
+    pub frame: u64,
+    /// Body of each id.
+    pub handles: Vec<RigidBodyHandle>,
+    /// Impulse applied ahead for that frame, per id (empty: none).
+    pub predicted: Vec<Impulse>,
+}
+
+/// Applies the water's impulses to the rapier bodies.
+///
+/// The sums of frame k reach the CPU a frame late (in `Readback::Async`), after rapier already
+/// stepped frame k without them. Two things keep the bodies right anyway:
+/// - **prediction**: before rapier steps frame k, each body gets P, what it received in the
+///   last two frames that came back where they agree (per component, the smaller magnitude
+///   when both have the same sign, else 0), so a body at rest on the water reads at rest
+///   (`linvel` about 0) instead of falling by g dt every frame, and a one-frame transient (a
+///   box slamming into the water) is not predicted again;
+/// - **correction**: when the true sums J of frame k come back, the body gets D = J - P, and is
+///   also moved by what D would have done over the time it was late (x += late D / m, a
+///   rotation by late I^-1 T_D about the centre of mass), so a late impulse does not let a
+///   body overrun the water (a box slamming into water would otherwise sink a frame's travel
+///   too deep and be thrown out).
+#[derive(Debug, Default)]
+pub struct ImpulseApplier {
+    /// The last two impulses that came back for each body (newest first).
+    latest: HashMap<RigidBodyHandle, [Impulse; 2]>,
+    /// Batches applied so far.
+    pub applied: u64,
+}
+
+impl ImpulseApplier {
+    /// Applies a batch of true sums (`impulses[id]`) that is `late` seconds late.
+    pub fn correct(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        batch: &Batch,
+        impulses: &[[f64; 6]],
+        late: f32,
+    ) {
+        for (id, imp) in impulses.iter().enumerate() {
+            let Some(&h) = batch.handles.get(id) else {
+                break;
+            };
+            let j: Impulse = imp.map(|x| x as f32);
+            if j.iter().all(|x| x.is_finite()) {
+                let last = self.latest.entry(h).or_default();
+                *last = [j, last[0]];
+            }
+            let p = batch.predicted.get(id).copied().unwrap_or_default();
+            let d: Impulse = std::array::from_fn(|k| j[k] - p[k]);
+            if d.iter().all(|&x| x == 0.0) || !d.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            if let Some(rb) = bodies.get_mut(h)
+                && rb.is_dynamic()
+                && body_is_sound(rb)
+            {
+                let (dj, dt) = (Vec3::new(d[0], d[1], d[2]), Vec3::new(d[3], d[4], d[5]));
+                rb.apply_impulse(dj, true);
+                rb.apply_torque_impulse(dt, true);
+                if late > 0.0 {
+                    catch_up(rb, dj, dt, late);
+                }
+            }
+        }
+        self.applied += 1;
+    }
+
+    /// The impulse each id of `handles` is predicted to receive this frame: per component,
+    /// the smaller of its last two when they have the same sign, else 0 (zero for bodies the
+    /// water has not touched).
+    pub fn prediction(&self, handles: &[RigidBodyHandle]) -> Vec<Impulse> {
+        handles
+            .iter()
+            .map(|h| {
+                let [a, b] = self.latest.get(h).copied().unwrap_or_default();
+                std::array::from_fn(|k| {
+                    if a[k] * b[k] > 0.0 {
+                        a[k].signum() * a[k].abs().min(b[k].abs())
+                    } else {
+                        0.0
+                    }
+                })
+            })
+            .collect()
+    }
+
+    /// Applies a prediction (from [`ImpulseApplier::prediction`]) ahead of rapier's step.
+    pub fn predict(bodies: &mut RigidBodySet, handles: &[RigidBodyHandle], p: &[Impulse]) {
+        for (&h, imp) in handles.iter().zip(p) {
+            if imp.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            if let Some(rb) = bodies.get_mut(h)
+                && rb.is_dynamic()
+                && body_is_sound(rb)
+            {
+                rb.apply_impulse(Vec3::new(imp[0], imp[1], imp[2]), true);
+                rb.apply_torque_impulse(Vec3::new(imp[3], imp[4], imp[5]), true);
+            }
+        }
+    }
+
+    /// Forgets bodies that are gone.
+    pub fn retain(&mut self, bodies: &RigidBodySet) {
+        self.latest.retain(|h, _| bodies.contains(*h));
+    }
+}
+
+/// Moves `rb` by what impulse `j` and angular impulse `t` would have done over `time` seconds:
+/// x += time J / m, and a rotation by time I^-1 T about the centre of mass.
+fn catch_up(rb: &mut RigidBody, j: Vec3, t: Vec3, time: f32) {
+    let mp = rb.mass_properties();
+    let ii = mp.effective_world_inv_inertia;
+    let dw = Vec3::new(
+        ii.m11 * t.x + ii.m12 * t.y + ii.m13 * t.z,
+        ii.m12 * t.x + ii.m22 * t.y + ii.m23 * t.z,
+        ii.m13 * t.x + ii.m23 * t.y + ii.m33 * t.z,
+    );
+    let dv = j * mp.effective_inv_mass;
+    let turn = glam::Quat::from_scaled_axis(dw * time);
+    let com = rb.center_of_mass();
+    let x = com + turn * (rb.translation() - com) + dv * time;
+    let rot = (turn * rb.rotation()).normalize();
+    rb.set_translation(x, true);
+    rb.set_rotation(rot, true);
+}
+
+/// Bodies reported as quarantined, warned about once each.
+#[derive(Debug, Default)]
+pub struct Quarantine {
+    now: Vec<RigidBodyHandle>,
+    warned: HashSet<RigidBodyHandle>,
+}
+
+impl Quarantine {
+    /// Starts a frame's list.
+    pub fn begin(&mut self) -> &mut Vec<RigidBodyHandle> {
+        self.now.clear();
+        &mut self.now
+    }
+
+    /// Logs the bodies quarantined for the first time.
+    pub fn report(&mut self) {
+        for h in &self.now {
+            if self.warned.insert(*h) {
+                log::warn!(
+                    "cascata: body {h:?} has a non-finite pose, velocity or mass; the water \
+                     ignores it until it is finite again"
+                );
+            }
+        }
+        self.warned.retain(|h| self.now.contains(h));
+    }
+
+    /// This frame's quarantined bodies.
+    pub fn bodies(&self) -> &[RigidBodyHandle] {
+        &self.now
+    }
+}

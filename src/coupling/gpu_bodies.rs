@@ -1,0 +1,261 @@
+//! The bodies as the GPU sees them (group 2 of the coupling's passes,
+//! `shaders/coupling/prelude.wgsl`): contact settings, per-body state, the 64-bit impulse sums,
+//! and the per-substep body update (`shaders/coupling/body_update.wgsl`) with its CPU twin
+//! ([`BodyGpu::apply`]).
+
+use super::contact::ContactSettings;
+use crate::error::Result;
+use crate::fluid::GpuFluid;
+use crate::fluid::frame::Frame;
+use crate::gpu::{ComputeKernel, Gpu, GpuArray, GroupLayout, Slot};
+use crate::heightmap::HeightmapRaster;
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+
+/// Fixed-point units per N s (and N m s) of the impulse sums: 2^20, so one contact carries
+/// up to 2^31 / 2^20 = 2048 N s and a frame's sum up to 2^63 / 2^20, about 8.8e12 N s.
+pub const FIXED_SCALE: f32 = (1u32 << 20) as f32;
+
+/// `ContactParams` of the coupling prelude (uniform).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct ContactParams {
+    pub restitution: f32,
+    pub skin: f32,
+    /// Particle mass (kg).
+    pub mass: f32,
+    /// [`FIXED_SCALE`].
+    pub scale: f32,
+    pub bisect: u32,
+    pub max_steps: u32,
+    /// Particle radius kept off moving bodies (m).
+    pub radius: f32,
+    pub _c0: f32,
+}
+
+impl ContactParams {
+    /// Packs validated settings for a fluid of particle `mass` and `spacing`.
+    pub fn new(s: &ContactSettings, mass: f32, spacing: f32) -> Self {
+        Self {
+            restitution: s.restitution,
+            skin: s.skin,
+            mass,
+            scale: FIXED_SCALE,
+            bisect: s.bisection,
+            max_steps: s.max_steps,
+            radius: s.radius.unwrap_or(0.5 * spacing),
+            _c0: 0.0,
+        }
+    }
+}
+
+/// u32 words of one body's impulse sums: 6 components (J, then T), 64-bit (lo, hi) each.
+pub const WORDS_PER_BODY: u64 = 12;
+
+/// Per body (id = owner - 1): velocities and centre of mass, world frame.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, Default, PartialEq)]
+pub struct BodyGpu {
+    /// Linear velocity (m/s), w unused.
+    pub linvel: [f32; 4],
+    /// Angular velocity (rad/s), w unused.
+    pub angvel: [f32; 4],
+    /// Centre of mass (m), w unused.
+    pub com: [f32; 4],
+    /// Inverse mass per axis (1/kg); 0 for fixed and kinematic bodies.
+    pub inv_mass: [f32; 4],
+    /// World inverse inertia (1/(kg m^2)): m11 m12 m13 m22.
+    pub inv_inertia_a: [f32; 4],
+    /// m23 m33 (then unused).
+    pub inv_inertia_b: [f32; 4],
+    /// Acceleration besides the water's (m/s^2): gravity times the body's gravity scale for
+    /// dynamic bodies, 0 otherwise; w unused.
+    pub gravity: [f32; 4],
+    /// Displacement since the frame's heightmap (m), advanced on the GPU every substep; upload
+    /// 0. w unused.
+    pub offset: [f32; 4],
+}
+
+impl BodyGpu {
+    /// CPU twin of `body_update.wgsl` over a substep `dt` (s): v += J / m + g dt,
+    /// offset += v dt, w += I^-1 T for an impulse `j` (N s) and angular impulse `t` (N m s).
+    pub fn apply(&mut self, j: Vec3, t: Vec3, dt: f32) {
+        let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
+        let w = Vec3::new(
+            a[0] * t.x + a[1] * t.y + a[2] * t.z,
+            a[1] * t.x + a[3] * t.y + b[0] * t.z,
+            a[2] * t.x + b[0] * t.y + b[1] * t.z,
+        );
+        for k in 0..3 {
+            self.linvel[k] += j[k] * self.inv_mass[k] + self.gravity[k] * dt;
+            self.angvel[k] += w[k];
+            self.offset[k] += self.linvel[k] * dt;
+        }
+    }
+
+    /// Velocity of the body at world point `p` (m/s).
+    pub fn velocity_at(&self, p: Vec3) -> Vec3 {
+        Vec3::from_slice(&self.linvel[..3])
+            + Vec3::from_slice(&self.angvel[..3]).cross(p - Vec3::from_slice(&self.com[..3]))
+    }
+}
+
+/// The GPU side of the bodies: the coupling's group (group 2) and the body update pass.
+pub struct BodyBuffers {
+    layout: GroupLayout,
+    group: wgpu::BindGroup,
+    params: ContactParams,
+    _uniform: GpuArray<ContactParams>,
+    bodies: GpuArray<BodyGpu>,
+    accum: GpuArray<u32>,
+    seen: GpuArray<u32>,
+    update: ComputeKernel,
+}
+
+impl BodyBuffers {
+    /// Buffers for up to `max_bodies` bodies of a coupling of `fluid` with settings `s`.
+    pub fn new(
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        s: &ContactSettings,
+        max_bodies: u32,
+    ) -> Result<Self> {
+        s.validate()?;
+        let gpu = fluid.gpu();
+        let p = fluid.params();
+        let params = ContactParams::new(s, p.particle_mass(), p.spacing);
+        let layout = GroupLayout::new(
+            gpu,
+            "coupling bodies",
+            &[
+                Slot::uniform::<ContactParams>(),
+                Slot::read_write::<BodyGpu>(),
+                Slot::read_write::<u32>(),
+                Slot::read_write::<u32>(),
+            ],
+        );
+        let none = wgpu::BufferUsages::empty();
+        let n = max_bodies.max(1) as u64;
+        let uniform = GpuArray::from_slice(
+            gpu,
+            "contact params",
+            &[params],
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let bodies = GpuArray::new(gpu, "coupling bodies", n, none);
+        let accum = GpuArray::new(gpu, "coupling impulse sums", n * WORDS_PER_BODY, none);
+        let seen = GpuArray::new(gpu, "coupling impulse sums seen", n * WORDS_PER_BODY, none);
+        let group =
+            layout.bind_buffers(gpu, &[uniform.raw(), bodies.raw(), accum.raw(), seen.raw()]);
+        let m = super::shader(
+            gpu,
+            "body_update",
+            include_str!("../../shaders/coupling/body_update.wgsl"),
+        );
+        // The heightmap's group is not read, but it is in the layout: every coupling pipeline
+        // has the same groups 0..2, so switching between them keeps the groups bound (a gap in
+        // a pipeline layout makes Vulkan treat the groups after it as incompatible).
+        let update = ComputeKernel::with_groups(
+            gpu,
+            &m,
+            "body_update",
+            &[
+                Some(fluid.groups().access_layout()),
+                Some(raster.layout()),
+                Some(&layout),
+            ],
+        );
+        Ok(Self {
+            layout,
+            group,
+            params,
+            _uniform: uniform,
+            bodies,
+            accum,
+            seen,
+            update,
+        })
+    }
+
+    /// The group's layout (group 2 of the coupling's passes).
+    pub fn layout(&self) -> &GroupLayout {
+        &self.layout
+    }
+
+    /// The group.
+    pub fn group(&self) -> &wgpu::BindGroup {
+        &self.group
+    }
+
+    /// The contact parameters as packed.
+    pub fn params(&self) -> &ContactParams {
+        &self.params
+    }
+
+    /// Bodies the buffers hold.
+    pub fn capacity(&self) -> u32 {
+        self.bodies.len() as u32
+    }
+
+    /// Writes the bodies' state for this frame (ids 0..n; `offset` 0).
+    pub fn upload(&self, gpu: &Gpu, bodies: &[BodyGpu]) {
+        self.bodies.write(gpu, 0, bodies);
+    }
+
+    /// The impulse sums buffer (12 u32 per body), for the read-back copy.
+    pub fn sums(&self) -> &wgpu::Buffer {
+        self.accum.raw()
+    }
+
+    /// Bytes of the impulse sums.
+    pub fn sums_bytes(&self) -> u64 {
+        self.accum.len() * 4
+    }
+
+    /// Zeroes the sums and their last-seen copy (after they were copied out).
+    pub fn clear_sums(&self, enc: &mut wgpu::CommandEncoder) {
+        enc.clear_buffer(self.accum.raw(), 0, None);
+        enc.clear_buffer(self.seen.raw(), 0, None);
+    }
+
+    /// Stage: the body update after the substep's contacts (v += J / m + g dt, w += I^-1 T,
+    /// offset += v dt).
+    pub fn update_bodies(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
+        frame.recorder().stage("body_update", |p| {
+            self.update.dispatch_groups(
+                p,
+                &[
+                    Some(fluid.access_group()),
+                    Some(raster.group()),
+                    Some(&self.group),
+                ],
+                self.capacity(),
+            )
+        });
+    }
+
+    /// Reads the bodies back (blocking; tests and debugging).
+    pub fn read_bodies(&self, gpu: &Gpu) -> Result<Vec<BodyGpu>> {
+        self.bodies.read(gpu, self.bodies.len())
+    }
+
+    /// Reads the impulse sums back (blocking; tests and debugging).
+    pub fn read_impulses(&self, gpu: &Gpu) -> Result<Vec<[f64; 6]>> {
+        Ok(decode_impulses(&self.accum.read(gpu, self.accum.len())?))
+    }
+}
+
+/// Decodes the GPU impulse sums (12 u32 per body) into (impulse, angular impulse) per body.
+pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
+    words
+        .chunks_exact(12)
+        .map(|w| {
+            let mut out = [0.0; 6];
+            for (k, o) in out.iter_mut().enumerate() {
+                let v = ((w[2 * k + 1] as u64) << 32 | w[2 * k] as u64) as i64;
+                *o = v as f64 / FIXED_SCALE as f64;
+            }
+            out
+        })
+        .collect()
+}

@@ -1,0 +1,216 @@
+//! A frame of the solver as one flat list of named stages, recorded into one submission:
+//!
+//! ```text
+//! begin_frame                      plan the substeps, open the command encoder
+//! per substep:
+//!     plan_substep                 dt_sub on the GPU from the last substep's reductions
+//!     build_grid                   counting sort into the other particle array
+//!     compute_density              poly6 density
+//!     compute_forces               pressure, viscosity, gravity
+//!     integrate                    symplectic Euler, walls
+//! end_frame                        statistics into the read-back ring, submit
+//! ```
+//!
+//! [`GpuFluid::step`] runs exactly this list; a coupling records the same stages with its own
+//! between them ([`crate::coupling::WaterWorld::step`]), binding the fluid's groups
+//! ([`GpuFluid::access_group`]) for the particles as they are after the last stage.
+
+use super::GpuFluid;
+use super::buffers::{FrameGpu, StepMode};
+use crate::error::Result;
+use crate::gpu::{ErrorScope, Recorder};
+use crate::params::validate_dt;
+use crate::sph::timestep::{substep_limit, substeps_for};
+
+/// One frame being recorded: its command encoder and the substeps it was planned with.
+pub struct Frame {
+    rec: Recorder,
+    substeps: u32,
+    scope: ErrorScope,
+}
+
+impl Frame {
+    /// Substeps this frame runs.
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    /// The frame's recorder, for the stages of other modules.
+    pub fn recorder(&mut self) -> &mut Recorder {
+        &mut self.rec
+    }
+}
+
+/// Solver stages, for tests that run them one by one ([`GpuFluid::debug_stages`]).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Grid,
+    Density,
+    Forces,
+    Integrate,
+}
+
+impl GpuFluid {
+    /// Advances by `dt` seconds in adaptive substeps: each substep takes
+    /// dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left),
+    /// chosen on the GPU from the previous substep's reductions. The substep count is estimated
+    /// on the CPU from the latest (one frame old) statistics, capped by `max_substeps`; time a
+    /// frame could not cover is carried into the next ([`crate::FluidStats::time_debt`]), at
+    /// most `max_time_debt` of it.
+    pub fn step(&mut self, dt: f32) -> Result<()> {
+        let mut frame = self.begin_frame(dt)?;
+        for _ in 0..frame.substeps() {
+            self.substep(&mut frame);
+        }
+        self.end_frame(frame)
+    }
+
+    /// Advances exactly one substep of `dt` seconds, with no stability limit (benchmarks).
+    pub fn step_fixed(&mut self, dt: f32) -> Result<()> {
+        self.step_substeps(dt, 1)
+    }
+
+    /// Advances `n` substeps of `dt` seconds each in one submission, with no stability limit
+    /// (benchmarks: amortises the per-submit cost).
+    pub fn step_substeps(&mut self, dt: f32, n: u32) -> Result<()> {
+        let mut frame = self.begin_fixed(dt, n)?;
+        for _ in 0..n {
+            self.substep(&mut frame);
+        }
+        self.end_frame(frame)
+    }
+
+    /// The solver's substep alone, in order.
+    pub fn substep(&mut self, frame: &mut Frame) {
+        self.plan_substep(frame);
+        self.build_grid(frame);
+        self.compute_density(frame);
+        self.compute_forces(frame);
+        self.integrate(frame);
+    }
+
+    /// Substeps the next `step(dt)` would take, from the latest statistics.
+    pub fn planned_substeps(&self, dt: f32) -> u32 {
+        let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
+        let debt = self.known.remaining.min(self.params.max_time_debt);
+        substeps_for(dt + debt, limit, self.params.max_substeps)
+    }
+
+    /// Starts an adaptive frame of `dt` seconds: takes the latest statistics, plans the
+    /// substeps ([`GpuFluid::planned_substeps`]) and opens the frame's command encoder.
+    pub fn begin_frame(&mut self, dt: f32) -> Result<Frame> {
+        validate_dt(dt)?;
+        self.harvest()?;
+        let n = self.planned_substeps(dt);
+        Ok(self.open(dt, n, StepMode::Adaptive))
+    }
+
+    /// Starts a frame of `substeps` fixed substeps of `dt` seconds each.
+    pub fn begin_fixed(&mut self, dt: f32, substeps: u32) -> Result<Frame> {
+        validate_dt(dt)?;
+        self.harvest()?;
+        Ok(self.open(dt, substeps, StepMode::Fixed))
+    }
+
+    fn open(&mut self, dt: f32, substeps: u32, mode: StepMode) -> Frame {
+        self.serial = self.serial.wrapping_add(1);
+        let scope = self.gpu.scope();
+        let frame = FrameGpu {
+            dt,
+            substeps,
+            serial: self.serial,
+            mode: mode as u32,
+        };
+        self.bufs.frame.write(&self.gpu, 0, &[frame]);
+        let prof = if self.profiling {
+            self.profiler.take()
+        } else {
+            None
+        };
+        Frame {
+            rec: Recorder::new(&self.gpu, "cascata frame", prof),
+            substeps,
+            scope,
+        }
+    }
+
+    /// Stage: the substep's dt, on the GPU.
+    pub fn plan_substep(&self, frame: &mut Frame) {
+        frame.rec.stage("plan", |p| self.plan.encode(p));
+    }
+
+    /// Stage: the neighbour grid by counting sort; the particles move to the other array
+    /// (bind the fluid's groups after this stage).
+    pub fn build_grid(&mut self, frame: &mut Frame) {
+        let (cur, upper) = (self.cur, self.upper);
+        frame
+            .rec
+            .stage("grid_count", |p| self.grid.encode_count(p, cur, upper));
+        frame.rec.stage("grid_scan", |p| self.grid.encode_scan(p));
+        frame
+            .rec
+            .stage("grid_scatter", |p| self.grid.encode_scatter(p, cur, upper));
+        self.cur = 1 - self.cur;
+    }
+
+    /// Stage: poly6 density and neighbour counts.
+    pub fn compute_density(&self, frame: &mut Frame) {
+        let rows = self.rows();
+        frame.rec.stage("density", |p| {
+            self.density.encode(p, self.cur, self.upper, rows)
+        });
+    }
+
+    /// Stage: pressure, viscosity and gravity accelerations.
+    pub fn compute_forces(&self, frame: &mut Frame) {
+        let rows = self.rows();
+        frame.rec.stage("forces", |p| {
+            self.forces.encode(p, self.cur, self.upper, rows)
+        });
+    }
+
+    /// Stage: symplectic Euler and the domain walls.
+    pub fn integrate(&self, frame: &mut Frame) {
+        frame.rec.stage("integrate", |p| {
+            self.integrate.encode(p, self.cur, self.upper)
+        });
+    }
+
+    /// Ends the frame: copies the statistics into the read-back ring and submits.
+    pub fn end_frame(&mut self, mut frame: Frame) -> Result<()> {
+        let serial = self.serial;
+        self.ring.record(
+            &self.gpu,
+            frame.rec.encoder(),
+            self.bufs.state.raw(),
+            serial,
+        );
+        let (commands, prof) = frame.rec.finish();
+        self.gpu.submit([commands]);
+        self.ring.submitted();
+        if let Some(mut p) = prof {
+            let r = p.collect(&self.gpu);
+            self.profiler = Some(p);
+            r?;
+            self.profiled_steps += 1;
+        }
+        frame.scope.finish("step")
+    }
+
+    /// Test hook: runs `plan` (fixed dt) then the given stages once.
+    #[doc(hidden)]
+    pub fn debug_stages(&mut self, dt: f32, stages: &[Stage]) -> Result<()> {
+        let mut frame = self.begin_fixed(dt, 1)?;
+        self.plan_substep(&mut frame);
+        for s in stages {
+            match s {
+                Stage::Grid => self.build_grid(&mut frame),
+                Stage::Density => self.compute_density(&mut frame),
+                Stage::Forces => self.compute_forces(&mut frame),
+                Stage::Integrate => self.integrate(&mut frame),
+            }
+        }
+        self.end_frame(frame)
+    }
+}

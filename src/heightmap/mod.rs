@@ -1,0 +1,135 @@
+//! The collision heightmap: three layers rasterized on the GPU every frame from the solids the
+//! water sees ([`raster`]), their CPU reader and ray-cast twin ([`cpu`]), and the tessellation
+//! of parry shapes ([`shapes`]).
+//!
+//! - **ground**: top surface of fixed solids, one-sided;
+//! - **moving top / moving bottom**: highest and lowest surface of dynamic and kinematic
+//!   bodies, so water can sit under a floating body and push it up.
+//!
+//! A point is inside the solid when it is below the ground, or between a moving body's bottom
+//! and top at its texel. This cannot represent stacked moving bodies or hollow ones in one
+//! column (only the outermost interval is kept), nor overhangs of fixed geometry (the space
+//! under a fixed overhang counts as solid).
+//!
+//! The seam is plain data: a slice of [`Solid`] (shape, pose, owner, layer). The rapier glue
+//! (`coupling::bodies`) and the bevy plugin build it from their own sets; nothing here knows
+//! rapier's sets.
+
+pub mod cpu;
+pub mod raster;
+pub mod shapes;
+
+pub use cpu::{Layers, Moving, cpu_heightmap};
+pub use raster::HeightmapRaster;
+pub use shapes::{ShapeMesh, tessellate};
+
+use crate::error::{CascataError, Result};
+use crate::params::Domain;
+use glam::Vec3;
+use rapier3d::math::Pose;
+use rapier3d::parry::shape::Shape;
+
+/// One solid the water sees this frame.
+#[derive(Clone, Copy)]
+pub struct Solid<'a> {
+    /// Identifies the shape for the tessellation cache: equal keys must mean equal shapes
+    /// (an `Arc`'s address, say). A new key is tessellated once and kept while it is drawn.
+    pub key: u64,
+    /// The shape, in its local frame.
+    pub shape: &'a dyn Shape,
+    /// World pose of the shape (m).
+    pub pose: Pose,
+    /// Body id + 1 written into the owner textures (0: none).
+    pub owner: u32,
+    /// Drawn into the moving layers (dynamic and kinematic bodies) instead of the ground.
+    pub moving: bool,
+}
+
+impl std::fmt::Debug for Solid<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Solid")
+            .field("key", &self.key)
+            .field("shape", &self.shape.shape_type())
+            .field("pose", &self.pose)
+            .field("owner", &self.owner)
+            .field("moving", &self.moving)
+            .finish()
+    }
+}
+
+/// Which layer a collider is drawn into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layer {
+    /// Fixed geometry, top surface.
+    Ground = 0,
+    /// Dynamic / kinematic bodies, top surface.
+    MovingTop = 1,
+    /// Dynamic / kinematic bodies, bottom surface.
+    MovingBottom = 2,
+}
+
+/// One heightmap texel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Texel {
+    /// Surface normal (m): up for ground and tops, down for bottoms.
+    pub normal: Vec3,
+    /// Surface height (m); [`NO_SURFACE`] (ground, top) or [`NO_BOTTOM`] (bottom) if none.
+    pub height: f32,
+    /// Owner: body id + 1 (the ids the coupling gives its bodies); 0 if none.
+    pub owner: u32,
+}
+
+/// Height of an empty ground or top texel.
+pub const NO_SURFACE: f32 = -1.0e30;
+/// Height of an empty bottom texel.
+pub const NO_BOTTOM: f32 = 1.0e30;
+
+/// Heightmap geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeightmapSpec {
+    /// Footprint: the domain's XZ extent; its y range (padded by `y_margin`) bounds the depth.
+    pub domain: Domain,
+    /// Texels along x and z.
+    pub resolution: [u32; 2],
+    /// Margin of the depth range above and below the domain (m).
+    pub y_margin: f32,
+}
+
+impl HeightmapSpec {
+    /// Texel size along x and z (m).
+    pub fn texel(&self) -> glam::Vec2 {
+        let e = self.domain.extent();
+        glam::Vec2::new(
+            e.x / self.resolution[0] as f32,
+            e.z / self.resolution[1] as f32,
+        )
+    }
+    /// World x, z of texel (i, k)'s centre.
+    pub fn texel_centre(&self, i: u32, k: u32) -> glam::Vec2 {
+        let t = self.texel();
+        glam::Vec2::new(
+            self.domain.min.x + (i as f32 + 0.5) * t.x,
+            self.domain.min.z + (k as f32 + 0.5) * t.y,
+        )
+    }
+    pub(crate) fn y_range(&self) -> (f32, f32) {
+        (
+            self.domain.min.y - self.y_margin,
+            self.domain.max.y + self.y_margin,
+        )
+    }
+    /// Checks the resolution (1..=8192 per axis).
+    pub fn validate(&self) -> Result<()> {
+        for r in self.resolution {
+            if r == 0 || r > 8192 {
+                return Err(CascataError::OutOfRange {
+                    field: "heightmap resolution",
+                    value: r as f32,
+                    min: 1.0,
+                    max: 8192.0,
+                });
+            }
+        }
+        Ok(())
+    }
+}

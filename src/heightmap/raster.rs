@@ -1,0 +1,431 @@
+//! The GPU rasterizer of the three layers (`shaders/heightmap/raster.wgsl`), and the group
+//! through which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
+
+use super::shapes::{ShapeMesh, tessellate};
+use super::{HeightmapSpec, Layer, NO_BOTTOM, NO_SURFACE, Solid, Texel};
+use crate::error::Result;
+use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader};
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+use std::collections::HashMap;
+
+/// `shaders/heightmap/raster.wgsl`.
+pub(crate) const SOURCE: &str = include_str!("../../shaders/heightmap/raster.wgsl");
+
+/// `HeightmapGrid` of `shaders/heightmap/sample.wgsl`: the texel lookup.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct HeightmapGrid {
+    pub min_xz: [f32; 2],
+    pub texel: [f32; 2],
+    pub res: [u32; 2],
+    pub _h0: u32,
+    pub _h1: u32,
+}
+
+/// `RasterParams` of `shaders/heightmap/raster.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct RasterParams {
+    pub min_xz: [f32; 2],
+    pub inv_size: [f32; 2],
+    pub y_lo: f32,
+    pub y_hi: f32,
+    /// The [`Layer`] drawn.
+    pub mode: u32,
+    pub _p: u32,
+}
+
+/// Per-solid instance data of the rasterizer (model matrix, owner).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Instance {
+    pub model: [[f32; 4]; 4],
+    pub owner: u32,
+    pub _p: [u32; 3],
+}
+
+/// Per shape key: its range in the vertex buffer.
+struct Cached {
+    first: u32,
+    count: u32,
+}
+
+/// GPU rasterizer of the three layers.
+pub struct HeightmapRaster {
+    gpu: Gpu,
+    spec: HeightmapSpec,
+    pipeline: wgpu::RenderPipeline,
+    groups: [wgpu::BindGroup; 3],
+    /// Per layer: surface (normal, height) and owner.
+    surface: [wgpu::Texture; 3],
+    owner: [wgpu::Texture; 3],
+    /// Views of the layers (surface, owner) and of the depth buffer, made once.
+    views: Vec<(wgpu::TextureView, wgpu::TextureView)>,
+    depth_view: wgpu::TextureView,
+    cache: HashMap<u64, Cached>,
+    vertices: Option<wgpu::Buffer>,
+    instances: Option<wgpu::Buffer>,
+    skipped: Vec<(u64, &'static str)>,
+    sample_layout: GroupLayout,
+    sample_group: wgpu::BindGroup,
+    reader: TextureReader,
+}
+
+const SURFACE: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+const OWNER: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+
+impl HeightmapRaster {
+    /// Creates the textures and the pipeline.
+    pub fn new(gpu: &Gpu, spec: HeightmapSpec) -> Result<Self> {
+        spec.validate()?;
+        let scope = gpu.scope();
+        let d = &gpu.device;
+        let [nx, nz] = spec.resolution;
+        let tex = |label, format| {
+            d.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: nx,
+                    height: nz,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        };
+        let surface = [0, 1, 2].map(|_| tex("heightmap surface", SURFACE));
+        let owner = [0, 1, 2].map(|_| tex("heightmap owner", OWNER));
+        let depth = tex("heightmap depth", wgpu::TextureFormat::Depth32Float);
+        let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("heightmap"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let e = spec.domain.extent();
+        let (y_lo, y_hi) = spec.y_range();
+        let groups = [Layer::Ground, Layer::MovingTop, Layer::MovingBottom].map(|layer| {
+            let p = RasterParams {
+                min_xz: [spec.domain.min.x, spec.domain.min.z],
+                inv_size: [1.0 / e.x, 1.0 / e.z],
+                y_lo,
+                y_hi,
+                mode: layer as u32,
+                _p: 0,
+            };
+            let b = GpuArray::from_slice(gpu, "raster params", &[p], wgpu::BufferUsages::UNIFORM);
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("heightmap"),
+                layout: &layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: b.binding(),
+                }],
+            })
+        });
+        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("heightmap"),
+            source: wgpu::ShaderSource::Wgsl(SOURCE.into()),
+        });
+        let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("heightmap"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("heightmap"),
+            layout: Some(&pl),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("raster_vs"),
+                compilation_options: Default::default(),
+                buffers: &[
+                    wgpu::VertexBufferLayout {
+                        array_stride: 24,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+                    },
+                    wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Instance>() as u64,
+                        step_mode: wgpu::VertexStepMode::Instance,
+                        attributes: &wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Uint32],
+                    },
+                ],
+            },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: wgpu::TextureFormat::Depth32Float,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("raster_fs"),
+                compilation_options: Default::default(),
+                targets: &[
+                    Some(wgpu::ColorTargetState {
+                        format: SURFACE,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: OWNER,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                ],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        scope.finish("creating the heightmap rasterizer")?;
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let views: Vec<_> = (0..3)
+            .map(|l| (view(&surface[l]), view(&owner[l])))
+            .collect();
+        let t = spec.texel();
+        let grid = GpuArray::from_slice(
+            gpu,
+            "heightmap grid",
+            &[HeightmapGrid {
+                min_xz: [spec.domain.min.x, spec.domain.min.z],
+                texel: t.into(),
+                res: spec.resolution,
+                _h0: 0,
+                _h1: 0,
+            }],
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let (ft, ut) = (Slot::FloatTexture, Slot::UintTexture);
+        let sample_layout = GroupLayout::new(
+            gpu,
+            "heightmap sample",
+            &[Slot::uniform::<HeightmapGrid>(), ft, ft, ft, ut, ut],
+        );
+        let tv = wgpu::BindingResource::TextureView;
+        let sample_group = sample_layout.bind(
+            gpu,
+            vec![
+                grid.binding(),
+                tv(&views[0].0),
+                tv(&views[1].0),
+                tv(&views[2].0),
+                tv(&views[0].1),
+                tv(&views[1].1),
+            ],
+        );
+        Ok(Self {
+            gpu: gpu.clone(),
+            spec,
+            pipeline,
+            groups,
+            views,
+            depth_view: view(&depth),
+            surface,
+            owner,
+            cache: HashMap::new(),
+            vertices: None,
+            instances: None,
+            skipped: Vec::new(),
+            sample_layout,
+            sample_group,
+            reader: TextureReader::default(),
+        })
+    }
+
+    /// The layout of the group compute passes read the layers through (group 1,
+    /// `shaders/heightmap/sample.wgsl`).
+    pub fn layout(&self) -> &GroupLayout {
+        &self.sample_layout
+    }
+
+    /// The group compute passes read the layers through.
+    pub fn group(&self) -> &wgpu::BindGroup {
+        &self.sample_group
+    }
+
+    /// Geometry.
+    pub fn spec(&self) -> &HeightmapSpec {
+        &self.spec
+    }
+
+    /// Shape keys skipped (shape types with no volume) at the last tessellation, with the
+    /// reason.
+    pub fn skipped(&self) -> &[(u64, &'static str)] {
+        &self.skipped
+    }
+
+    /// Tessellates the shapes again when the set of keys drawn changed (meshes are kept while
+    /// their keys are drawn).
+    fn refresh_cache(&mut self, solids: &[Solid]) {
+        let mut keys: Vec<u64> = solids.iter().map(|s| s.key).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let stale =
+            self.cache.len() != keys.len() || keys.iter().any(|k| !self.cache.contains_key(k));
+        if !stale && self.vertices.is_some() {
+            return;
+        }
+        self.cache.clear();
+        self.skipped.clear();
+        let mut data: Vec<f32> = Vec::new();
+        for v in solids {
+            if self.cache.contains_key(&v.key) {
+                continue;
+            }
+            let mut m = ShapeMesh::default();
+            if let Err(why) = tessellate(v.shape, &rapier3d::math::Pose::IDENTITY, &mut m) {
+                log::warn!(
+                    "cascata: shape {:#x} skipped by the heightmap: {why}",
+                    v.key
+                );
+                self.skipped.push((v.key, why));
+            }
+            let first = (data.len() / 6) as u32;
+            for (p, n) in m.positions.iter().zip(&m.normals) {
+                data.extend([p.x, p.y, p.z, n.x, n.y, n.z]);
+            }
+            self.cache.insert(
+                v.key,
+                Cached {
+                    first,
+                    count: m.positions.len() as u32,
+                },
+            );
+        }
+        if data.is_empty() {
+            data.extend([0.0; 6]);
+        }
+        self.vertices = Some(
+            GpuArray::from_slice(
+                &self.gpu,
+                "heightmap meshes",
+                &data,
+                wgpu::BufferUsages::VERTEX,
+            )
+            .buffer,
+        );
+    }
+
+    /// Records the three layer passes for this frame's solids.
+    pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
+        self.refresh_cache(solids);
+        let inst: Vec<Instance> = solids
+            .iter()
+            .map(|v| Instance {
+                model: v.pose.to_mat4().to_cols_array_2d(),
+                owner: v.owner,
+                _p: [0; 3],
+            })
+            .collect();
+        let bytes = (inst.len().max(1) * std::mem::size_of::<Instance>()) as u64;
+        if self.instances.as_ref().is_none_or(|b| b.size() < bytes) {
+            self.instances = Some(self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("heightmap instances"),
+                size: bytes.next_power_of_two(),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+        }
+        let ib = self.instances.as_ref().unwrap();
+        if !inst.is_empty() {
+            self.gpu
+                .queue
+                .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
+        }
+        let vb = self.vertices.as_ref().unwrap();
+        for layer in 0..3 {
+            let (sv, ov) = &self.views[layer];
+            let empty = if layer == 2 { NO_BOTTOM } else { NO_SURFACE } as f64;
+            let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("heightmap layer"),
+                color_attachments: &[
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: sv,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: 0.0,
+                                g: 0.0,
+                                b: 0.0,
+                                a: empty,
+                            }),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: ov,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                ],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            rp.set_pipeline(&self.pipeline);
+            rp.set_bind_group(0, &self.groups[layer], &[]);
+            rp.set_vertex_buffer(0, vb.slice(..));
+            rp.set_vertex_buffer(1, ib.slice(..));
+            for (k, v) in solids.iter().enumerate() {
+                if v.moving != (layer != 0) {
+                    continue;
+                }
+                let c = &self.cache[&v.key];
+                if c.count > 0 {
+                    rp.draw(c.first..c.first + c.count, k as u32..k as u32 + 1);
+                }
+            }
+        }
+    }
+
+    /// Reads one layer back (blocking; tests and debugging).
+    pub fn read_layer(&self, layer: Layer) -> Result<Vec<Texel>> {
+        let [nx, nz] = self.spec.resolution;
+        let l = layer as usize;
+        let surf: Vec<[f32; 4]> = self.reader.read(&self.gpu, &self.surface[l], nx, nz, 16)?;
+        let own: Vec<u32> = self.reader.read(&self.gpu, &self.owner[l], nx, nz, 4)?;
+        Ok(surf
+            .iter()
+            .zip(own)
+            .map(|(s, o)| Texel {
+                normal: Vec3::new(s[0], s[1], s[2]),
+                height: s[3],
+                owner: o,
+            })
+            .collect())
+    }
+}
