@@ -80,7 +80,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         last_substeps = st.substeps;
     }
-    let mesh = surface.read_mesh()?;
+    // The last frame's mesh, grown and redone if that frame outgrew the buffers.
+    let mesh = surface.update_exact(&water)?;
     export::write_ply(
         &mesh,
         std::io::BufWriter::new(std::fs::File::create(out.join("surface.ply"))?),

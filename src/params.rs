@@ -143,7 +143,7 @@ fn positive(field: &'static str, v: f32) -> Result<()> {
     }
 }
 
-fn in_range(field: &'static str, v: f32, min: f32, max: f32) -> Result<()> {
+pub(crate) fn in_range(field: &'static str, v: f32, min: f32, max: f32) -> Result<()> {
     finite(field, v)?;
     if (min..=max).contains(&v) {
         Ok(())

@@ -187,15 +187,19 @@ fn overflow_keeps_the_last_mesh_and_the_next_frame_holds_the_whole_mesh() {
         s.read_mesh(),
         Err(cascata::CascataError::SurfaceOverflow { .. })
     ));
-    // The next frame grows and holds the whole mesh.
-    s.update(&f).unwrap();
-    let st = s.state_sync().unwrap();
-    assert_eq!(
-        st.overflow,
-        0,
-        "{st:?} with capacities {:?}",
-        s.capacities()
-    );
+    // The next frames grow (nodes first, then the vertices and triangles that a larger grid
+    // reveals), keeping the last mesh drawn until one fits.
+    let mut frames = 0;
+    loop {
+        s.update(&f).unwrap();
+        frames += 1;
+        let st = s.state_sync().unwrap();
+        if st.overflow == 0 {
+            break;
+        }
+        assert_eq!(s.drawn_indices().unwrap() as usize, want.indices.len());
+        assert!(frames < 3, "{st:?} with capacities {:?}", s.capacities());
+    }
     let (grid, phi) = s.read_field().unwrap();
     let want = cpu::marching_cubes(&grid, &phi, 0.5, clip(&p));
     assert_eq!(s.read_mesh().unwrap().indices, want.indices);

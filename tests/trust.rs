@@ -30,7 +30,7 @@ fn bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound() {
     let n = water.fluid.stats_sync().unwrap().alive;
     // A sound box in the water, and three bodies a game broke: a NaN position, a NaN
     // velocity, an infinite position. Each sits where the water is.
-    let mut add = |w: &mut World, at: Vector| {
+    let add = |w: &mut World, at: Vector| {
         let b = w
             .bodies
             .insert(RigidBodyBuilder::dynamic().translation(at).can_sleep(false));
@@ -45,18 +45,18 @@ fn bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound() {
     let nan_pos = add(&mut w, Vector::new(0.4, 0.1, 0.4));
     let nan_vel = add(&mut w, Vector::new(0.4, 0.1, 0.2));
     let inf_pos = add(&mut w, Vector::new(0.2, 0.1, 0.4));
+    // rapier's own step disables a body whose state is not finite; the water must not wait for
+    // it (the game may step the water first, or pause the physics): here rapier is not stepped.
     for frame in 0..8 {
-        // The game keeps breaking them (rapier would otherwise carry NaN on its own).
         w.bodies[nan_pos].set_translation(Vector::new(f32::NAN, 0.1, 0.4), false);
         w.bodies[nan_vel].set_linvel(Vector::new(0.0, f32::NAN, 0.0), false);
         w.bodies[inf_pos].set_translation(Vector::new(0.2, f32::INFINITY, 0.4), false);
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
-        let mut q = water.quarantined().to_vec();
-        q.sort();
-        let mut want = vec![nan_pos, nan_vel, inf_pos];
-        want.sort();
-        assert_eq!(q, want, "frame {frame}");
-        w.step();
+        let q = water.quarantined();
+        assert_eq!(q.len(), 3, "frame {frame}: {q:?}");
+        for b in [nan_pos, nan_vel, inf_pos] {
+            assert!(q.contains(&b), "frame {frame}: {b:?} not quarantined");
+        }
     }
     let stats = water.fluid.stats_sync().unwrap();
     assert_eq!(stats.alive, n, "particles lost: {stats:?}");

@@ -205,13 +205,19 @@ pub struct Batch {
 
 /// Applies the water's impulses to the rapier bodies.
 ///
+/// What is known before rapier's step is applied as a force over that step
+/// (`add_force(J / dt)`, kept for that one step: the difference from the last frame's is added,
+/// so the game's own forces stay), as gravity is: rapier integrates both over its substeps, so
+/// a body the water holds up reads at rest after the step. (An impulse at the start of the step
+/// against gravity spread over rapier's four substeps leaves it reading -3/8 g dt.)
+///
 /// The sums of frame k reach the CPU a frame late (in `Readback::Async`), after rapier already
 /// stepped frame k without them. Two things keep the bodies right anyway:
-/// - **prediction**: before rapier steps frame k, each body gets P, what it received in the
-///   last two frames that came back where they agree (per component, the smaller magnitude
-///   when both have the same sign, else 0), so a body at rest on the water reads at rest
-///   (`linvel` about 0) instead of falling by g dt every frame, and a one-frame transient (a
-///   box slamming into the water) is not predicted again;
+/// - **prediction**: before rapier steps frame k, each body gets P, the mean of the upward
+///   part of what it received in the last four frames that came back, at most twice what
+///   holds it against gravity for a frame ([`ImpulseApplier::prediction`]), so a body at rest
+///   on the water reads at rest (`linvel` about 0) instead of falling by g dt every frame, and
+///   a transient (a box slamming into the water) is not predicted again;
 /// - **correction**: when the true sums J of frame k come back, the body gets D = J - P, and is
 ///   also moved by what D would have done over the time it was late (x += late D / m, a
 ///   rotation by late I^-1 T_D about the centre of mass), so a late impulse does not let a
@@ -219,8 +225,10 @@ pub struct Batch {
 ///   too deep and be thrown out).
 #[derive(Debug, Default)]
 pub struct ImpulseApplier {
-    /// The last two impulses that came back for each body (newest first).
-    latest: HashMap<RigidBodyHandle, [Impulse; 2]>,
+    /// The last four impulses that came back for each body (newest first).
+    latest: HashMap<RigidBodyHandle, [Impulse; 4]>,
+    /// The force and torque (N, N m) this applier keeps on each body for rapier's next step.
+    forces: HashMap<RigidBodyHandle, (Vec3, Vec3)>,
     /// Batches applied so far.
     pub applied: u64,
 }
@@ -233,67 +241,101 @@ impl ImpulseApplier {
         batch: &Batch,
         impulses: &[[f64; 6]],
         late: f32,
+        dt: f32,
     ) {
         for (id, imp) in impulses.iter().enumerate() {
             let Some(&h) = batch.handles.get(id) else {
                 break;
             };
             let j: Impulse = imp.map(|x| x as f32);
-            if j.iter().all(|x| x.is_finite()) {
-                let last = self.latest.entry(h).or_default();
-                *last = [j, last[0]];
+            if !j.iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let last = self.latest.entry(h).or_default();
+            *last = [j, last[0], last[1], last[2]];
+            let Some(rb) = bodies.get_mut(h) else {
+                continue;
+            };
+            if !rb.is_dynamic() || !body_is_sound(rb) {
+                continue;
+            }
+            if late == 0.0 {
+                // In time for rapier's step: spread over it as a force, as gravity is.
+                self.set_force(rb, h, j, dt);
+                continue;
             }
             let p = batch.predicted.get(id).copied().unwrap_or_default();
             let d: Impulse = std::array::from_fn(|k| j[k] - p[k]);
-            if d.iter().all(|&x| x == 0.0) || !d.iter().all(|x| x.is_finite()) {
-                continue;
-            }
-            if let Some(rb) = bodies.get_mut(h)
-                && rb.is_dynamic()
-                && body_is_sound(rb)
-            {
+            if d.iter().any(|&x| x != 0.0) {
                 let (dj, dt) = (Vec3::new(d[0], d[1], d[2]), Vec3::new(d[3], d[4], d[5]));
                 rb.apply_impulse(dj, true);
                 rb.apply_torque_impulse(dt, true);
-                if late > 0.0 {
-                    catch_up(rb, dj, dt, late);
-                }
+                catch_up(rb, dj, dt, late);
             }
         }
         self.applied += 1;
     }
 
-    /// The impulse each id of `handles` is predicted to receive this frame: per component,
-    /// the smaller of its last two when they have the same sign, else 0 (zero for bodies the
-    /// water has not touched).
-    pub fn prediction(&self, handles: &[RigidBodyHandle]) -> Vec<Impulse> {
+    /// Makes the force (and torque) this applier keeps on `rb` be `j / dt` for rapier's next
+    /// step, changing the body's user force by the difference from what it kept before, so
+    /// the game's own forces on the body stay as they are.
+    fn set_force(&mut self, rb: &mut RigidBody, h: RigidBodyHandle, j: Impulse, dt: f32) {
+        let f = Vec3::new(j[0], j[1], j[2]) / dt;
+        let t = Vec3::new(j[3], j[4], j[5]) / dt;
+        let (of, ot) = self.forces.insert(h, (f, t)).unwrap_or_default();
+        if f != of || t != ot {
+            rb.add_force(f - of, true);
+            rb.add_torque(t - ot, true);
+        }
+    }
+
+    /// The impulse each id of `handles` is predicted to receive this frame: the mean of its
+    /// last four along `up` (against gravity), clamped to [0, 2 m |g| dt] (m |g| dt holds a
+    /// body of mass m up against gravity `g` for a frame `dt`; zero for bodies the water has
+    /// not touched). A steady float, noisy and bursty as SPH impulses are, is predicted
+    /// without bias; a transient (a box slamming into the water) is predicted to at most twice
+    /// the hold, a velocity error of g dt for a frame.
+    pub fn prediction(
+        &self,
+        bodies: &RigidBodySet,
+        handles: &[RigidBodyHandle],
+        gravity: Vec3,
+        dt: f32,
+    ) -> Vec<Impulse> {
+        let up = (-gravity).normalize_or_zero();
         handles
             .iter()
             .map(|h| {
-                let [a, b] = self.latest.get(h).copied().unwrap_or_default();
-                std::array::from_fn(|k| {
-                    if a[k] * b[k] > 0.0 {
-                        a[k].signum() * a[k].abs().min(b[k].abs())
-                    } else {
-                        0.0
-                    }
-                })
+                let (Some(last), Some(rb)) = (self.latest.get(h), bodies.get(*h)) else {
+                    return Impulse::default();
+                };
+                let hold = rb.mass() * (gravity * rb.gravity_scale()).length() * dt;
+                let along: f32 = last
+                    .iter()
+                    .map(|j| Vec3::new(j[0], j[1], j[2]).dot(up))
+                    .sum::<f32>()
+                    / last.len() as f32;
+                let j = up * along.clamp(0.0, 2.0 * hold);
+                [j.x, j.y, j.z, 0.0, 0.0, 0.0]
             })
             .collect()
     }
 
-    /// Applies a prediction (from [`ImpulseApplier::prediction`]) ahead of rapier's step.
-    pub fn predict(bodies: &mut RigidBodySet, handles: &[RigidBodyHandle], p: &[Impulse]) {
+    /// Applies a prediction (from [`ImpulseApplier::prediction`]) as a force over rapier's
+    /// coming step of `dt` (replacing the last frame's).
+    pub fn predict(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        handles: &[RigidBodyHandle],
+        p: &[Impulse],
+        dt: f32,
+    ) {
         for (&h, imp) in handles.iter().zip(p) {
-            if imp.iter().all(|&x| x == 0.0) {
-                continue;
-            }
             if let Some(rb) = bodies.get_mut(h)
                 && rb.is_dynamic()
                 && body_is_sound(rb)
             {
-                rb.apply_impulse(Vec3::new(imp[0], imp[1], imp[2]), true);
-                rb.apply_torque_impulse(Vec3::new(imp[3], imp[4], imp[5]), true);
+                self.set_force(rb, h, *imp, dt);
             }
         }
     }
@@ -301,6 +343,7 @@ impl ImpulseApplier {
     /// Forgets bodies that are gone.
     pub fn retain(&mut self, bodies: &RigidBodySet) {
         self.latest.retain(|h, _| bodies.contains(*h));
+        self.forces.retain(|h, _| bodies.contains(*h));
     }
 }
 

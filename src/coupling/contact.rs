@@ -140,7 +140,7 @@ pub struct Moved {
     pub vel: Vec3,
 }
 
-/// CPU twin of `contact.wgsl` for one particle: returns the new (position, velocity) and adds
+/// CPU twin of `shaders/coupling/contact.wgsl` for one particle: returns the new (position, velocity) and adds
 /// the body's impulse and angular impulse (N s, N m s) to `impulses[owner - 1]`.
 pub fn contact_cpu(
     l: &Layers,

@@ -77,7 +77,7 @@ pub struct BodyGpu {
 }
 
 impl BodyGpu {
-    /// CPU twin of `body_update.wgsl` over a substep `dt` (s): v += J / m + g dt,
+    /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s): v += J / m + g dt,
     /// offset += v dt, w += I^-1 T for an impulse `j` (N s) and angular impulse `t` (N m s).
     pub fn apply(&mut self, j: Vec3, t: Vec3, dt: f32) {
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);

@@ -149,7 +149,7 @@ impl WaterWorld {
         self.impulses_in(bodies, ip.dt)?;
         // The bodies the water sees this frame, as plain data.
         let visible = self.bodies_to_gpu(bodies, colliders)?;
-        let batch = self.batch();
+        let batch = self.batch(bodies, ip.dt);
         let mut frame = self.fluid.begin_frame(ip.dt)?;
         // Rasterize the world.
         let solids = solids(colliders, &visible);
@@ -181,7 +181,8 @@ impl WaterWorld {
         self.ring.submitted();
         match self.params.readback {
             Readback::Async => {
-                ImpulseApplier::predict(bodies, self.table.handles(), &predicted);
+                self.impulses
+                    .predict(bodies, self.table.handles(), &predicted, ip.dt);
             }
             Readback::Sync => {
                 self.fluid.gpu().wait()?;
@@ -193,10 +194,11 @@ impl WaterWorld {
     }
 
     /// This frame's read-back batch: its frame, bodies, and (in `Async`) the prediction.
-    fn batch(&self) -> Batch {
+    fn batch(&self, bodies: &RigidBodySet, dt: f32) -> Batch {
         let handles = self.table.handles().to_vec();
+        let g = self.fluid.params().gravity;
         let predicted = match self.params.readback {
-            Readback::Async => self.impulses.prediction(&handles),
+            Readback::Async => self.impulses.prediction(bodies, &handles, g, dt),
             Readback::Sync => Vec::new(),
         };
         Batch {
@@ -211,6 +213,7 @@ impl WaterWorld {
     fn impulses_in(&mut self, bodies: &mut RigidBodySet, dt: f32) -> Result<()> {
         if self.ring.in_flight() {
             self.fluid.gpu().wait()?;
+            self.ring.settle(self.fluid.gpu())?;
         } else {
             self.fluid.gpu().poll()?;
         }
@@ -219,7 +222,7 @@ impl WaterWorld {
             // Rapier stepped the frames since the batch's without it.
             let late = frame.saturating_sub(batch.frame) as f32 * dt;
             let words: Vec<u32> = bytemuck::pod_collect_to_vec(bytes);
-            applier.correct(bodies, &batch, &decode_impulses(&words), late);
+            applier.correct(bodies, &batch, &decode_impulses(&words), late, dt);
         });
         self.impulses.retain(bodies);
         Ok(())

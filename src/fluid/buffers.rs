@@ -8,7 +8,7 @@ use crate::sph::kernels::SmoothingKernels;
 use crate::sph::muller2003::COINCIDENT;
 use bytemuck::{Pod, Zeroable};
 
-/// `SimParams` of common.wgsl: simulation constants (uniform).
+/// `SimParams` of the fluid prelude: simulation constants (uniform).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct SimParamsGpu {

@@ -186,15 +186,9 @@ impl GpuFluid {
             self.bufs.state.raw(),
             serial,
         );
-        let (commands, prof) = frame.rec.finish();
-        self.gpu.submit([commands]);
+        let timed = frame.rec.submit(&self.gpu, &mut self.profiler);
         self.ring.submitted();
-        if let Some(mut p) = prof {
-            let r = p.collect(&self.gpu);
-            self.profiler = Some(p);
-            r?;
-            self.profiled_steps += 1;
-        }
+        self.profiled_steps += timed? as u64;
         frame.scope.finish("step")
     }
 

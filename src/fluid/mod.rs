@@ -44,8 +44,8 @@ pub struct GpuFluid {
     groups: FluidGroups,
     plan: PlanPass,
     grid: GridPass,
-    density: DensityPass,
-    forces: ForcesPass,
+    density: RowPass,
+    forces: RowPass,
     integrate: IntegratePass,
     spawner: SpawnPass,
     /// Which of the double-buffered particle arrays holds the latest data.
@@ -81,8 +81,8 @@ impl GpuFluid {
         let fluid = Self {
             plan: PlanPass::new(gpu, &bufs),
             grid: GridPass::new(gpu, &bufs),
-            density: DensityPass::new(gpu, &bufs),
-            forces: ForcesPass::new(gpu, &bufs),
+            density: density_pass(gpu, &bufs),
+            forces: forces_pass(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
             spawner: SpawnPass::new(gpu),
             groups: FluidGroups::new(gpu, &bufs),

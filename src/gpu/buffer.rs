@@ -128,21 +128,23 @@ fn map_blocking<R>(
     });
     gpu.wait()?;
     scope.finish("read back")?;
-    let mut got = rx.try_recv();
-    if got.is_err() {
-        // The callback may wait for a later poll: wait for all of the device's work.
-        gpu.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| CascataError::Gpu {
-                context: "map read back",
-                message: e.to_string(),
-            })?;
-        got = rx.try_recv();
-    }
-    let message = match got {
-        Ok(Ok(())) => None,
-        Ok(Err(e)) => Some(e.to_string()),
-        Err(_) => Some("map callback never ran".into()),
+    // Another thread's poll may have taken this map's callback and not run it yet: poll and
+    // wait for it a little (it always comes once the submission is done).
+    let start = std::time::Instant::now();
+    let message = loop {
+        match rx.recv_timeout(std::time::Duration::from_millis(1)) {
+            Ok(Ok(())) => break None,
+            Ok(Err(e)) => break Some(e.to_string()),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                break Some("map callback dropped".into());
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if start.elapsed() > std::time::Duration::from_secs(30) {
+                    break Some("map callback never ran".into());
+                }
+                gpu.poll()?;
+            }
+        }
     };
     if let Some(message) = message {
         return Err(CascataError::Gpu {

@@ -108,6 +108,20 @@ impl<M> ReadbackRing<M> {
             .any(|s| matches!(s.state(), RECORDED | PENDING))
     }
 
+    /// After [`Gpu::wait`]: waits until the map callbacks of the copies in flight have run
+    /// (another thread's poll may have taken them and not run them yet), for at most a
+    /// second.
+    pub fn settle(&self, gpu: &Gpu) -> crate::error::Result<()> {
+        let start = std::time::Instant::now();
+        while self.slots.iter().any(|s| s.state() == PENDING)
+            && start.elapsed() < std::time::Duration::from_secs(1)
+        {
+            gpu.poll()?;
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+        Ok(())
+    }
+
     /// Hands every mapped copy to `f`, oldest first, and frees its slot. Call
     /// [`Gpu::poll`] or [`Gpu::wait`] first for the map callbacks to have run.
     pub fn drain(&mut self, mut f: impl FnMut(M, &[u8])) {

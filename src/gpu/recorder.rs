@@ -3,6 +3,7 @@
 //! dispatches), or, while profiling, each stage into a timed pass of its own.
 
 use super::{Gpu, Profiler, compute_pass};
+use crate::error::Result;
 
 /// One frame's command encoder and the compute pass open in it.
 pub struct Recorder {
@@ -57,5 +58,20 @@ impl Recorder {
             p.resolve(&mut self.enc);
         }
         (self.enc.finish(), self.profiler)
+    }
+
+    /// Ends the frame and submits it. While profiling, waits for the timestamps, adds them to
+    /// the profiler and puts it back into `home`; returns true when timestamps were taken.
+    pub fn submit(self, gpu: &Gpu, home: &mut Option<Profiler>) -> Result<bool> {
+        let (commands, prof) = self.finish();
+        gpu.submit([commands]);
+        match prof {
+            Some(mut p) => {
+                let r = p.collect(gpu);
+                *home = Some(p);
+                r.map(|_| true)
+            }
+            None => Ok(false),
+        }
     }
 }

@@ -17,6 +17,7 @@ pub(crate) struct ScanParams {
 pub(crate) const SOURCE: &str = include_str!("../../shaders/gpu/scan.wgsl");
 
 /// Elements one scan workgroup covers (`SCAN_BLOCK` of the shader).
+#[cfg(test)]
 pub(crate) const SCAN_BLOCK: u64 = BLOCK;
 
 struct Level {

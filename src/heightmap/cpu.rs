@@ -50,7 +50,7 @@ impl Layers<'_> {
     }
     /// The moving layers at `p` now: read at p - offset and raised by offset.y, offset being the
     /// displacement of the body found at `p` since the heightmap was drawn, top and bottom moved
-    /// out by the particle radius (as `heightmap_sample.wgsl`). `top.owner` 0: no body.
+    /// out by the particle radius (as `shaders/coupling/prelude.wgsl`). `top.owner` 0: no body.
     pub fn moving_at(&self, p: Vec3) -> Moving {
         let first = self.at(self.top, self.texel_of(p)).owner;
         let off = match self.bodies.get((first as usize).wrapping_sub(1)) {

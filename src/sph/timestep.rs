@@ -1,4 +1,4 @@
-//! Adaptive substep limit, shared by the CPU solver and mirrored by `shaders/plan.wgsl`.
+//! Adaptive substep limit, shared by the CPU solver and mirrored by `shaders/fluid/plan.wgsl`.
 
 use crate::params::FluidParams;
 

@@ -10,7 +10,7 @@
 //!   a_wall = -(p_i / rho_i^2) rho0 dPhi/dd n = (p_i rho0 / rho_i^2) 315/(256 h) (1 - t^2)^4 n
 //!   (n the wall's inward normal). A spiky-based wall force instead pumps energy into the fluid.
 //!
-//! The same formulas are in `shaders/common.wgsl`.
+//! The same formulas are in `shaders/fluid/prelude.wgsl`.
 
 use crate::params::FluidParams;
 use glam::Vec3;

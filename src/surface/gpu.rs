@@ -121,15 +121,9 @@ impl GpuSurface {
         self.frame += 1;
         let (frame, state) = (self.frame, self.fixed.state.raw());
         self.ring.record(&self.gpu, rec.encoder(), state, frame);
-        let (commands, prof) = rec.finish();
-        self.gpu.submit([commands]);
+        let timed = rec.submit(&self.gpu, &mut self.profiler);
         self.ring.submitted();
-        if let Some(mut p) = prof {
-            let r = p.collect(&self.gpu);
-            self.profiler = Some(p);
-            r?;
-            self.profiled += 1;
-        }
+        self.profiled += timed? as u64;
         scope.finish("surface update")
     }
 

@@ -161,8 +161,17 @@ impl Pipelines {
             ComputeKernel::with_own(gpu, &m, entry, &[fluid_group], slots)
         };
         Self {
-            bounds: k(0, view, &[wu]),
-            plan: k(1, view, &[u, ru, ws, wu]),
+            bounds: k(0, view, &[Slot::read_write::<[u32; 6]>()]),
+            plan: k(
+                1,
+                view,
+                &[
+                    u,
+                    Slot::read::<[u32; 6]>(),
+                    ws,
+                    Slot::read_write::<[u32; 6]>(),
+                ],
+            ),
             field: k(2, view, &[u, rs, wf]),
             classify: k(3, view, &[u, rs, rf, ru, wu, wu]),
             emit: k(
@@ -170,7 +179,7 @@ impl Pipelines {
                 view,
                 &[u, rs, rf, ru, ru, ru, Slot::read_write::<[f32; 4]>(), wu],
             ),
-            finish: k(5, view, &[u, ws, ru, ru, wu]),
+            finish: k(5, view, &[u, ws, ru, ru, Slot::read_write::<[u32; 5]>()]),
         }
     }
 }

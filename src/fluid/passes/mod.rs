@@ -6,13 +6,17 @@ mod forces;
 mod grid;
 mod integrate;
 mod plan;
+mod rows;
 mod spawn;
 
-pub(crate) use density::DensityPass;
-pub(crate) use forces::ForcesPass;
+pub(crate) use density::density_pass;
+pub(crate) use forces::forces_pass;
 pub(crate) use grid::GridPass;
 pub(crate) use integrate::IntegratePass;
 pub(crate) use plan::PlanPass;
+pub(crate) use rows::RowPass;
+#[cfg(test)]
+pub(crate) use spawn::SpawnBatchGpu;
 pub(crate) use spawn::{SpawnBatch, SpawnPass};
 
 /// The fluid's WGSL prelude (`shaders/fluid/prelude.wgsl`): its structs and helpers.

@@ -1,0 +1,155 @@
+//! The position-based model's CPU reference (Macklin and Müller 2013): conservation and
+//! convergence properties that hold for any input.
+
+mod common;
+use cascata::sph::grid::{GridSpec, NeighbourGrid};
+use cascata::sph::pbf2013::{self, PbfParams};
+use cascata::{Domain, FluidParams};
+use glam::Vec3;
+use rand::Rng;
+
+/// A 1 m box: a blob in its middle is farther than h from every wall.
+fn params() -> FluidParams {
+    FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::ONE),
+        capacity: 20_000,
+        ..Default::default()
+    }
+}
+
+/// `pos` sorted into the grid (the order every pass works in).
+fn sorted(p: &FluidParams, pos: &[Vec3]) -> (NeighbourGrid, Vec<Vec3>) {
+    let g = NeighbourGrid::build(GridSpec::new(p), pos);
+    let s = g.order.iter().map(|&i| pos[i as usize]).collect();
+    (g, s)
+}
+
+#[test]
+fn position_corrections_conserve_momentum() {
+    // Pair terms are antisymmetric (lambda_i + lambda_j + s_corr is symmetric, grad W is
+    // not): away from the walls the corrections sum to zero, whatever the positions.
+    let mut r = common::rng("position_corrections_conserve_momentum");
+    let p = params();
+    let s = PbfParams {
+        scorr_k: r.random_range(0.0..0.3),
+        ..Default::default()
+    };
+    let spacing = p.spacing * r.random_range(0.8..1.1);
+    let pos = common::jittered_block(&mut r, Vec3::splat(0.35), [12, 12, 12], spacing, 0.3);
+    let (g, x) = sorted(&p, &pos);
+    let (_, lambda) = pbf2013::lambdas(&g, &x, &p, &s);
+    let dx = pbf2013::corrections(&g, &x, &lambda, &p, &s);
+    let sum: Vec3 = dx.iter().sum();
+    let scale: f32 = dx.iter().map(|d| d.length()).sum();
+    assert!(scale > 0.0, "no correction at all");
+    // f32 sums of ~1700 terms of mixed sign: 1e-4 of the total magnitude.
+    assert!(
+        sum.length() <= 1e-4 * scale,
+        "corrections sum to {sum} of {scale}"
+    );
+}
+
+#[test]
+fn iterations_take_a_compressed_block_to_rest_density() {
+    // A block squeezed to 0.85 of the rest spacing (rho about 1.6 rho0): iterations of lambda
+    // and correction lower the interior's mean constraint (measured: 0.64 -> 0.04 in ten),
+    // and ten of them take it below a fifth of where it started. The walls are far: this
+    // is the model alone.
+    let mut r = common::rng("iterations_take_a_compressed_block_to_rest_density");
+    let p = params();
+    let s = PbfParams::default();
+    let mut x = common::jittered_block(
+        &mut r,
+        Vec3::splat(0.3),
+        [16, 16, 16],
+        0.85 * p.spacing,
+        0.1,
+    );
+    let centre = Vec3::splat(0.3) + Vec3::splat(8.0 * 0.85 * p.spacing);
+    let interior = |x: &Vec3| (*x - centre).abs().max_element() < 4.0 * p.spacing;
+    let mean_c = |x: &[Vec3]| {
+        let (g, xs) = sorted(&p, x);
+        let (rho, _) = pbf2013::lambdas(&g, &xs, &p, &s);
+        let c: Vec<f32> = xs
+            .iter()
+            .zip(&rho)
+            .filter(|(x, _)| interior(x))
+            .map(|(_, r)| (r / p.rest_density - 1.0).abs())
+            .collect();
+        c.iter().sum::<f32>() / c.len() as f32
+    };
+    let start = mean_c(&x);
+    assert!(start > 0.3, "the block is not compressed: mean |C| {start}");
+    let mut last = start;
+    for it in 0..10 {
+        let (g, xs) = sorted(&p, &x);
+        let (_, lambda) = pbf2013::lambdas(&g, &xs, &p, &s);
+        let dx = pbf2013::corrections(&g, &xs, &lambda, &p, &s);
+        x = xs.iter().zip(&dx).map(|(a, d)| *a + *d).collect();
+        let now = mean_c(&x);
+        // The first Jacobi steps overshoot a little where the jitter is (measured: 0.64 ->
+        // 0.66 -> 0.66, then down): never more than 10 % above the start.
+        assert!(
+            now < 1.1 * start,
+            "iteration {it}: mean |C| rose from {start} to {now}"
+        );
+        assert!(
+            x.iter().all(|v| v.is_finite()),
+            "iteration {it}: non-finite"
+        );
+        last = now;
+    }
+    assert!(
+        last < 0.2 * start,
+        "mean |C| {start} -> {last} after 10 iterations"
+    );
+}
+
+#[test]
+fn xsph_keeps_a_uniform_flow_and_smooths_a_random_one() {
+    let mut r = common::rng("xsph_keeps_a_uniform_flow_and_smooths_a_random_one");
+    let p = params();
+    let pos = common::jittered_block(&mut r, Vec3::splat(0.35), [10, 10, 10], p.spacing, 0.3);
+    let (g, x) = sorted(&p, &pos);
+    let (rho, _) = pbf2013::lambdas(&g, &x, &p, &PbfParams::default());
+    let u = Vec3::new(r.random_range(-2.0..2.0), 0.5, r.random_range(-2.0..2.0));
+    let uniform = vec![u; x.len()];
+    let c = r.random_range(0.005..0.1);
+    for v in pbf2013::xsph(&g, &x, &uniform, &rho, &p, c) {
+        assert!((v - u).length() <= 1e-5 * u.length(), "{v} vs {u}");
+    }
+    let noisy = common::random_velocities(&mut r, x.len(), 1.0);
+    let smooth = pbf2013::xsph(&g, &x, &noisy, &rho, &p, c);
+    let spread = |v: &[Vec3]| {
+        let m: Vec3 = v.iter().sum::<Vec3>() / v.len() as f32;
+        v.iter().map(|x| (*x - m).length_squared()).sum::<f32>()
+    };
+    assert!(
+        spread(&smooth) < spread(&noisy),
+        "XSPH did not smooth the velocities"
+    );
+}
+
+#[test]
+fn predict_is_a_free_flight_step_and_bad_settings_are_errors() {
+    let (x, v) = pbf2013::predict(&[Vec3::ZERO], &[Vec3::X], Vec3::new(0.0, -9.81, 0.0), 0.01);
+    assert!((v[0] - Vec3::new(1.0, -0.0981, 0.0)).length() < 1e-6);
+    assert!((x[0] - 0.01 * v[0]).length() < 1e-7);
+    assert!(PbfParams::default().validate().is_ok());
+    for bad in [
+        PbfParams {
+            iterations: 0,
+            ..Default::default()
+        },
+        PbfParams {
+            relaxation: f32::NAN,
+            ..Default::default()
+        },
+        PbfParams {
+            xsph: 2.0,
+            ..Default::default()
+        },
+    ] {
+        assert!(bad.validate().is_err(), "{bad:?} accepted");
+    }
+}
