@@ -205,11 +205,12 @@ pub struct Batch {
 
 /// Applies the water's impulses to the rapier bodies.
 ///
-/// What is known before rapier's step is applied as a force over that step
-/// (`add_force(J / dt)`, kept for that one step: the difference from the last frame's is added,
-/// so the game's own forces stay), as gravity is: rapier integrates both over its substeps, so
-/// a body the water holds up reads at rest after the step. (An impulse at the start of the step
-/// against gravity spread over rapier's four substeps leaves it reading -3/8 g dt.)
+/// The prediction is applied as a force over rapier's step (`add_force(P / dt)`, kept for that
+/// one step: the difference from the last frame's is added, so the game's own forces stay), as
+/// gravity is: rapier integrates both over its substeps, so a body the water holds up reads at
+/// rest after the step. (An impulse at the start of the step against gravity spread over
+/// rapier's four substeps leaves it reading -3/8 g dt, as `Readback::Sync`, which applies the
+/// true sums as impulses, does: measured -0.06 m/s.)
 ///
 /// The sums of frame k reach the CPU a frame late (in `Readback::Async`), after rapier already
 /// stepped frame k without them. Two things keep the bodies right anyway:
@@ -241,7 +242,6 @@ impl ImpulseApplier {
         batch: &Batch,
         impulses: &[[f64; 6]],
         late: f32,
-        dt: f32,
     ) {
         for (id, imp) in impulses.iter().enumerate() {
             let Some(&h) = batch.handles.get(id) else {
@@ -259,18 +259,15 @@ impl ImpulseApplier {
             if !rb.is_dynamic() || !body_is_sound(rb) {
                 continue;
             }
-            if late == 0.0 {
-                // In time for rapier's step: spread over it as a force, as gravity is.
-                self.set_force(rb, h, j, dt);
-                continue;
-            }
             let p = batch.predicted.get(id).copied().unwrap_or_default();
             let d: Impulse = std::array::from_fn(|k| j[k] - p[k]);
             if d.iter().any(|&x| x != 0.0) {
                 let (dj, dt) = (Vec3::new(d[0], d[1], d[2]), Vec3::new(d[3], d[4], d[5]));
                 rb.apply_impulse(dj, true);
                 rb.apply_torque_impulse(dt, true);
-                catch_up(rb, dj, dt, late);
+                if late > 0.0 {
+                    catch_up(rb, dj, dt, late);
+                }
             }
         }
         self.applied += 1;

@@ -222,7 +222,7 @@ impl WaterWorld {
             // Rapier stepped the frames since the batch's without it.
             let late = frame.saturating_sub(batch.frame) as f32 * dt;
             let words: Vec<u32> = bytemuck::pod_collect_to_vec(bytes);
-            applier.correct(bodies, &batch, &decode_impulses(&words), late, dt);
+            applier.correct(bodies, &batch, &decode_impulses(&words), late);
         });
         self.impulses.retain(bodies);
         Ok(())
