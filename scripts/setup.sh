@@ -7,7 +7,7 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/cascata-target}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 have_icd() {
     ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json /usr/local/share/vulkan/icd.d/*.json \
-        >/dev/null 2>&1 && ldconfig -p | grep -q libvulkan.so.1
+        >/dev/null 2>&1 && ldconfig -p | grep libvulkan.so.1 >/dev/null
 }
 if ! have_icd; then
     echo "setup: no Vulkan driver found, installing lavapipe (mesa-vulkan-drivers)"

@@ -1,13 +1,18 @@
 #!/usr/bin/env bash
-# Soak: every seeded test (each draws its inputs from `common::rng`) over N fresh seeds
-# (default 20), one `cargo test` run per seed. A failure prints the seed to rerun with
-# CASCATA_SEED=<seed> bash scripts/test.sh <test name>.
+# Soak: every seeded test over N fresh seeds (default 20), one `cargo test` run per seed. A
+# seeded test draws its inputs from `common::rng(name)` (directly or through a helper) with its
+# own name, so the seeded tests are those whose name stands quoted in their file. A failure
+# prints the seed to rerun with CASCATA_SEED=<seed> bash scripts/test.sh <test name>.
 # Usage: bash scripts/soak.sh [seeds]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
 n="${1:-20}"
-mapfile -t tests < <(grep -ho 'common::rng("[A-Za-z0-9_]*")' tests/*.rs | sed 's/.*("\(.*\)")/\1/' | sort -u)
+mapfile -t tests < <(for f in tests/*.rs; do
+    grep -oE 'fn [a-z0-9_]+' "$f" | cut -c4- | sort -u | while read -r name; do
+        if grep -q "\"$name\"" "$f"; then echo "$name"; fi
+    done
+done | sort -u)
 echo "soak: ${#tests[@]} seeded tests x $n seeds"
 cargo test --no-run -q
 for k in $(seq 1 "$n"); do

@@ -103,6 +103,11 @@ fn contact_pass(
         if solid_at(d) != 0u {
             d = cpt + C.skin * n;
         }
+        // At a solid's corner both can be inside another texel's solid: the crossing itself is
+        // free (the last free point of the march).
+        if solid_at(d) != 0u {
+            d = cpt;
+        }
     } else {
         // Inside at A as well: pushed out through the nearer face.
         let t = texel_of(b);

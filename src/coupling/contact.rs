@@ -215,6 +215,11 @@ pub fn contact_cpu(
         if l.solid_at(dd) != 0 {
             dd = c + s.skin * n;
         }
+        // At a solid's corner both can be inside another texel's solid: the crossing itself is
+        // free (the last free point of the march).
+        if l.solid_at(dd) != 0 {
+            dd = c;
+        }
         d = dd;
         cpt = c;
     } else {
