@@ -69,7 +69,9 @@ fn scene(r: &mut rand::rngs::StdRng) -> (RigidBodySet, ColliderSet) {
             ),
         ]),
     ];
-    // A 4 x 4 layout on a 2 x 2 m domain; odd slots are dynamic bodies, even ones fixed.
+    // A 4 x 4 layout on a 2 x 2 m domain, 0.5 m apart (no two shapes overlap in x-z); odd
+    // slots and the ball are dynamic bodies, the others fixed. The ball's top and bottom are
+    // comparable whatever its rotation (see the precondition below).
     for (k, s) in shapes.into_iter().enumerate() {
         let c = Vector::new(
             0.25 + 0.5 * (k % 4) as f32,
@@ -82,7 +84,7 @@ fn scene(r: &mut rand::rngs::StdRng) -> (RigidBodySet, ColliderSet) {
             r.random_range(-3.0..3.0),
             r.random_range(-1.0..1.0),
         );
-        let body = if k % 2 == 1 {
+        let body = if k % 2 == 1 || k == 0 {
             RigidBodyBuilder::dynamic()
         } else {
             RigidBodyBuilder::fixed()
@@ -110,6 +112,32 @@ fn scene(r: &mut rand::rngs::StdRng) -> (RigidBodySet, ColliderSet) {
             .translation(Vector::new(1.0, 0.5, 1.0)),
     );
     (bodies, colliders)
+}
+
+/// Texels whose height and normal a ray cast pins down. Excluded: the silhouette band, 2
+/// texels around an owner change; creases (a cylinder's rim, a box edge), where the normal
+/// jumps between texels and either side's normal is right: neighbours' normals more than 20
+/// degrees apart; near-vertical surfaces (|n_y| < 0.25), where a tessellation offset of a
+/// fraction of a texel moves the height a lot; empty texels.
+fn comparable(c: &[Texel], [nx, nz]: [u32; 2]) -> Vec<bool> {
+    let at = |i: i32, k: i32| {
+        (k.clamp(0, nz as i32 - 1) * nx as i32 + i.clamp(0, nx as i32 - 1)) as usize
+    };
+    let mut out = vec![false; c.len()];
+    for k in 0..nz as i32 {
+        for i in 0..nx as i32 {
+            let t = at(i, k);
+            let edge =
+                (-2..=2).any(|dk| (-2..=2).any(|di| c[at(i + di, k + dk)].owner != c[t].owner));
+            let crease = (-1..=1)
+                .any(|dk| (-1..=1).any(|di| c[at(i + di, k + dk)].normal.dot(c[t].normal) < 0.94));
+            out[t] = !(edge
+                || crease
+                || c[t].owner == 0 && c[t].height.abs() > 1e29
+                || c[t].normal.y.abs() < 0.25);
+        }
+    }
+    out
 }
 
 #[test]
@@ -145,28 +173,11 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
         let c = cpu_heightmap(&spec, &solids, layer);
         let mut compared = 0;
         let mut worst: Vec<f32> = Vec::new();
+        let mask = comparable(&c, spec.resolution);
         for k in 0..nz as i32 {
             for i in 0..nx as i32 {
-                let at = |i: i32, k: i32| {
-                    (k.clamp(0, nz as i32 - 1) * nx as i32 + i.clamp(0, nx as i32 - 1)) as usize
-                };
-                let t = at(i, k);
-                // Excluded: the silhouette band, 2 texels around an owner change; near-vertical
-                // surfaces (|n_y| < 0.25), where a tessellation offset of a fraction of a
-                // texel moves the height a lot.
-                let edge =
-                    (-2..=2).any(|dk| (-2..=2).any(|di| c[at(i + di, k + dk)].owner != c[t].owner));
-                // Creases (a cylinder's rim, a box edge): the normal jumps between texels there
-                // and either side's normal is right; skip texels whose neighbours' normals
-                // differ by more than 20 degrees.
-                let crease = (-1..=1).any(|dk| {
-                    (-1..=1).any(|di| c[at(i + di, k + dk)].normal.dot(c[t].normal) < 0.94)
-                });
-                if edge
-                    || crease
-                    || c[t].owner == 0 && c[t].height.abs() > 1e29
-                    || c[t].normal.y.abs() < 0.25
-                {
+                let t = (k * nx as i32 + i) as usize;
+                if !mask[t] {
                     continue;
                 }
                 assert_eq!(g[t].owner, c[t].owner, "{layer:?} texel ({i}, {k})");
@@ -204,9 +215,9 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
         if std::env::var("HM_DEBUG").is_ok() {
             eprintln!("{layer:?} worst per owner {worst:?}");
         }
-        assert!(
-            compared > 1500,
-            "{layer:?}: only {compared} texels compared"
-        );
+        // Precondition, true for every seed: the ball alone (r = 0.12 m, 15.4 texels) leaves a
+        // disc of about 12.9 texels' radius in each moving layer once its |n_y| < 0.25 rim and
+        // the 2-texel edge band are cut (about 520 texels); the ground has the tilted plane.
+        assert!(compared > 400, "{layer:?}: only {compared} texels compared");
     }
 }
