@@ -42,7 +42,7 @@ mod contract;
 pub use error::{CascataError, Result};
 pub use fluid::GpuFluid;
 pub use gpu::Gpu;
-pub use params::{Domain, FluidParams, OpenSides};
+pub use params::{Domain, FluidParams, OpenSides, PbfParams, Solver};
 pub use particles::{FluidStats, Particles, block_positions};
 pub use sph::cpu::CpuFluid;
 

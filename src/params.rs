@@ -58,9 +58,25 @@ impl OpenSides {
     }
 }
 
-/// Parameters of the Müller 2003 SPH model. All SI: m, kg, s.
+/// Which model advances the water.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Solver {
+    /// Weakly compressible SPH (Müller 2003, the paper's model): p = k (rho - rho0), explicit
+    /// substeps under the CFL limit (about 87 per 1/60 s with the defaults). Uses
+    /// `stiffness`, `viscosity`, `negative_pressure_scale`, `courant` and `wall_restitution`.
+    Wcsph,
+    /// Position Based Fluids (Macklin and Müller 2013): a fixed number of substeps and
+    /// constraint iterations per frame ([`PbfParams`]), raised by the speed rule.
+    Pbf(PbfParams),
+}
+
+pub use crate::sph::pbf2013::PbfParams;
+
+/// Parameters of the fluid. All SI: m, kg, s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FluidParams {
+    /// The model ([`Solver::Wcsph`] unless set).
+    pub solver: Solver,
     /// Rest spacing of the particles s (m): blocks spawn on a lattice of this pitch.
     pub spacing: f32,
     /// Smoothing (support) radius h (m): kernels vanish for r >= h. Must be >= `spacing`;
@@ -107,6 +123,7 @@ pub struct FluidParams {
 impl Default for FluidParams {
     fn default() -> Self {
         Self {
+            solver: Solver::Wcsph,
             spacing: 0.02,
             h: 0.04,
             rest_density: 1000.0,
@@ -232,6 +249,9 @@ impl FluidParams {
             });
         }
         in_range("max_time_debt", self.max_time_debt, 0.0, 10.0)?;
+        if let Solver::Pbf(s) = &self.solver {
+            s.validate()?;
+        }
         let names = [
             ["domain.min.x", "domain.min.y", "domain.min.z"],
             ["domain.max.x", "domain.max.y", "domain.max.z"],

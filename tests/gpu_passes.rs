@@ -5,7 +5,7 @@ use cascata::fluid::{Rows, Stage};
 use cascata::gpu::{GpuArray, PrefixScan, compute_pass};
 use cascata::sph::grid::{GridSpec, NeighbourGrid, exclusive_scan};
 use cascata::sph::muller2003::{self, flag};
-use cascata::{FluidParams, GpuFluid, OpenSides};
+use cascata::{OpenSides, Solver};
 use glam::Vec3;
 use rand::Rng;
 
@@ -32,40 +32,10 @@ fn prefix_scan_matches_cpu() {
     }
 }
 
-/// Random particles in a small box, some near the walls, with velocities.
-fn random_fluid(
-    test: &str,
-    n: usize,
-    open: OpenSides,
-) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
-    let gpu = common::gpu();
-    let mut r = common::rng(test);
-    let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), n as u32 + 16);
-    p.open = open;
-    // Densities above and below rho0: a jittered lattice at 0.85-1.1 x spacing, plus strays.
-    let s = p.spacing * r.random_range(0.85..1.1);
-    let mut pos = common::jittered_block(&mut r, Vec3::splat(0.005), [12, 10, 8], s, 0.35);
-    pos.truncate(n);
-    let extra = n - pos.len();
-    pos.extend(common::random_points(
-        &mut r,
-        extra,
-        Vec3::ZERO,
-        p.domain.max,
-    ));
-    for x in &mut pos {
-        *x = x.clamp(p.domain.min, p.domain.max);
-    }
-    let vel = common::random_velocities(&mut r, n, 2.0);
-    let mut f = GpuFluid::new(&gpu, p).unwrap();
-    f.spawn(&pos, &vel).unwrap();
-    (f, p, pos, vel)
-}
-
 #[test]
 fn grid_matches_cpu_counting_sort() {
     let (mut f, p, pos, _) =
-        random_fluid("grid_matches_cpu_counting_sort", 1200, OpenSides::default());
+        common::random_fluid("grid_matches_cpu_counting_sort", 1200, OpenSides::default(), Solver::Wcsph);
     f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
     let d = f.debug_read().unwrap();
     let cpu = NeighbourGrid::build(GridSpec::new(&p), &pos);
@@ -88,7 +58,7 @@ fn grid_matches_cpu_counting_sort() {
 
 #[test]
 fn density_and_neighbour_counts_match_cpu() {
-    let (mut f, p, _, _) = random_fluid(
+    let (mut f, p, _, _) = common::random_fluid(
         "density_and_neighbour_counts_match_cpu",
         1500,
         OpenSides::default(),
@@ -138,7 +108,7 @@ fn forces_match_cpu() {
 }
 
 fn forces_case(split: bool) {
-    let (mut f, p, _, _) = random_fluid("forces_match_cpu", 1500, OpenSides::default());
+    let (mut f, p, _, _) = common::random_fluid("forces_match_cpu", 1500, OpenSides::default(), Solver::Wcsph);
     f.set_rows(Some(if split { Rows::Split } else { Rows::Whole }));
     f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
@@ -176,7 +146,7 @@ fn integrate_and_walls_match_cpu() {
         neg_z: true,
         ..Default::default()
     };
-    let (mut f, p, _, _) = random_fluid("integrate_and_walls_match_cpu", 1500, open);
+    let (mut f, p, _, _) = common::random_fluid("integrate_and_walls_match_cpu", 1500, open, Solver::Wcsph);
     f.debug_stages(2e-3, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
     let before = f.debug_read().unwrap();

@@ -37,8 +37,8 @@ fn position_corrections_conserve_momentum() {
     let spacing = p.spacing * r.random_range(0.8..1.1);
     let pos = common::jittered_block(&mut r, Vec3::splat(0.35), [12, 12, 12], spacing, 0.3);
     let (g, x) = sorted(&p, &pos);
-    let (_, lambda) = pbf2013::lambdas(&g, &x, &p, &s);
-    let dx = pbf2013::corrections(&g, &x, &lambda, &p, &s);
+    let terms = pbf2013::constraint_terms(&g, &x, &p);
+    let dx = pbf2013::corrections(&g, &x, &terms, &p, &s);
     let sum: Vec3 = dx.iter().sum();
     let scale: f32 = dx.iter().map(|d| d.length()).sum();
     assert!(scale > 0.0, "no correction at all");
@@ -83,8 +83,8 @@ fn iterations_take_a_compressed_block_to_rest_density() {
     let mut last = start;
     for it in 0..10 {
         let (g, xs) = sorted(&p, &x);
-        let (_, lambda) = pbf2013::lambdas(&g, &xs, &p, &s);
-        let dx = pbf2013::corrections(&g, &xs, &lambda, &p, &s);
+        let terms = pbf2013::constraint_terms(&g, &xs, &p);
+        let dx = pbf2013::corrections(&g, &xs, &terms, &p, &s);
         x = xs.iter().zip(&dx).map(|(a, d)| *a + *d).collect();
         let now = mean_c(&x);
         // The first Jacobi steps overshoot a little where the jitter is (measured: 0.64 ->

@@ -1,6 +1,7 @@
 // Substep planning (one invocation): reads the previous substep's v_max / a_max, picks
 // dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left)
-// (adaptive) or the requested dt (fixed). The time a frame could not cover is carried into the
+// (adaptive; under PBF, whose substep count the speed rule sets on the CPU, remaining /
+// substeps_left) or the requested dt (fixed). The time a frame could not cover is carried into the
 // next, at most P.max_debt of it (a hitch is dropped, not paid back over seconds).
 // CPU twin: `sph::timestep` + `CpuFluid::step`.
 
@@ -24,10 +25,13 @@ fn plan() {
     }
     var dt = F.dt;
     if F.mode == 0u {
-        let courant = P.courant * P.h / (P.sound_speed + v);
-        let force = select(BIG, 0.25 * sqrt(P.h / a), a > 0.0);
         let left = max(state.substeps_left, 1u);
-        dt = min(min(courant, force), state.remaining / f32(left));
+        dt = state.remaining / f32(left);
+        if P.solver == 0u {
+            let courant = P.courant * P.h / (P.sound_speed + v);
+            let force = select(BIG, 0.25 * sqrt(P.h / a), a > 0.0);
+            dt = min(min(courant, force), dt);
+        }
         state.remaining = max(state.remaining - dt, 0.0);
     }
     state.substeps_left = max(state.substeps_left, 1u) - 1u;

@@ -34,8 +34,16 @@ struct SimParams {
     coincident: f32,        // below this distance a pair pushes along COINCIDENT_DIR (m)
     negative_scale: f32,    // scale of negative pressures (0: clamped, 1: as is)
     max_debt: f32,          // most simulated time carried into the next frame (s)
+    solver: u32,            // 0 Müller 2003 (WCSPH), 1 position based (PBF)
+    pbf_eps: f32,           // PBF: relaxation epsilon of lambda (1/m^2)
+    scorr_k: f32,           // PBF: s_corr's k over the rest gradient sum S0 (m^2)
+    scorr_n: u32,           // PBF: s_corr's exponent n
+    scorr_inv: f32,         // PBF: 1 / (h^2 - dq^2) (1/m^2)
+    xsph: f32,              // PBF: XSPH viscosity c
     _p1: f32,
     _p2: f32,
+    _p3: f32,
+    _p4: f32,
 }
 
 // Per-step request (uniform, written by each step call).
@@ -148,4 +156,30 @@ fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
         }
     }
     return vec4<f32>(g, 1.0 - inside);
+}
+
+// PBF: grad W_spiky(x_i - x_j) (1/m^4) for r^2 = |d|^2 < h^2, along d / r, or along
+// +-COINCIDENT_DIR by sorted order when the two coincide (as the Müller 2003 forces).
+fn pbf_grad(i: u32, j: u32, d: vec3<f32>, r2: f32, sp: SimParams) -> vec3<f32> {
+    let r = sqrt(r2);
+    var r_hat = select(-COINCIDENT_DIR, COINCIDENT_DIR, i > j);
+    if r > sp.coincident {
+        r_hat = d / r;
+    }
+    let hr = sp.h - r;
+    return (-sp.spiky_grad * hr * hr) * r_hat;
+}
+
+// x moved back inside the closed faces of the domain (m).
+fn clamp_to_walls(x: vec3<f32>, sp: SimParams) -> vec3<f32> {
+    var y = x;
+    for (var a = 0u; a < 3u; a++) {
+        if (sp.open_mask & (1u << (2u * a))) == 0u {
+            y[a] = max(y[a], sp.domain_min[a]);
+        }
+        if (sp.open_mask & (1u << (2u * a + 1u))) == 0u {
+            y[a] = min(y[a], sp.domain_max[a]);
+        }
+    }
+    return y;
 }

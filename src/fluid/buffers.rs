@@ -3,7 +3,8 @@
 //! see them ([`FluidGroups`]).
 
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot};
-use crate::params::FluidParams;
+use crate::params::{FluidParams, PbfParams, Solver};
+use crate::sph::pbf2013;
 use crate::sph::kernels::SmoothingKernels;
 use crate::sph::muller2003::COINCIDENT;
 use bytemuck::{Pod, Zeroable};
@@ -34,8 +35,17 @@ pub struct SimParamsGpu {
     pub coincident: f32,
     pub negative_scale: f32,
     pub max_debt: f32,
+    /// 0 [`Solver::Wcsph`], 1 [`Solver::Pbf`].
+    pub solver: u32,
+    pub pbf_eps: f32,
+    pub scorr_k: f32,
+    pub scorr_n: u32,
+    pub scorr_inv: f32,
+    pub xsph: f32,
     pub _p1: f32,
     pub _p2: f32,
+    pub _p3: f32,
+    pub _p4: f32,
 }
 
 impl SimParamsGpu {
@@ -43,6 +53,11 @@ impl SimParamsGpu {
     pub fn new(p: &FluidParams) -> Self {
         let k = SmoothingKernels::new(p.h);
         let dims = p.grid_dims();
+        let (solver, s) = match p.solver {
+            Solver::Wcsph => (0, PbfParams::default()),
+            Solver::Pbf(s) => (1, s),
+        };
+        let dq = s.scorr_dq * p.h;
         Self {
             domain_min: p.domain.min.into(),
             h: p.h,
@@ -66,8 +81,16 @@ impl SimParamsGpu {
             coincident: COINCIDENT * p.h,
             negative_scale: p.negative_pressure_scale,
             max_debt: p.max_time_debt,
+            solver,
+            pbf_eps: pbf2013::epsilon(p, &s),
+            scorr_k: s.scorr_k / pbf2013::rest_gradient_sum(p),
+            scorr_n: s.scorr_n,
+            scorr_inv: 1.0 / (p.h * p.h - dq * dq),
+            xsph: s.xsph,
             _p1: 0.0,
             _p2: 0.0,
+            _p3: 0.0,
+            _p4: 0.0,
         }
     }
 }
@@ -153,8 +176,12 @@ pub(crate) struct FluidBuffers {
     pub(crate) density: GpuArray<f32>,
     /// Neighbour count (r < h, self included) in sorted order.
     pub(crate) neighbours: GpuArray<u32>,
-    /// Acceleration (m/s^2) in sorted order.
+    /// Acceleration (m/s^2) in sorted order (Müller 2003); under PBF the constraint terms of
+    /// the current iteration: d C_i / d x_i (1/m) and sum_j |d C_i / d x_j|^2 (1/m^2).
     pub(crate) accel: GpuArray<[f32; 4]>,
+    /// PBF: the substep's start positions before the grid (unsorted), then each iteration's
+    /// corrected positions before they are copied back (m).
+    pub(crate) scratch: GpuArray<[f32; 4]>,
     /// Position before the last integrate (m): the start A of each particle's segment A -> B
     /// for the contact search.
     pub(crate) prev: GpuArray<[f32; 4]>,
@@ -194,6 +221,12 @@ impl FluidBuffers {
             neighbours: GpuArray::new(gpu, "neighbours", cap, none),
             accel: vec4("accel"),
             prev: vec4("prev"),
+            scratch: GpuArray::new(
+                gpu,
+                "scratch",
+                if matches!(p.solver, Solver::Pbf(_)) { cap } else { 1 },
+                none,
+            ),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
         }

@@ -2,12 +2,20 @@
 //!
 //! ```text
 //! begin_frame                      plan the substeps, open the command encoder
-//! per substep:
+//! per substep, Solver::Wcsph (Müller 2003):
 //!     plan_substep                 dt_sub on the GPU from the last substep's reductions
 //!     build_grid                   counting sort into the other particle array
 //!     compute_density              poly6 density
 //!     compute_forces               pressure, viscosity, gravity
 //!     integrate                    symplectic Euler, walls
+//! per substep, Solver::Pbf (Macklin and Müller 2013):
+//!     plan_substep                 dt_sub = the frame's dt / substeps
+//!     predict_positions            x* = x + dt (v + dt g)
+//!     build_grid                   counting sort of x* (the start x carried along)
+//!     per iteration:
+//!         compute_density          density and constraint gradients at x*
+//!         correct_positions        lambda, dx, walls
+//!     update_velocities            v = (x* - x) / dt, XSPH
 //! end_frame                        statistics into the read-back ring, submit
 //! ```
 //!
@@ -19,13 +27,15 @@ use super::GpuFluid;
 use super::buffers::{FrameGpu, StepMode};
 use crate::error::Result;
 use crate::gpu::{ErrorScope, Recorder};
-use crate::params::validate_dt;
+use crate::params::{Solver, validate_dt};
+use crate::sph::pbf2013;
 use crate::sph::timestep::{substep_limit, substeps_for};
 
 /// One frame being recorded: its command encoder and the substeps it was planned with.
 pub struct Frame {
     rec: Recorder,
     substeps: u32,
+    iterations: u32,
     scope: ErrorScope,
 }
 
@@ -33,6 +43,11 @@ impl Frame {
     /// Substeps this frame runs.
     pub fn substeps(&self) -> u32 {
         self.substeps
+    }
+
+    /// Constraint iterations per substep (PBF; 0 under WCSPH).
+    pub fn iterations(&self) -> u32 {
+        self.iterations
     }
 
     /// The frame's recorder, for the stages of other modules.
@@ -49,6 +64,9 @@ pub enum Stage {
     Density,
     Forces,
     Integrate,
+    Predict,
+    Correct,
+    Velocity,
 }
 
 impl GpuFluid {
@@ -84,17 +102,36 @@ impl GpuFluid {
     /// The solver's substep alone, in order.
     pub fn substep(&mut self, frame: &mut Frame) {
         self.plan_substep(frame);
-        self.build_grid(frame);
-        self.compute_density(frame);
-        self.compute_forces(frame);
-        self.integrate(frame);
+        match self.params.solver {
+            Solver::Wcsph => {
+                self.build_grid(frame);
+                self.compute_density(frame);
+                self.compute_forces(frame);
+                self.integrate(frame);
+            }
+            Solver::Pbf(_) => {
+                self.predict_positions(frame);
+                self.build_grid(frame);
+                for _ in 0..frame.iterations() {
+                    self.compute_density(frame);
+                    self.correct_positions(frame);
+                }
+                self.update_velocities(frame);
+            }
+        }
     }
 
-    /// Substeps the next `step(dt)` would take, from the latest statistics.
+    /// Substeps the next `step(dt)` would take, from the latest statistics: under WCSPH the
+    /// stability limit's, under PBF the speed rule's ([`pbf2013::substeps_for`]).
     pub fn planned_substeps(&self, dt: f32) -> u32 {
-        let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
         let debt = self.known.remaining.min(self.params.max_time_debt);
-        substeps_for(dt + debt, limit, self.params.max_substeps)
+        match &self.params.solver {
+            Solver::Wcsph => {
+                let limit = substep_limit(&self.params, self.known.v_max, self.known.a_max);
+                substeps_for(dt + debt, limit, self.params.max_substeps)
+            }
+            Solver::Pbf(s) => pbf2013::substeps_for(self.known.v_max, dt + debt, &self.params, s),
+        }
     }
 
     /// Starts an adaptive frame of `dt` seconds: takes the latest statistics, plans the
@@ -128,9 +165,14 @@ impl GpuFluid {
         } else {
             None
         };
+        let iterations = match &self.params.solver {
+            Solver::Wcsph => 0,
+            Solver::Pbf(s) => s.iterations,
+        };
         Frame {
             rec: Recorder::new(&self.gpu, "cascata frame", prof),
             substeps,
+            iterations,
             scope,
         }
     }
@@ -151,15 +193,68 @@ impl GpuFluid {
         frame
             .rec
             .stage("grid_scatter", |p| self.grid.encode_scatter(p, cur, upper));
+        if let Some(pbf) = &self.pbf {
+            frame
+                .rec
+                .stage("grid_carry", |p| pbf.encode_carry(p, upper));
+        }
         self.cur = 1 - self.cur;
     }
 
-    /// Stage: poly6 density and neighbour counts.
+    /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's
+    /// gradients.
     pub fn compute_density(&self, frame: &mut Frame) {
-        let rows = self.rows();
-        frame.rec.stage("density", |p| {
-            self.density.encode(p, self.cur, self.upper, rows)
-        });
+        let (cur, upper) = (self.cur, self.upper);
+        match &self.pbf {
+            Some(pbf) => frame
+                .rec
+                .stage("pbf_density", |p| pbf.encode_density(p, cur, upper)),
+            None => {
+                let rows = self.rows();
+                frame
+                    .rec
+                    .stage("density", |p| self.density.encode(p, cur, upper, rows))
+            }
+        }
+    }
+
+    /// Stage (PBF): x* = x + dt (v + dt g); the start x is carried through the next grid.
+    pub fn predict_positions(&self, frame: &mut Frame) {
+        if let Some(pbf) = &self.pbf {
+            let (cur, upper) = (self.cur, self.upper);
+            frame
+                .rec
+                .stage("pbf_predict", |p| pbf.encode_predict(p, cur, upper));
+        }
+    }
+
+    /// Stage (PBF): one Jacobi correction of the density constraints, walls applied, the
+    /// corrected positions copied over the current ones.
+    pub fn correct_positions(&self, frame: &mut Frame) {
+        if let Some(pbf) = &self.pbf {
+            let (cur, upper) = (self.cur, self.upper);
+            frame
+                .rec
+                .stage("pbf_correct", |p| pbf.encode_correct(p, cur, upper));
+            let bytes = (upper.max(1) as u64 * 16).min(self.bufs.scratch.raw().size());
+            frame.rec.encoder().copy_buffer_to_buffer(
+                self.bufs.scratch.raw(),
+                0,
+                self.bufs.pos[cur].raw(),
+                0,
+                bytes,
+            );
+        }
+    }
+
+    /// Stage (PBF): v = (x* - x) / dt with XSPH, escapes and non-finite particles flagged.
+    pub fn update_velocities(&self, frame: &mut Frame) {
+        if let Some(pbf) = &self.pbf {
+            let (cur, upper) = (self.cur, self.upper);
+            frame
+                .rec
+                .stage("pbf_velocity", |p| pbf.encode_velocity(p, cur, upper));
+        }
     }
 
     /// Stage: pressure, viscosity and gravity accelerations.
@@ -203,6 +298,9 @@ impl GpuFluid {
                 Stage::Density => self.compute_density(&mut frame),
                 Stage::Forces => self.compute_forces(&mut frame),
                 Stage::Integrate => self.integrate(&mut frame),
+                Stage::Predict => self.predict_positions(&mut frame),
+                Stage::Correct => self.correct_positions(&mut frame),
+                Stage::Velocity => self.update_velocities(&mut frame),
             }
         }
         self.end_frame(frame)

@@ -47,6 +47,8 @@ pub struct GpuFluid {
     density: RowPass,
     forces: RowPass,
     integrate: IntegratePass,
+    /// The position-based solver's passes, when it is the model.
+    pbf: Option<PbfPasses>,
     spawner: SpawnPass,
     /// Which of the double-buffered particle arrays holds the latest data.
     cur: usize,
@@ -84,6 +86,8 @@ impl GpuFluid {
             density: density_pass(gpu, &bufs),
             forces: forces_pass(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
+            pbf: matches!(params.solver, crate::params::Solver::Pbf(_))
+                .then(|| PbfPasses::new(gpu, &bufs)),
             spawner: SpawnPass::new(gpu),
             groups: FluidGroups::new(gpu, &bufs),
             ring: ReadbackRing::new(

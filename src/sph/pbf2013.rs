@@ -24,6 +24,7 @@
 
 use super::grid::NeighbourGrid;
 use super::kernels::SmoothingKernels;
+use super::muller2003::{COINCIDENT, COINCIDENT_DIR};
 use super::walls::{density_fraction_slope, wall_density};
 use crate::error::Result;
 use crate::params::{FluidParams, in_range};
@@ -32,8 +33,12 @@ use glam::Vec3;
 /// Settings of the position-based solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PbfParams {
+    /// Substeps per frame at least; the speed rule raises it ([`substeps_for`]).
+    pub substeps: u32,
     /// Constraint iterations per substep.
     pub iterations: u32,
+    /// Speed rule: the fastest particle moves at most this fraction of h in one substep.
+    pub max_move: f32,
     /// Relaxation epsilon of lambda, as a fraction of sum_k |dC/dx_k|^2 of a particle in a
     /// full neighbourhood at rest ([`rest_gradient_sum`]); Macklin and Müller's epsilon is
     /// about 0.01 of it.
@@ -41,7 +46,7 @@ pub struct PbfParams {
     /// Tensile-instability term s_corr = -k (W(r) / W(dq))^n: k.
     pub scorr_k: f32,
     /// Its exponent n.
-    pub scorr_n: i32,
+    pub scorr_n: u32,
     /// Its reference distance dq as a fraction of h.
     pub scorr_dq: f32,
     /// XSPH viscosity c (dimensionless, about 0.01).
@@ -51,7 +56,9 @@ pub struct PbfParams {
 impl Default for PbfParams {
     fn default() -> Self {
         Self {
+            substeps: 3,
             iterations: 3,
+            max_move: 0.5,
             relaxation: 0.01,
             scorr_k: 0.1,
             scorr_n: 4,
@@ -64,13 +71,25 @@ impl Default for PbfParams {
 impl PbfParams {
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
-        in_range("iterations", self.iterations as f32, 1.0, 64.0)?;
-        in_range("relaxation", self.relaxation, 1e-6, 10.0)?;
-        in_range("scorr_k", self.scorr_k, 0.0, 1.0)?;
-        in_range("scorr_n", self.scorr_n as f32, 1.0, 8.0)?;
-        in_range("scorr_dq", self.scorr_dq, 0.01, 0.9)?;
-        in_range("xsph", self.xsph, 0.0, 1.0)
+        in_range("pbf.substeps", self.substeps as f32, 1.0, 256.0)?;
+        in_range("pbf.iterations", self.iterations as f32, 1.0, 64.0)?;
+        in_range("pbf.max_move", self.max_move, 0.01, 1.0)?;
+        in_range("pbf.relaxation", self.relaxation, 1e-6, 10.0)?;
+        in_range("pbf.scorr_k", self.scorr_k, 0.0, 1.0)?;
+        in_range("pbf.scorr_n", self.scorr_n as f32, 1.0, 8.0)?;
+        in_range("pbf.scorr_dq", self.scorr_dq, 0.01, 0.9)?;
+        in_range("pbf.xsph", self.xsph, 0.0, 1.0)
     }
+}
+
+/// Substeps of a frame of `dt` seconds (s) when the fastest particle moves at `v_max` (m/s):
+/// at least `s.substeps`, and enough that (v_max + |g| dt) dt_sub <= max_move h; at most
+/// `max_substeps`.
+pub fn substeps_for(v_max: f32, dt: f32, p: &FluidParams, s: &PbfParams) -> u32 {
+    let v = v_max.max(0.0) + p.gravity.length() * dt;
+    let need = (v * dt / (s.max_move * p.h)).ceil();
+    let need = if need.is_finite() { need as u32 } else { u32::MAX };
+    need.max(s.substeps).min(p.max_substeps)
 }
 
 /// sum_k |d C_i / d x_k|^2 (1/m^2) of a particle inside a rest lattice of the fluid's spacing:
@@ -125,6 +144,71 @@ fn wall_gradient(x: Vec3, p: &FluidParams) -> Vec3 {
     g
 }
 
+/// The unit direction from j to i: (x_i - x_j) / r, or +-[`COINCIDENT_DIR`] by sorted order
+/// when the two (nearly) coincide, as the Müller 2003 forces take it.
+fn pair_dir(i: usize, j: usize, d: Vec3, r: f32, p: &FluidParams) -> Vec3 {
+    if r > COINCIDENT * p.h {
+        d / r
+    } else if i > j {
+        COINCIDENT_DIR
+    } else {
+        -COINCIDENT_DIR
+    }
+}
+
+/// What one particle's density constraint needs, from one sweep over its neighbours.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ConstraintTerms {
+    /// rho_i (kg/m^3), walls (and solids, on the GPU) included.
+    pub rho: f32,
+    /// d C_i / d x_i (1/m): the neighbours' (m / rho0) sum_j grad W_spiky plus the walls'
+    /// (and solids') gradient.
+    pub grad: Vec3,
+    /// sum_j |d C_i / d x_j|^2 over the neighbours j != i (1/m^2).
+    pub others: f32,
+    /// Neighbours within h, i included.
+    pub neighbours: u32,
+}
+
+impl ConstraintTerms {
+    /// lambda_i = -C_i / (|grad|^2 + others + epsilon) (m^2), C_i = max(rho_i / rho0 - 1, 0).
+    pub fn lambda(&self, rest_density: f32, epsilon: f32) -> f32 {
+        let c = (self.rho / rest_density - 1.0).max(0.0);
+        -c / (self.grad.length_squared() + self.others + epsilon)
+    }
+}
+
+/// Relaxation epsilon of lambda's denominator (1/m^2).
+pub fn epsilon(p: &FluidParams, s: &PbfParams) -> f32 {
+    s.relaxation * rest_gradient_sum(p)
+}
+
+/// Density and constraint gradients of every particle at the predicted positions `pos`.
+pub fn constraint_terms(grid: &NeighbourGrid, pos: &[Vec3], p: &FluidParams) -> Vec<ConstraintTerms> {
+    let k = SmoothingKernels::new(p.h);
+    let (m, h2) = (p.particle_mass(), p.h * p.h);
+    let scale = m / p.rest_density;
+    pos.iter()
+        .enumerate()
+        .map(|(i, &xi)| {
+            let mut t = ConstraintTerms::default();
+            grid.for_each_neighbour(pos, xi, h2, |j, d, r2| {
+                t.rho += m * k.poly6(r2);
+                t.neighbours += 1;
+                if j != i {
+                    let r = r2.sqrt();
+                    let g = scale * k.spiky_dr(r) * pair_dir(i, j, d, r, p);
+                    t.grad += g;
+                    t.others += g.length_squared();
+                }
+            });
+            t.rho += wall_density(xi, p);
+            t.grad += wall_gradient(xi, p);
+            t
+        })
+        .collect()
+}
+
 /// Density (kg/m^3) and lambda (m^2) of every particle at the predicted positions `pos`.
 pub fn lambdas(
     grid: &NeighbourGrid,
@@ -132,59 +216,70 @@ pub fn lambdas(
     p: &FluidParams,
     s: &PbfParams,
 ) -> (Vec<f32>, Vec<f32>) {
-    let k = SmoothingKernels::new(p.h);
-    let (m, h2) = (p.particle_mass(), p.h * p.h);
-    let scale = m / p.rest_density;
-    let epsilon = s.relaxation * rest_gradient_sum(p);
-    pos.iter()
-        .map(|&xi| {
-            let (mut rho, mut own, mut others) = (0.0f32, Vec3::ZERO, 0.0f32);
-            grid.for_each_neighbour(pos, xi, h2, |_, d, r2| {
-                rho += m * k.poly6(r2);
-                let r = r2.sqrt();
-                if r > 0.0 {
-                    let g = scale * k.spiky_dr(r) * d / r;
-                    own += g;
-                    others += g.length_squared();
-                }
-            });
-            rho += wall_density(xi, p);
-            own += wall_gradient(xi, p);
-            let c = (rho / p.rest_density - 1.0).max(0.0);
-            (rho, -c / (own.length_squared() + others + epsilon))
-        })
+    let eps = epsilon(p, s);
+    constraint_terms(grid, pos, p)
+        .iter()
+        .map(|t| (t.rho, t.lambda(p.rest_density, eps)))
         .unzip()
 }
 
-/// Position correction dx_i (m) of every particle from the lambdas.
+/// Position correction dx_i (m) of every particle from the lambdas:
+/// (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky + lambda_i g_b, where the
+/// boundary's gradient g_b is what `terms.grad` holds beyond the neighbours' own sum (the
+/// walls', and on the GPU the solids').
 pub fn corrections(
     grid: &NeighbourGrid,
     pos: &[Vec3],
-    lambda: &[f32],
+    terms: &[ConstraintTerms],
     p: &FluidParams,
     s: &PbfParams,
 ) -> Vec<Vec3> {
     let k = SmoothingKernels::new(p.h);
     let h2 = p.h * p.h;
     let scale = p.particle_mass() / p.rest_density;
+    let eps = epsilon(p, s);
+    let lambda: Vec<f32> = terms.iter().map(|t| t.lambda(p.rest_density, eps)).collect();
     let dq = s.scorr_dq * p.h;
-    let w_dq = k.poly6(dq * dq);
-    let unit = 1.0 / rest_gradient_sum(p);
+    let inv_dq = 1.0 / (h2 - dq * dq);
+    let unit = s.scorr_k / rest_gradient_sum(p);
     pos.iter()
         .enumerate()
         .map(|(i, &xi)| {
-            let mut dx = Vec3::ZERO;
+            let (mut dx, mut own) = (Vec3::ZERO, Vec3::ZERO);
             grid.for_each_neighbour(pos, xi, h2, |j, d, r2| {
-                let r = r2.sqrt();
-                if j == i || r == 0.0 {
+                if j == i {
                     return;
                 }
-                let scorr = -s.scorr_k * unit * (k.poly6(r2) / w_dq).powi(s.scorr_n);
-                dx += (lambda[i] + lambda[j] + scorr) * scale * k.spiky_dr(r) * d / r;
+                let r = r2.sqrt();
+                let g = scale * k.spiky_dr(r) * pair_dir(i, j, d, r, p);
+                let ratio = ((h2 - r2) * inv_dq).powi(3);
+                let scorr = -unit * ratio.powi(s.scorr_n as i32);
+                dx += (lambda[i] + lambda[j] + scorr) * g;
+                own += g;
             });
-            dx + lambda[i] * wall_gradient(xi, p)
+            dx + lambda[i] * (terms[i].grad - own)
         })
         .collect()
+}
+
+/// `x` moved back inside the closed faces of the domain (m).
+pub fn clamp_to_walls(x: Vec3, p: &FluidParams) -> Vec3 {
+    let open = p.open.mask();
+    let mut y = x;
+    for a in 0..3 {
+        if open & (1 << (2 * a)) == 0 {
+            y[a] = y[a].max(p.domain.min[a]);
+        }
+        if open & (1 << (2 * a + 1)) == 0 {
+            y[a] = y[a].min(p.domain.max[a]);
+        }
+    }
+    y
+}
+
+/// v = (x* - x) / dt of every particle, from the corrected `pos` and the substep's `start`.
+pub fn velocities(pos: &[Vec3], start: &[Vec3], dt: f32) -> Vec<Vec3> {
+    pos.iter().zip(start).map(|(&x, &x0)| (x - x0) / dt).collect()
 }
 
 /// XSPH: v_i + c sum_j (m / rho_j) (v_j - v_i) W_poly6(r), from the velocities `vel` and

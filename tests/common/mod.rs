@@ -4,7 +4,7 @@
 pub mod heightmap;
 pub mod world;
 
-use cascata::{Domain, FluidParams, Gpu};
+use cascata::{Domain, FluidParams, Gpu, GpuFluid, OpenSides, Solver};
 use glam::Vec3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -117,3 +117,36 @@ pub fn once(
     stages(f, &mut frame);
     f.end_frame(frame).unwrap();
 }
+
+/// Random particles in a small box, some near the walls, with velocities.
+pub fn random_fluid(
+    test: &str,
+    n: usize,
+    open: OpenSides,
+    solver: Solver,
+) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
+    let gpu = gpu();
+    let mut r = rng(test);
+    let mut p = box_params(Vec3::new(0.3, 0.25, 0.2), n as u32 + 16);
+    p.open = open;
+    p.solver = solver;
+    // Densities above and below rho0: a jittered lattice at 0.85-1.1 x spacing, plus strays.
+    let s = p.spacing * r.random_range(0.85..1.1);
+    let mut pos = jittered_block(&mut r, Vec3::splat(0.005), [12, 10, 8], s, 0.35);
+    pos.truncate(n);
+    let extra = n - pos.len();
+    pos.extend(random_points(
+        &mut r,
+        extra,
+        Vec3::ZERO,
+        p.domain.max,
+    ));
+    for x in &mut pos {
+        *x = x.clamp(p.domain.min, p.domain.max);
+    }
+    let vel = random_velocities(&mut r, n, 2.0);
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vel).unwrap();
+    (f, p, pos, vel)
+}
+

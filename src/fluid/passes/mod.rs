@@ -5,6 +5,7 @@ mod density;
 mod forces;
 mod grid;
 mod integrate;
+mod pbf;
 mod plan;
 mod rows;
 mod spawn;
@@ -13,6 +14,7 @@ pub(crate) use density::density_pass;
 pub(crate) use forces::forces_pass;
 pub(crate) use grid::GridPass;
 pub(crate) use integrate::IntegratePass;
+pub(crate) use pbf::PbfPasses;
 pub(crate) use plan::PlanPass;
 pub(crate) use rows::RowPass;
 #[cfg(test)]
@@ -33,7 +35,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 9] = [
+pub(crate) const SOURCES: [(&str, &str); 14] = [
     ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
     ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
     (
@@ -58,6 +60,26 @@ pub(crate) const SOURCES: [(&str, &str); 9] = [
         include_str!("../../../shaders/fluid/integrate.wgsl"),
     ),
     ("spawn", include_str!("../../../shaders/fluid/spawn.wgsl")),
+    (
+        "pbf_predict",
+        include_str!("../../../shaders/fluid/pbf_predict.wgsl"),
+    ),
+    (
+        "grid_carry",
+        include_str!("../../../shaders/fluid/grid_carry.wgsl"),
+    ),
+    (
+        "pbf_density",
+        include_str!("../../../shaders/fluid/pbf_density.wgsl"),
+    ),
+    (
+        "pbf_correct",
+        include_str!("../../../shaders/fluid/pbf_correct.wgsl"),
+    ),
+    (
+        "pbf_velocity",
+        include_str!("../../../shaders/fluid/pbf_velocity.wgsl"),
+    ),
 ];
 
 /// The WGSL of solver pass `name` (one of [`SOURCES`]).

@@ -1,0 +1,68 @@
+// PBF position correction (Macklin and Müller 2013), Jacobi: from the constraint terms of
+// pbf_density (plus any solid's share),
+//   lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon), C_i = max(rho_i / rho0 - 1, 0) (m^2);
+//   dx_i = (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
+//   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
+//   grad W_spiky, the boundary's (walls', solids') gradient;
+// then x* + dx moved back inside the closed walls, into `out` (copied back over the positions).
+// A non-finite correction is dropped. CPU twin: `sph::pbf2013::corrections`, `clamp_to_walls`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> density: array<f32>;
+@group(0) @binding(4) var<storage, read> terms: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> out: array<vec4<f32>>;
+
+fn lambda_of(j: u32) -> f32 {
+    let c = max(density[j] / P.rest_density - 1.0, 0.0);
+    let t = terms[j];
+    return -c / (dot(t.xyz, t.xyz) + t.w + P.pbf_eps);
+}
+
+@compute @workgroup_size(256)
+fn pbf_correct(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if i >= cell_start[P.num_cells] {
+        return;
+    }
+    let xi = pos[i].xyz;
+    let li = lambda_of(i);
+    let c = cell_coords(xi, P);
+    let scale = P.mass / P.rest_density;
+    var dx = vec3<f32>(0.0);
+    var own = vec3<f32>(0.0);
+    for (var dz = -1; dz <= 1; dz++) {
+        for (var dy = -1; dy <= 1; dy++) {
+            let rr = row_cells(c, dy, dz, P);
+            if rr.x == rr.y {
+                continue;
+            }
+            let b = cell_start[rr.y];
+            for (var j = cell_start[rr.x]; j < b; j++) {
+                let d = xi - pos[j].xyz;
+                let r2 = dot(d, d);
+                if r2 < P.h2 && j != i {
+                    let g = pbf_grad(i, j, d, r2, P) * scale;
+                    let q = (P.h2 - r2) * P.scorr_inv;
+                    var s = 1.0;
+                    for (var k = 0u; k < P.scorr_n; k++) {
+                        s *= q * q * q;
+                    }
+                    dx += (li + lambda_of(j) - P.scorr_k * s) * g;
+                    own += g;
+                }
+            }
+        }
+    }
+    dx += li * (terms[i].xyz - own);
+    var x = xi + dx;
+    if !finite3(x) {
+        x = xi;
+    }
+    out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+}

@@ -1,0 +1,77 @@
+// PBF velocity update (Macklin and Müller 2013): v_i = (x*_i - x_i) / dt from the corrected
+// position and the substep's start (`prev`), then XSPH viscosity
+//   v_i += c sum_{j != i} (m / rho_j) (v_j - v_i) W_poly6(r)
+// with the neighbours' v_j taken the same way. Flags particles past an open face (escaped)
+// and non-finite ones; reduces the substep's max |v|. CPU twin: `sph::pbf2013::velocities`,
+// `xsph`.
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<storage, read_write> state: SimState;
+@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> density: array<f32>;
+@group(0) @binding(6) var<storage, read_write> vel: array<vec4<f32>>;
+
+var<workgroup> wg_vmax: atomic<u32>;
+
+@compute @workgroup_size(256)
+fn pbf_velocity(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    var vmax = 0.0;
+    if i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE {
+        let inv_dt = 1.0 / state.dt;
+        let xi = pos[i].xyz;
+        let vi = (xi - prev[i].xyz) * inv_dt;
+        let c = cell_coords(xi, P);
+        var dv = vec3<f32>(0.0);
+        for (var dz = -1; dz <= 1; dz++) {
+            for (var dy = -1; dy <= 1; dy++) {
+                let rr = row_cells(c, dy, dz, P);
+                if rr.x == rr.y {
+                    continue;
+                }
+                let b = cell_start[rr.y];
+                for (var j = cell_start[rr.x]; j < b; j++) {
+                    let xj = pos[j].xyz;
+                    let d = xi - xj;
+                    let r2 = dot(d, d);
+                    let rhoj = density[j];
+                    if r2 < P.h2 && j != i && rhoj > 0.0 {
+                        let w = P.h2 - r2;
+                        let vj = (xj - prev[j].xyz) * inv_dt;
+                        dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
+                    }
+                }
+            }
+        }
+        let v = vi + P.xsph * dv;
+        var escaped = false;
+        for (var a = 0u; a < 3u; a++) {
+            let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;
+            let above = xi[a] > P.domain_max[a] && (P.open_mask & (1u << (2u * a + 1u))) != 0u;
+            escaped = escaped || below || above;
+        }
+        if !(finite3(xi) && finite3(v)) {
+            pos[i].w = FLAG_NON_FINITE;
+            atomicAdd(&state.removed_non_finite, 1u);
+            atomicAdd(&state.pending, 1u);
+        } else if escaped {
+            pos[i].w = FLAG_ESCAPED;
+            atomicAdd(&state.removed_escaped, 1u);
+            atomicAdd(&state.pending, 1u);
+        } else {
+            vmax = length(v);
+        }
+        vel[i] = vec4<f32>(v, 0.0);
+    }
+    atomicMax(&wg_vmax, bitcast<u32>(vmax));
+    workgroupBarrier();
+    if lid == 0u {
+        atomicMax(&state.v_max, atomicLoad(&wg_vmax));
+    }
+}

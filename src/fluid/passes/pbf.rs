@@ -1,0 +1,146 @@
+//! The position-based solver's passes (Macklin and Müller 2013, `shaders/fluid/pbf_*.wgsl`;
+//! CPU twins in [`crate::sph::pbf2013`]): predict, the grid's carry of the start positions,
+//! the density constraint, the position correction and the velocity update.
+
+use super::{shader, source};
+use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
+use crate::gpu::{ComputeKernel, Gpu, Slot};
+
+/// One kernel over the particles with its bind groups for both parities.
+struct ParticlePass {
+    kernel: ComputeKernel,
+    groups: [wgpu::BindGroup; 2],
+}
+
+impl ParticlePass {
+    fn new<'b>(
+        gpu: &Gpu,
+        name: &'static str,
+        slots: &[Slot],
+        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
+    ) -> Self {
+        let m = shader(gpu, name, source(name));
+        let kernel = ComputeKernel::new(gpu, &m, name, slots);
+        let groups = [0, 1].map(|c| kernel.bind(gpu, &buffers(c)));
+        Self { kernel, groups }
+    }
+
+    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.kernel.dispatch(pass, &self.groups[cur], upper);
+    }
+}
+
+/// Every pass of the position-based solver.
+pub(crate) struct PbfPasses {
+    predict: ParticlePass,
+    carry: ParticlePass,
+    density: ParticlePass,
+    correct: ParticlePass,
+    velocity: ParticlePass,
+}
+
+impl PbfPasses {
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+        let uniform = Slot::uniform::<SimParamsGpu>();
+        let state = Slot::read_write::<StateGpu>();
+        let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
+        let (ru, wu) = (Slot::read::<u32>(), Slot::read_write::<u32>());
+        let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
+        Self {
+            predict: ParticlePass::new(gpu, "pbf_predict", &[uniform, state, w4, w4, w4], |c| {
+                vec![
+                    b.params.raw(),
+                    b.state.raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.scratch.raw(),
+                ]
+            }),
+            // Runs after the scatter: from the unsorted `[1 - cur]` order into sorted `[cur]`.
+            carry: ParticlePass::new(
+                gpu,
+                "grid_carry",
+                &[Slot::read::<[u32; 2]>(), ru, r4, w4],
+                |_| {
+                    vec![
+                        b.cellrank.raw(),
+                        b.cells.raw(),
+                        b.scratch.raw(),
+                        b.prev.raw(),
+                    ]
+                },
+            ),
+            density: ParticlePass::new(
+                gpu,
+                "pbf_density",
+                &[uniform, ru, r4, wf, wu, w4],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.density.raw(),
+                        b.neighbours.raw(),
+                        b.accel.raw(),
+                    ]
+                },
+            ),
+            correct: ParticlePass::new(
+                gpu,
+                "pbf_correct",
+                &[uniform, ru, r4, rf, r4, w4],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.density.raw(),
+                        b.accel.raw(),
+                        b.scratch.raw(),
+                    ]
+                },
+            ),
+            velocity: ParticlePass::new(
+                gpu,
+                "pbf_velocity",
+                &[uniform, state, ru, w4, r4, rf, w4],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.state.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.prev.raw(),
+                        b.density.raw(),
+                        b.vel[c].raw(),
+                    ]
+                },
+            ),
+        }
+    }
+
+    /// x* = x + dt (v + dt g) of particles `[cur]`, the start kept aside.
+    pub(crate) fn encode_predict(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.predict.encode(pass, cur, upper);
+    }
+
+    /// The start positions into the sorted order of the grid just built.
+    pub(crate) fn encode_carry(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
+        self.carry.encode(pass, 0, upper);
+    }
+
+    /// Density and constraint gradients of particles `[cur]`.
+    pub(crate) fn encode_density(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.density.encode(pass, cur, upper);
+    }
+
+    /// Corrected positions of particles `[cur]` into the scratch array.
+    pub(crate) fn encode_correct(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.correct.encode(pass, cur, upper);
+    }
+
+    /// Velocities from the substep's displacement, with XSPH.
+    pub(crate) fn encode_velocity(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.velocity.encode(pass, cur, upper);
+    }
+}

@@ -1,0 +1,160 @@
+//! The position-based solver's GPU passes against their CPU twins (`sph::pbf2013`) on fresh
+//! random input, each pass run on exactly the GPU state its twin is given.
+
+mod common;
+use cascata::fluid::Stage;
+use cascata::sph::grid::{GridSpec, NeighbourGrid};
+use cascata::sph::pbf2013::{self, PbfParams};
+use cascata::{FluidParams, OpenSides, Solver};
+use glam::Vec3;
+use rand::Rng;
+
+fn v3(a: &[f32; 4]) -> Vec3 {
+    Vec3::new(a[0], a[1], a[2])
+}
+
+fn pbf_of(p: &FluidParams) -> PbfParams {
+    match p.solver {
+        Solver::Pbf(s) => s,
+        Solver::Wcsph => unreachable!("a PBF fluid"),
+    }
+}
+
+/// Random PBF settings around the defaults (the passes must hold for any of them).
+fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
+    Solver::Pbf(PbfParams {
+        relaxation: r.random_range(0.002..0.05),
+        scorr_k: r.random_range(0.0..0.2),
+        scorr_n: r.random_range(1..5),
+        scorr_dq: r.random_range(0.1..0.3),
+        xsph: r.random_range(0.0..0.05),
+        ..Default::default()
+    })
+}
+
+#[test]
+fn pbf_passes_match_cpu() {
+    // Jittered lattice at 0.85-1.1 of the spacing (compressed and loose regions, lambda both
+    // zero and not), strays anywhere, particles against every wall; two closed-wall layouts.
+    for (k, open) in [
+        OpenSides::default(),
+        OpenSides {
+            pos_x: true,
+            neg_z: true,
+            ..Default::default()
+        },
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut r = common::rng("pbf_passes_match_cpu");
+        for _ in 0..k {
+            r.random::<u64>();
+        }
+        let solver = random_settings(&mut r);
+        let (mut f, p, pos, vel) =
+            common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
+        let s = pbf_of(&p);
+        let dt = r.random_range(5e-4..2e-3);
+        check_chain(&mut f, &p, &s, dt, &pos, &vel);
+    }
+}
+
+fn check_chain(
+    f: &mut cascata::GpuFluid,
+    p: &FluidParams,
+    s: &PbfParams,
+    dt: f32,
+    pos: &[Vec3],
+    vel: &[Vec3],
+) {
+    // Predict and the grid: x* and v* per particle, the start carried into sorted order.
+    f.debug_stages(dt, &[Stage::Predict, Stage::Grid]).unwrap();
+    let d = f.debug_read().unwrap();
+    let (xp, vp) = pbf2013::predict(pos, vel, p.gravity, dt);
+    assert_eq!(d.count as usize, pos.len());
+    for k in 0..d.count as usize {
+        let id = d.ids[k] as usize;
+        // Same f32 operations; a fused multiply-add may round once less: 1e-6 m.
+        assert!((v3(&d.pos[k]) - xp[id]).length() < 1e-6, "x* of {id}");
+        assert!((v3(&d.vel[k]) - vp[id]).length() < 1e-5, "v* of {id}");
+        assert_eq!(v3(&d.prev[k]), pos[id], "start of {id}");
+    }
+    let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    let start: Vec<Vec3> = d.prev.iter().map(v3).collect();
+    // The GPU's arrays are in cell order already: the CPU's stable sort keeps them in place.
+    let grid = NeighbourGrid::build(GridSpec::new(p), &x);
+    assert!(grid.order.iter().enumerate().all(|(k, &i)| k == i as usize));
+
+    // Density constraint terms.
+    f.debug_stages(dt, &[Stage::Density]).unwrap();
+    let d = f.debug_read().unwrap();
+    let terms = pbf2013::constraint_terms(&grid, &x, p);
+    let mut lambdas = 0;
+    for (i, t) in terms.iter().enumerate() {
+        // f32 sums over ~30 neighbours in the same order: 1e-4 relative; the gradient's
+        // tolerance is 1e-4 of sum_j |g_j| <= sqrt(n others) (it cancels in the bulk).
+        assert!(
+            (d.density[i] - t.rho).abs() <= 1e-4 * t.rho,
+            "rho of {i}: gpu {} cpu {}",
+            d.density[i],
+            t.rho
+        );
+        let g = v3(&d.accel[i]);
+        let scale = (t.neighbours as f32 * t.others).sqrt() + t.grad.length();
+        assert!(
+            (g - t.grad).length() <= 1e-4 * scale + 1e-3,
+            "grad C of {i}: gpu {g} cpu {}",
+            t.grad
+        );
+        assert!(
+            (d.accel[i][3] - t.others).abs() <= 1e-4 * t.others + 1e-3,
+            "others of {i}"
+        );
+        lambdas += (t.lambda(p.rest_density, pbf2013::epsilon(p, s)) < 0.0) as usize;
+    }
+    assert!(
+        lambdas > 100,
+        "only {lambdas} compressed particles: the test did not test lambda"
+    );
+
+    // Correction: Jacobi dx from the CPU's terms, walls clamped.
+    f.debug_stages(dt, &[Stage::Correct]).unwrap();
+    let d = f.debug_read().unwrap();
+    let dx = pbf2013::corrections(&grid, &x, &terms, p, s);
+    let largest = dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+    assert!(largest > 1e-5, "no correction at all ({largest} m)");
+    let corrected: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    for i in 0..x.len() {
+        let want = pbf2013::clamp_to_walls(x[i] + dx[i], p);
+        // dx sums ~30 terms of up to `largest`: 1e-3 of it, plus 1e-6 m of rounding of x.
+        assert!(
+            (corrected[i] - want).length() <= 1e-3 * largest + 1e-6,
+            "corrected x of {i}: gpu {} cpu {want}",
+            corrected[i]
+        );
+    }
+
+    // Velocities and XSPH from the corrected positions and the start.
+    f.debug_stages(dt, &[Stage::Velocity]).unwrap();
+    let d = f.debug_read().unwrap();
+    let v = pbf2013::velocities(&corrected, &start, dt);
+    let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
+    let want = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
+    let vmax = want.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+    for i in 0..x.len() {
+        let escaped = d.pos[i][3] != 0.0;
+        if escaped {
+            // Past an open face: flagged, nothing else to compare.
+            assert!(!p.domain.contains(corrected[i]), "{i} flagged inside");
+            continue;
+        }
+        // Same subtraction on the same f32s; XSPH's sum: 1e-4 of the fastest.
+        assert!(
+            (v3(&d.vel[i]) - want[i]).length() <= 1e-4 * vmax + 1e-5,
+            "v of {i}: gpu {} cpu {}",
+            v3(&d.vel[i]),
+            want[i]
+        );
+    }
+}
