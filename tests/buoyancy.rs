@@ -2,7 +2,7 @@
 
 mod common;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
-use cascata::{Domain, FluidParams};
+use cascata::{Domain, FluidParams, Solver};
 use common::world::World;
 use glam::Vec3;
 use rapier3d::prelude::*;
@@ -10,8 +10,8 @@ use rapier3d::prelude::*;
 /// A 0.6 x 0.6 m basin with 0.16 m of water (s = 0.025 m) and a flat 0.4 x 0.1 x 0.4 m box of
 /// `density` released at rest, after the water settled for 0.5 s, with its bottom on the water. Returns the box's bottom height
 /// (m) over the last `average` of `seconds`, and the water's still level without the box (m).
-fn drop_box(density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams) {
-    let r = drop_box_with(density, seconds, average, Readback::Sync, 0.0);
+fn drop_box(solver: Solver, density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams) {
+    let r = drop_box_with(solver, density, seconds, average, Readback::Sync, 0.0);
     (r.mean_bottom, r.level, r.params)
 }
 
@@ -26,13 +26,24 @@ struct Drop {
 }
 
 /// `drop_box` with the read-back mode and the release height above the water (m).
-fn drop_box_with(density: f32, seconds: f32, average: f32, readback: Readback, above: f32) -> Drop {
+fn drop_box_with(
+    solver: Solver,
+    density: f32,
+    seconds: f32,
+    average: f32,
+    readback: Readback,
+    above: f32,
+) -> Drop {
     let plate = SharedShape::cuboid(0.2, 0.05, 0.2);
-    drop_body(plate, 0.05, density, seconds, average, readback, above)
+    drop_body(
+        solver, plate, 0.05, density, seconds, average, readback, above,
+    )
 }
 
 /// `drop_box_with` for any shape of half-height `half` (m) about its centre.
+#[allow(clippy::too_many_arguments)] // one trial's settings, named at each call
 fn drop_body(
+    solver: Solver,
     shape: SharedShape,
     half: f32,
     density: f32,
@@ -61,6 +72,7 @@ fn drop_body(
     let layers = 7;
     let level = layers as f32 * s;
     let p = FluidParams {
+        solver,
         spacing: s,
         h: 2.0 * s,
         stiffness: 400.0,
@@ -136,11 +148,10 @@ fn draft(bottom: f32, level: f32) -> f32 {
     (level - bottom) / (1.0 - a / area)
 }
 
-#[test]
-fn a_light_box_floats_at_half_its_height() {
+fn a_light_box_floats_at_half_its_height(solver: Solver) {
     // Archimedes: a box of density 500 kg/m^3 floats with half of its 0.1 m height under the
     // water line.
-    let (bottom, level, _) = drop_box(500.0, 1.5, 0.5);
+    let (bottom, level, _) = drop_box(solver, 500.0, 1.5, 0.5);
     let d = draft(bottom, level);
     eprintln!("bottom {bottom:.4} m, still level {level:.4} m, draft {d:.4} m (Archimedes 0.05 m)");
     assert!(
@@ -149,9 +160,8 @@ fn a_light_box_floats_at_half_its_height() {
     );
 }
 
-#[test]
-fn a_dense_box_sinks_to_the_floor() {
-    let (bottom, _, p) = drop_box(2000.0, 1.5, 0.1);
+fn a_dense_box_sinks_to_the_floor(solver: Solver) {
+    let (bottom, _, p) = drop_box(solver, 2000.0, 1.5, 0.1);
     // Water squeezed out from under a 0.4 m plate drains slowly at the last layers: "on the
     // floor" is within two particle spacings of it.
     assert!(
@@ -160,11 +170,10 @@ fn a_dense_box_sinks_to_the_floor() {
     );
 }
 
-#[test]
-fn a_box_dropped_with_async_readback_is_not_thrown_out() {
+fn a_box_dropped_with_async_readback_is_not_thrown_out(solver: Solver) {
     // Impulses one frame late: the body must still not overrun the water and be thrown back.
     let above = 0.1;
-    let d = drop_box_with(500.0, 1.0, 0.3, Readback::Async, above);
+    let d = drop_box_with(solver, 500.0, 1.0, 0.3, Readback::Async, above);
     let release = d.level + d.params.spacing + above;
     eprintln!(
         "highest after entry {:.4} m (released at {release:.4} m), mean bottom {:.4} m",
@@ -182,8 +191,7 @@ fn a_box_dropped_with_async_readback_is_not_thrown_out() {
     );
 }
 
-#[test]
-fn a_floating_box_reads_at_rest_with_async_readback() {
+fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     // In Async the frame-late sums are predicted and applied as a force over rapier's step, as
     // gravity is (coupling::bodies::ImpulseApplier). Without the prediction a body at rest read
     // -g dt every frame; an impulse at the start of the step reads -3/8 g dt after rapier's
@@ -191,8 +199,15 @@ fn a_floating_box_reads_at_rest_with_async_readback() {
     // bobbing: the SPH water's impulses vary by about 40 % from frame to frame. Mean vertical
     // velocity over the last second, against g dt = 0.16 m/s.
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
-    let late = drop_box_with(500.0, 2.0, 1.0, Readback::Async, 0.0);
+    let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, 0.0);
     let a = mean(&late.vy);
     eprintln!("mean vertical velocity: Async {a:.4} m/s");
     assert!(a.abs() < 0.04, "Async: a box at rest reads {a:.4} m/s");
 }
+
+common::both_solvers!(
+    a_light_box_floats_at_half_its_height,
+    a_dense_box_sinks_to_the_floor,
+    a_box_dropped_with_async_readback_is_not_thrown_out,
+    a_floating_box_reads_at_rest_with_async_readback,
+);

@@ -3,13 +3,12 @@
 mod common;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
 use cascata::heightmap::Layer;
-use cascata::{Domain, FluidParams};
+use cascata::{Domain, FluidParams, Solver};
 use common::world::World;
 use glam::{DVec3, Vec3};
 use rapier3d::prelude::*;
 
-#[test]
-fn momentum_is_conserved_through_a_collision_with_a_free_body() {
+fn momentum_is_conserved_through_a_collision_with_a_free_body(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::ZERO);
     let body = w.bodies.insert(
@@ -23,6 +22,7 @@ fn momentum_is_conserved_through_a_collision_with_a_free_body() {
         &mut w.bodies,
     );
     let p = FluidParams {
+        solver,
         gravity: Vec3::ZERO,
         domain: Domain::new(Vec3::ZERO, Vec3::new(1.4, 0.8, 0.8)),
         capacity: 2000,
@@ -78,8 +78,7 @@ fn momentum_is_conserved_through_a_collision_with_a_free_body() {
     );
 }
 
-#[test]
-fn a_removed_body_leaves_the_heightmap_next_frame() {
+fn a_removed_body_leaves_the_heightmap_next_frame(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     let body = w
@@ -88,6 +87,7 @@ fn a_removed_body_leaves_the_heightmap_next_frame() {
     w.colliders
         .insert_with_parent(ColliderBuilder::ball(0.1), body, &mut w.bodies);
     let p = FluidParams {
+        solver,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.6, 0.8)),
         capacity: 100,
         ..Default::default()
@@ -122,8 +122,7 @@ fn a_removed_body_leaves_the_heightmap_next_frame() {
     );
 }
 
-#[test]
-fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
+fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside(solver: Solver) {
     use cascata::heightmap::{HeightmapSpec, Layers};
     let gpu = common::gpu();
     let mut r = common::rng("rain_on_solids_and_a_moving_box_leaves_no_particle_inside");
@@ -164,6 +163,7 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
         &mut w.bodies,
     );
     let p = FluidParams {
+        solver,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.5, 0.8)),
         capacity: 3000,
         ..Default::default()
@@ -220,6 +220,7 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
             .iter()
             .filter(|x| layers.solid_at(**x) != 0)
             .count();
+
         assert_eq!(
             inside, 0,
             "frame {frame}: {inside} particles inside a solid"
@@ -227,8 +228,7 @@ fn rain_on_solids_and_a_moving_box_leaves_no_particle_inside() {
     }
 }
 
-#[test]
-fn a_kinematic_paddle_pushes_the_water_along() {
+fn a_kinematic_paddle_pushes_the_water_along(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     // A 0.02 x 0.2 x 0.3 m paddle standing in 0.1 m of still water, 1 cm above the floor.
@@ -241,6 +241,7 @@ fn a_kinematic_paddle_pushes_the_water_along() {
         &mut w.bodies,
     );
     let p = FluidParams {
+        solver,
         // Long enough that the wave it pushes does not reach the far wall within 0.5 s.
         domain: Domain::new(Vec3::ZERO, Vec3::new(1.2, 0.3, 0.4)),
         capacity: 6000,
@@ -284,8 +285,7 @@ fn a_kinematic_paddle_pushes_the_water_along() {
     );
 }
 
-#[test]
-fn a_stream_falling_off_centre_pushes_a_ball_away() {
+fn a_stream_falling_off_centre_pushes_a_ball_away(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     w.colliders
@@ -299,6 +299,7 @@ fn a_stream_falling_off_centre_pushes_a_ball_away() {
     w.colliders
         .insert_with_parent(ColliderBuilder::ball(r).density(300.0), ball, &mut w.bodies);
     let p = FluidParams {
+        solver,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.4, 0.4)),
         capacity: 4000,
         ..Default::default()
@@ -337,8 +338,7 @@ fn a_stream_falling_off_centre_pushes_a_ball_away() {
     );
 }
 
-#[test]
-fn body_buffers_grow_past_their_first_capacity() {
+fn body_buffers_grow_past_their_first_capacity(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::ZERO);
     // Five free boxes, buffers made for two: every box must still be pushed by the rain.
@@ -358,6 +358,7 @@ fn body_buffers_grow_past_their_first_capacity() {
         })
         .collect();
     let p = FluidParams {
+        solver,
         gravity: Vec3::ZERO,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.5, 0.4)),
         capacity: 2000,
@@ -397,3 +398,12 @@ fn body_buffers_grow_past_their_first_capacity() {
         assert!(v.y < -0.01, "box {k} was not pushed down: {v}");
     }
 }
+
+common::both_solvers!(
+    momentum_is_conserved_through_a_collision_with_a_free_body,
+    a_removed_body_leaves_the_heightmap_next_frame,
+    rain_on_solids_and_a_moving_box_leaves_no_particle_inside,
+    a_kinematic_paddle_pushes_the_water_along,
+    a_stream_falling_off_centre_pushes_a_ball_away,
+    body_buffers_grow_past_their_first_capacity,
+);

@@ -5,7 +5,7 @@ use cascata::fluid::{Rows, Stage};
 use cascata::gpu::{GpuArray, PrefixScan, compute_pass};
 use cascata::sph::grid::{GridSpec, NeighbourGrid, exclusive_scan};
 use cascata::sph::muller2003::{self, flag};
-use cascata::{OpenSides, Solver};
+use cascata::{FluidParams, GpuFluid, OpenSides, Solver};
 use glam::Vec3;
 use rand::Rng;
 
@@ -34,8 +34,12 @@ fn prefix_scan_matches_cpu() {
 
 #[test]
 fn grid_matches_cpu_counting_sort() {
-    let (mut f, p, pos, _) =
-        common::random_fluid("grid_matches_cpu_counting_sort", 1200, OpenSides::default(), Solver::Wcsph);
+    let (mut f, p, pos, _) = common::random_fluid(
+        "grid_matches_cpu_counting_sort",
+        1200,
+        OpenSides::default(),
+        Solver::Wcsph,
+    );
     f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
     let d = f.debug_read().unwrap();
     let cpu = NeighbourGrid::build(GridSpec::new(&p), &pos);
@@ -62,6 +66,7 @@ fn density_and_neighbour_counts_match_cpu() {
         "density_and_neighbour_counts_match_cpu",
         1500,
         OpenSides::default(),
+        Solver::Wcsph,
     );
     f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
         .unwrap();
@@ -108,7 +113,12 @@ fn forces_match_cpu() {
 }
 
 fn forces_case(split: bool) {
-    let (mut f, p, _, _) = common::random_fluid("forces_match_cpu", 1500, OpenSides::default(), Solver::Wcsph);
+    let (mut f, p, _, _) = common::random_fluid(
+        "forces_match_cpu",
+        1500,
+        OpenSides::default(),
+        Solver::Wcsph,
+    );
     f.set_rows(Some(if split { Rows::Split } else { Rows::Whole }));
     f.debug_stages(1e-4, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
@@ -146,7 +156,8 @@ fn integrate_and_walls_match_cpu() {
         neg_z: true,
         ..Default::default()
     };
-    let (mut f, p, _, _) = common::random_fluid("integrate_and_walls_match_cpu", 1500, open, Solver::Wcsph);
+    let (mut f, p, _, _) =
+        common::random_fluid("integrate_and_walls_match_cpu", 1500, open, Solver::Wcsph);
     f.debug_stages(2e-3, &[Stage::Grid, Stage::Density, Stage::Forces])
         .unwrap();
     let before = f.debug_read().unwrap();

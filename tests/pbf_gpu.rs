@@ -28,6 +28,7 @@ fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
         scorr_n: r.random_range(1..5),
         scorr_dq: r.random_range(0.1..0.3),
         xsph: r.random_range(0.0..0.05),
+        over_relaxation: r.random_range(0.8..1.6),
         ..Default::default()
     })
 }
@@ -52,8 +53,7 @@ fn pbf_passes_match_cpu() {
             r.random::<u64>();
         }
         let solver = random_settings(&mut r);
-        let (mut f, p, pos, vel) =
-            common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
+        let (mut f, p, pos, vel) = common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
         let s = pbf_of(&p);
         let dt = r.random_range(5e-4..2e-3);
         check_chain(&mut f, &p, &s, dt, &pos, &vel);

@@ -5,10 +5,12 @@
 mod common;
 use cascata::coupling::contact::*;
 use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
-use cascata::coupling::support::{SupportPass, support_acceleration, support_density};
+use cascata::coupling::support::{
+    SupportPass, support_acceleration, support_density, support_gradient,
+};
 use cascata::fluid::Stage;
 use cascata::heightmap::{Layers, NO_SURFACE};
-use cascata::{Domain, FluidParams, GpuFluid};
+use cascata::{Domain, FluidParams, GpuFluid, Solver};
 use glam::Vec3;
 use rand::Rng;
 use rapier3d::prelude::*;
@@ -154,6 +156,48 @@ fn support_terms_and_body_update_match_cpu() {
     assert!(
         agree as f64 >= 0.995 * n as f64,
         "density: {agree} of {n} agree"
+    );
+    // Under PBF the same density, and its gradient into the constraint terms.
+    let pp = FluidParams {
+        solver: Solver::Pbf(Default::default()),
+        ..p
+    };
+    let mut fp = GpuFluid::new(&gpu, pp).unwrap();
+    fp.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    let support_pbf = SupportPass::new(&fp, &raster);
+    fp.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    let t0 = fp.debug_read().unwrap();
+    common::once(&mut fp, dt, |f, frame| {
+        support_pbf.add_solid_density(frame, f, &raster)
+    });
+    let t1 = fp.debug_read().unwrap();
+    let (mut touched, mut agree) = (0, 0);
+    for i in 0..n {
+        let x = v3(&t0.pos[i]);
+        let want = (
+            support_density(&layers, &pp, x),
+            support_gradient(&layers, &pp, x),
+        );
+        let got = (
+            t1.density[i] - t0.density[i],
+            v3(&t1.accel[i]) - v3(&t0.accel[i]),
+        );
+        touched += (want.1 != Vec3::ZERO) as usize;
+        // The gradient is up to 315 / (256 h) ~ 31 /m: 1e-3 of it, as the density's share.
+        if (got.0 - want.0).abs() <= 1e-3 * p.rest_density
+            && (got.1 - want.1).length() <= 1e-3 * (1.0 + want.1.length())
+            && t1.accel[i][3] == t0.accel[i][3]
+        {
+            agree += 1;
+        }
+    }
+    assert!(
+        touched > 300,
+        "PBF: only {touched} particles near the ground"
+    );
+    assert!(
+        agree as f64 >= 0.995 * n as f64,
+        "PBF constraint terms: {agree} of {n} agree"
     );
     // Forces: the added acceleration.
     f.debug_stages(dt, &[Stage::Forces]).unwrap();

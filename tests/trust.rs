@@ -3,16 +3,16 @@
 
 mod common;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
-use cascata::{Domain, FluidParams, GpuFluid};
+use cascata::{Domain, FluidParams, GpuFluid, Solver};
 use common::world::World;
 use glam::Vec3;
 use rapier3d::prelude::*;
 
-#[test]
-fn bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound() {
+fn bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound(solver: Solver) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     let p = FluidParams {
+        solver,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.6)),
         capacity: 3000,
         ..Default::default()
@@ -76,11 +76,11 @@ fn bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound() {
     assert!(water.quarantined().is_empty());
 }
 
-#[test]
-fn a_hitch_is_dropped_past_the_debt_cap_and_the_debt_can_be_cleared() {
+fn a_hitch_is_dropped_past_the_debt_cap_and_the_debt_can_be_cleared(solver: Solver) {
     let gpu = common::gpu();
     // A soft fluid (c = 10 m/s: about 21 substeps a frame) so a frame's substeps stay small.
     let p = FluidParams {
+        solver,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.4, 0.4, 0.4)),
         capacity: 1000,
         stiffness: 100.0,
@@ -139,3 +139,8 @@ fn a_hitch_is_dropped_past_the_debt_cap_and_the_debt_can_be_cleared() {
     c.step(dt).unwrap();
     assert!(c.stats().time_debt <= p.max_time_debt + dt);
 }
+
+common::both_solvers!(
+    bodies_with_non_finite_state_are_quarantined_and_the_water_stays_sound,
+    a_hitch_is_dropped_past_the_debt_cap_and_the_debt_can_be_cleared,
+);

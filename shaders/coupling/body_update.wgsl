@@ -1,11 +1,13 @@
-// After each substep's contact pass, one invocation per body: the impulse the body received
-// in this substep (the change of its 64-bit sums since the last substep) changes the velocity
+// Before each substep's contact pass, one invocation per body: the impulse the body received
+// in the last substep (the change of its 64-bit sums since the last update) changes the velocity
 // the water sees, v += J / m, w += I^-1 T, so a body slows as it pushes water within a frame
 // instead of only at the next frame (a body that did not respond for a whole frame of
 // substeps would overshoot, and light bodies would be thrown out). Gravity (the fluid's, times
 // the body's gravity scale) is added too, v += g dt, so a body resting on the water is seen
 // at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
-// moves its layers for the next substep's passes. rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
+// moves its layers to where the body is at the end of this substep, which is where the contact
+// pass then keeps the particles out of it (with a contact before the move, particles pushed by
+// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s). rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 

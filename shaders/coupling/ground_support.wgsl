@@ -7,7 +7,10 @@
 // pass and the wall terms.
 // - ground_density (after density): rho += rho0 prod_walls (1 - Phi_w) Phi(d), so walls and
 //   ground together count rho0 (1 - prod (1 - Phi)) as at a domain corner;
-// - ground_forces (after forces): a += (p rho0 / rho^2) (-dPhi/dd) n.
+// - ground_forces (after forces): a += (p rho0 / rho^2) (-dPhi/dd) n;
+// - ground_constraint (PBF, after each iteration's density): the same density, and its
+//   gradient d C / d x = prod_walls (1 - Phi_w) dPhi/dd n (1/m) into the constraint terms
+//   (`accel` holds them under PBF, see fluid/pbf_density.wgsl).
 // Fixed colliders receive no impulses, so nothing is summed. CPU twin: `coupling::support`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap (`heightmap/sample.wgsl`).
@@ -75,4 +78,25 @@ fn ground_forces(
     if finite3(a) {
         atomicMax(&state.a_max, bitcast<u32>(length(a)));
     }
+}
+
+@compute @workgroup_size(256)
+fn ground_constraint(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if !alive(i) {
+        return;
+    }
+    let x = pos[i].xyz;
+    let g = ground_plane(x);
+    if g.w >= P.h {
+        return;
+    }
+    let share = 1.0 - wall_terms(x, P).w;
+    density[i] += P.rest_density * share * wall_density_fraction(g.w, P.h);
+    let t = accel[i];
+    accel[i] = vec4<f32>(t.xyz - share * wall_density_slope(g.w, P.h) * g.xyz, t.w);
 }

@@ -1,7 +1,7 @@
 // PBF position correction (Macklin and Müller 2013), Jacobi: from the constraint terms of
 // pbf_density (plus any solid's share),
 //   lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon), C_i = max(rho_i / rho0 - 1, 0) (m^2);
-//   dx_i = (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
+//   dx_i = omega (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
 //   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
 // then x* + dx moved back inside the closed walls, into `out` (copied back over the positions).
@@ -60,7 +60,7 @@ fn pbf_correct(
         }
     }
     dx += li * (terms[i].xyz - own);
-    var x = xi + dx;
+    var x = xi + P.omega * dx;
     if !finite3(x) {
         x = xi;
     }

@@ -1,7 +1,7 @@
 // Substep planning (one invocation): reads the previous substep's v_max / a_max, picks
 // dt_sub = min(lambda h / (c + v_max), 0.25 sqrt(h / a_max), remaining / substeps_left)
-// (adaptive; under PBF, whose substep count the speed rule sets on the CPU, remaining /
-// substeps_left) or the requested dt (fixed). The time a frame could not cover is carried into the
+// (adaptive; under PBF min(remaining / substeps_left, reach / (v_max + |g| dt)), the speed
+// rule the CPU planned the count with) or the requested dt (fixed). The time a frame could not cover is carried into the
 // next, at most P.max_debt of it (a hitch is dropped, not paid back over seconds).
 // CPU twin: `sph::timestep` + `CpuFluid::step`.
 
@@ -31,6 +31,12 @@ fn plan() {
             let courant = P.courant * P.h / (P.sound_speed + v);
             let force = select(BIG, 0.25 * sqrt(P.h / a), a > 0.0);
             dt = min(min(courant, force), dt);
+        } else {
+            // The speed rule: (v_max + |g| dt) dt <= reach.
+            let v_est = v + length(P.gravity) * dt;
+            if v_est > 0.0 {
+                dt = min(dt, P.pbf_reach / v_est);
+            }
         }
         state.remaining = max(state.remaining - dt, 0.0);
     }

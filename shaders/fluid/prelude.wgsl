@@ -40,8 +40,8 @@ struct SimParams {
     scorr_n: u32,           // PBF: s_corr's exponent n
     scorr_inv: f32,         // PBF: 1 / (h^2 - dq^2) (1/m^2)
     xsph: f32,              // PBF: XSPH viscosity c
-    _p1: f32,
-    _p2: f32,
+    omega: f32,             // PBF: over-relaxation of the correction
+    pbf_reach: f32,         // PBF: most a particle may move in one substep (m)
     _p3: f32,
     _p4: f32,
 }

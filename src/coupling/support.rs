@@ -9,7 +9,10 @@
 //! floor are left to the contact pass and the walls). With Phi and -dPhi/dd from
 //! [`crate::sph::walls`]:
 //! - density: rho += rho0 prod_walls (1 - Phi_w) Phi(d) (kg/m^3);
-//! - force: a += (p rho0 / rho^2) (-dPhi/dd) n (m/s^2).
+//! - force: a += (p rho0 / rho^2) (-dPhi/dd) n (m/s^2);
+//! - under PBF, instead of the force, the density constraint's gradient
+//!   d C / d x = prod_walls (1 - Phi_w) dPhi/dd n (1/m), so that lambda and the correction
+//!   push particles off the ground as off a wall.
 //!
 //! Moving bodies get no such term: it turns the SPH density's small systematic errors
 //! (~0.1 %) into pressures of k rho0 x 0.1 %, several hundred Pa, which is the whole buoyancy
@@ -21,7 +24,7 @@ use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::gpu::ComputeKernel;
 use crate::heightmap::{HeightmapRaster, Layers, NO_SURFACE};
-use crate::params::FluidParams;
+use crate::params::{FluidParams, Solver};
 use crate::sph::muller2003::pressure;
 use crate::sph::walls::{density_fraction, density_fraction_slope, wall_density};
 use glam::Vec3;
@@ -60,6 +63,17 @@ pub fn support_density(l: &Layers, p: &FluidParams, x: Vec3) -> f32 {
     }
 }
 
+/// Gradient d C / d x the ground near `x` adds to a particle's PBF constraint terms (1/m).
+pub fn support_gradient(l: &Layers, p: &FluidParams, x: Vec3) -> Vec3 {
+    match ground_plane(l, p, x) {
+        Some((n, d)) => {
+            let walls_inside = 1.0 - wall_density(x, p) / p.rest_density;
+            -walls_inside * density_fraction_slope(d, p.h) * n
+        }
+        None => Vec3::ZERO,
+    }
+}
+
 /// Acceleration the ground near `x` adds for a particle of density `rho` (m/s^2).
 pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> Vec3 {
     match ground_plane(l, p, x) {
@@ -70,10 +84,11 @@ pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> V
     }
 }
 
-/// The two GPU kernels, over the fluid's read-write group and the heightmap's group.
+/// The GPU kernels, over the fluid's read-write group and the heightmap's group.
 pub struct SupportPass {
     density: ComputeKernel,
     forces: ComputeKernel,
+    constraint: ComputeKernel,
 }
 
 impl SupportPass {
@@ -89,12 +104,19 @@ impl SupportPass {
         Self {
             density: ComputeKernel::with_groups(gpu, &m, "ground_density", &groups),
             forces: ComputeKernel::with_groups(gpu, &m, "ground_forces", &groups),
+            constraint: ComputeKernel::with_groups(gpu, &m, "ground_constraint", &groups),
         }
     }
 
-    /// Stage, after the density: the fixed solids' share of each particle's density.
+    /// Stage, after the density: the fixed solids' share of each particle's density; under
+    /// PBF also of its constraint gradient.
     pub fn add_solid_density(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
-        Self::run(&self.density, "ground_density", frame, fluid, raster);
+        match fluid.params().solver {
+            Solver::Wcsph => Self::run(&self.density, "ground_density", frame, fluid, raster),
+            Solver::Pbf(_) => {
+                Self::run(&self.constraint, "ground_constraint", frame, fluid, raster)
+            }
+        }
     }
 
     /// Stage, after the forces: the fixed solids' pressure force.

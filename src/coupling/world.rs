@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::fluid::GpuFluid;
 use crate::gpu::{Gpu, ReadbackRing, Requirements};
 use crate::heightmap::{HeightmapRaster, HeightmapSpec};
-use crate::params::FluidParams;
+use crate::params::{FluidParams, Solver};
 use rapier3d::prelude::{
     ColliderSet, IntegrationParameters, InteractionGroups, RigidBodyHandle, RigidBodySet,
 };
@@ -155,20 +155,34 @@ impl WaterWorld {
         let solids = solids(colliders, &visible);
         self.raster.encode(frame.recorder().encoder(), &solids);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
+        let pbf = matches!(f.params().solver, Solver::Pbf(_));
         for _ in 0..frame.substeps() {
             f.plan_substep(&mut frame);
-            f.build_grid(&mut frame);
-            f.compute_density(&mut frame);
-            if self.ground {
-                self.support.add_solid_density(&mut frame, f, r);
+            if pbf {
+                f.predict_positions(&mut frame);
+                f.build_grid(&mut frame);
+                for _ in 0..frame.iterations() {
+                    f.compute_density(&mut frame);
+                    if self.ground {
+                        self.support.add_solid_density(&mut frame, f, r);
+                    }
+                    f.correct_positions(&mut frame);
+                }
+                f.update_velocities(&mut frame);
+            } else {
+                f.build_grid(&mut frame);
+                f.compute_density(&mut frame);
+                if self.ground {
+                    self.support.add_solid_density(&mut frame, f, r);
+                }
+                f.compute_forces(&mut frame);
+                if self.ground {
+                    self.support.add_solid_forces(&mut frame, f, r);
+                }
+                f.integrate(&mut frame);
             }
-            f.compute_forces(&mut frame);
-            if self.ground {
-                self.support.add_solid_forces(&mut frame, f, r);
-            }
-            f.integrate(&mut frame);
-            self.contact.resolve_contacts(&mut frame, f, r, b);
             b.update_bodies(&mut frame, f, r);
+            self.contact.resolve_contacts(&mut frame, f, r, b);
         }
         // Impulses out: the frame's sums into the read-back ring (when all slots are in flight
         // they stay on the GPU and keep accumulating).

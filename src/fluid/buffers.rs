@@ -4,9 +4,9 @@
 
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot};
 use crate::params::{FluidParams, PbfParams, Solver};
-use crate::sph::pbf2013;
 use crate::sph::kernels::SmoothingKernels;
 use crate::sph::muller2003::COINCIDENT;
+use crate::sph::pbf2013;
 use bytemuck::{Pod, Zeroable};
 
 /// `SimParams` of the fluid prelude: simulation constants (uniform).
@@ -42,8 +42,8 @@ pub struct SimParamsGpu {
     pub scorr_n: u32,
     pub scorr_inv: f32,
     pub xsph: f32,
-    pub _p1: f32,
-    pub _p2: f32,
+    pub omega: f32,
+    pub pbf_reach: f32,
     pub _p3: f32,
     pub _p4: f32,
 }
@@ -87,8 +87,8 @@ impl SimParamsGpu {
             scorr_n: s.scorr_n,
             scorr_inv: 1.0 / (p.h * p.h - dq * dq),
             xsph: s.xsph,
-            _p1: 0.0,
-            _p2: 0.0,
+            omega: s.over_relaxation,
+            pbf_reach: s.max_move * p.h,
             _p3: 0.0,
             _p4: 0.0,
         }
@@ -224,7 +224,11 @@ impl FluidBuffers {
             scratch: GpuArray::new(
                 gpu,
                 "scratch",
-                if matches!(p.solver, Solver::Pbf(_)) { cap } else { 1 },
+                if matches!(p.solver, Solver::Pbf(_)) {
+                    cap
+                } else {
+                    1
+                },
                 none,
             ),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),

@@ -51,6 +51,9 @@ pub struct PbfParams {
     pub scorr_dq: f32,
     /// XSPH viscosity c (dimensionless, about 0.01).
     pub xsph: f32,
+    /// Over-relaxation omega of the Jacobi correction: each iteration moves a particle by
+    /// omega dx (1 is the paper's; up to about 1.5 converges faster and stays stable).
+    pub over_relaxation: f32,
 }
 
 impl Default for PbfParams {
@@ -64,6 +67,7 @@ impl Default for PbfParams {
             scorr_n: 4,
             scorr_dq: 0.2,
             xsph: 0.01,
+            over_relaxation: 1.0,
         }
     }
 }
@@ -78,7 +82,8 @@ impl PbfParams {
         in_range("pbf.scorr_k", self.scorr_k, 0.0, 1.0)?;
         in_range("pbf.scorr_n", self.scorr_n as f32, 1.0, 8.0)?;
         in_range("pbf.scorr_dq", self.scorr_dq, 0.01, 0.9)?;
-        in_range("pbf.xsph", self.xsph, 0.0, 1.0)
+        in_range("pbf.xsph", self.xsph, 0.0, 1.0)?;
+        in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)
     }
 }
 
@@ -88,7 +93,11 @@ impl PbfParams {
 pub fn substeps_for(v_max: f32, dt: f32, p: &FluidParams, s: &PbfParams) -> u32 {
     let v = v_max.max(0.0) + p.gravity.length() * dt;
     let need = (v * dt / (s.max_move * p.h)).ceil();
-    let need = if need.is_finite() { need as u32 } else { u32::MAX };
+    let need = if need.is_finite() {
+        need as u32
+    } else {
+        u32::MAX
+    };
     need.max(s.substeps).min(p.max_substeps)
 }
 
@@ -184,7 +193,11 @@ pub fn epsilon(p: &FluidParams, s: &PbfParams) -> f32 {
 }
 
 /// Density and constraint gradients of every particle at the predicted positions `pos`.
-pub fn constraint_terms(grid: &NeighbourGrid, pos: &[Vec3], p: &FluidParams) -> Vec<ConstraintTerms> {
+pub fn constraint_terms(
+    grid: &NeighbourGrid,
+    pos: &[Vec3],
+    p: &FluidParams,
+) -> Vec<ConstraintTerms> {
     let k = SmoothingKernels::new(p.h);
     let (m, h2) = (p.particle_mass(), p.h * p.h);
     let scale = m / p.rest_density;
@@ -224,7 +237,7 @@ pub fn lambdas(
 }
 
 /// Position correction dx_i (m) of every particle from the lambdas:
-/// (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky + lambda_i g_b, where the
+/// omega ((m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky + lambda_i g_b), where the
 /// boundary's gradient g_b is what `terms.grad` holds beyond the neighbours' own sum (the
 /// walls', and on the GPU the solids').
 pub fn corrections(
@@ -238,7 +251,10 @@ pub fn corrections(
     let h2 = p.h * p.h;
     let scale = p.particle_mass() / p.rest_density;
     let eps = epsilon(p, s);
-    let lambda: Vec<f32> = terms.iter().map(|t| t.lambda(p.rest_density, eps)).collect();
+    let lambda: Vec<f32> = terms
+        .iter()
+        .map(|t| t.lambda(p.rest_density, eps))
+        .collect();
     let dq = s.scorr_dq * p.h;
     let inv_dq = 1.0 / (h2 - dq * dq);
     let unit = s.scorr_k / rest_gradient_sum(p);
@@ -257,7 +273,7 @@ pub fn corrections(
                 dx += (lambda[i] + lambda[j] + scorr) * g;
                 own += g;
             });
-            dx + lambda[i] * (terms[i].grad - own)
+            s.over_relaxation * (dx + lambda[i] * (terms[i].grad - own))
         })
         .collect()
 }
@@ -279,7 +295,10 @@ pub fn clamp_to_walls(x: Vec3, p: &FluidParams) -> Vec3 {
 
 /// v = (x* - x) / dt of every particle, from the corrected `pos` and the substep's `start`.
 pub fn velocities(pos: &[Vec3], start: &[Vec3], dt: f32) -> Vec<Vec3> {
-    pos.iter().zip(start).map(|(&x, &x0)| (x - x0) / dt).collect()
+    pos.iter()
+        .zip(start)
+        .map(|(&x, &x0)| (x - x0) / dt)
+        .collect()
 }
 
 /// XSPH: v_i + c sum_j (m / rho_j) (v_j - v_i) W_poly6(r), from the velocities `vel` and

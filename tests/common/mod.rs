@@ -10,6 +10,28 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::sync::OnceLock;
 
+/// Runs each named test function `fn name(solver: Solver)` under both solvers, as the tests
+/// `name::wcsph` and `name::pbf` (the default PBF settings).
+#[macro_export]
+macro_rules! both_solvers {
+    ($($name:ident),* $(,)?) => {
+        $(
+            mod $name {
+                #[test]
+                fn wcsph() {
+                    super::$name(cascata::Solver::Wcsph)
+                }
+                #[test]
+                fn pbf() {
+                    super::$name(cascata::Solver::Pbf(Default::default()))
+                }
+            }
+        )*
+    };
+}
+#[allow(unused_imports)]
+pub use both_solvers;
+
 /// The test binary's GPU (lavapipe in CI).
 pub fn gpu() -> Gpu {
     static GPU: OnceLock<Gpu> = OnceLock::new();
@@ -135,12 +157,7 @@ pub fn random_fluid(
     let mut pos = jittered_block(&mut r, Vec3::splat(0.005), [12, 10, 8], s, 0.35);
     pos.truncate(n);
     let extra = n - pos.len();
-    pos.extend(random_points(
-        &mut r,
-        extra,
-        Vec3::ZERO,
-        p.domain.max,
-    ));
+    pos.extend(random_points(&mut r, extra, Vec3::ZERO, p.domain.max));
     for x in &mut pos {
         *x = x.clamp(p.domain.min, p.domain.max);
     }
@@ -149,4 +166,3 @@ pub fn random_fluid(
     f.spawn(&pos, &vel).unwrap();
     (f, p, pos, vel)
 }
-

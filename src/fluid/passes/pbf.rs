@@ -70,36 +70,26 @@ impl PbfPasses {
                     ]
                 },
             ),
-            density: ParticlePass::new(
-                gpu,
-                "pbf_density",
-                &[uniform, ru, r4, wf, wu, w4],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.density.raw(),
-                        b.neighbours.raw(),
-                        b.accel.raw(),
-                    ]
-                },
-            ),
-            correct: ParticlePass::new(
-                gpu,
-                "pbf_correct",
-                &[uniform, ru, r4, rf, r4, w4],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.density.raw(),
-                        b.accel.raw(),
-                        b.scratch.raw(),
-                    ]
-                },
-            ),
+            density: ParticlePass::new(gpu, "pbf_density", &[uniform, ru, r4, wf, wu, w4], |c| {
+                vec![
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.density.raw(),
+                    b.neighbours.raw(),
+                    b.accel.raw(),
+                ]
+            }),
+            correct: ParticlePass::new(gpu, "pbf_correct", &[uniform, ru, r4, rf, r4, w4], |c| {
+                vec![
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.pos[c].raw(),
+                    b.density.raw(),
+                    b.accel.raw(),
+                    b.scratch.raw(),
+                ]
+            }),
             velocity: ParticlePass::new(
                 gpu,
                 "pbf_velocity",
