@@ -18,42 +18,11 @@
 
 mod common;
 
+use cascata::GpuFluid;
 use cascata::coupling::{CouplingParams, WaterWorld};
-use cascata::{FluidParams, GpuFluid};
 use glam::Vec3;
-use rapier3d::prelude::*;
+use rapier3d::prelude::IntegrationParameters;
 use std::time::Instant;
-
-fn scene(n: u32, bodies_n: u32) -> (FluidParams, u32, Vec3, RigidBodySet, ColliderSet) {
-    let (params, side, corner) = common::column(n);
-    let w = params.domain.extent().x;
-    let mut bodies = RigidBodySet::new();
-    let mut colliders = ColliderSet::new();
-    let k = (bodies_n as f32).sqrt().ceil() as u32;
-    for i in 0..bodies_n {
-        let (x, z) = ((i % k) as f32 + 0.5, (i / k) as f32 + 0.5);
-        let b = bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(
-            x * w / k as f32,
-            0.3,
-            z * w / k as f32,
-        )));
-        let hs = (0.3 * w / k as f32).min(0.1);
-        colliders.insert_with_parent(
-            ColliderBuilder::cuboid(hs, hs * 0.5, hs).density(500.0),
-            b,
-            &mut bodies,
-        );
-    }
-    // A fixed rock in the far corner, so the ground support passes run as with terrain.
-    colliders.insert(
-        ColliderBuilder::cuboid(0.1 * w, 0.05, 0.1 * w).translation(Vector::new(
-            0.85 * w,
-            0.05,
-            0.85 * w,
-        )),
-    );
-    (params, side, corner, bodies, colliders)
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (gpu, cpu_adapter) = common::device();
@@ -86,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames = 5;
     for &n in &sizes {
         // The fluid alone.
-        let (params, side, corner, _, _) = scene(n, 1);
+        let (params, side, corner, _, _) = common::scene(n, 1);
         let mut f = GpuFluid::new(&gpu, params)?;
         f.spawn_block(corner, [side, 9 * side, side])?;
         f.step(ip.dt)?;
@@ -104,7 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         drop(f);
         for &nb in body_counts {
             for &res in resolutions {
-                let (params, _, _, mut bodies, colliders) = scene(n, nb);
+                let (params, _, _, mut bodies, colliders) = common::scene(n, nb);
                 let cp = CouplingParams {
                     resolution: [res, res],
                     ..Default::default()

@@ -298,6 +298,10 @@ fn shared_constants_agree() {
             vec![3.0 * crate::surface::tables::MAX_TRIANGLES as f64],
         ),
         ("SCAN_BLOCK", vec![crate::gpu::scan::SCAN_BLOCK as f64]),
+        (
+            "WORDS_PER_BODY",
+            vec![crate::coupling::gpu_bodies::WORDS_PER_BODY as f64],
+        ),
     ];
     let parsed: Vec<naga::Module> = modules().iter().map(|(l, s)| parse(l, s)).collect();
     for (name, value) in want {

@@ -260,11 +260,19 @@ fn support_terms_and_body_update_match_cpu() {
         "contact: {agree} of {n} agree"
     );
     let sums = gpu_bodies.read_impulses(&gpu).unwrap();
+    let contacts = gpu_bodies.read_contacts(&gpu).unwrap();
+    assert!(contacts.iter().any(|&c| c > 0), "no body was touched");
     let got = gpu_bodies.read_bodies(&gpu).unwrap();
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
         let mut want = *b;
         let s = sums[k].map(|x| x as f32);
-        want.apply(Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]), dt);
+        let water = contacts[k] as f32 * p.particle_mass();
+        want.apply(
+            Vec3::new(s[0], s[1], s[2]),
+            Vec3::new(s[3], s[4], s[5]),
+            water,
+            dt,
+        );
         for (w, g) in [
             (want.linvel, g.linvel),
             (want.angvel, g.angvel),

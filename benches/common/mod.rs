@@ -3,6 +3,7 @@
 
 use cascata::{Domain, FluidParams, Gpu};
 use glam::Vec3;
+use rapier3d::prelude::*;
 
 /// The device (logging warnings) and whether it is a CPU adapter (lavapipe).
 pub fn device() -> (Gpu, bool) {
@@ -46,4 +47,38 @@ pub fn column(n: u32) -> (FluidParams, u32, Vec3) {
         ..Default::default()
     };
     (params, side, Vec3::new(0.1, 0.0, 0.1))
+}
+
+/// The dam-break column of `column(n)` with `bodies_n` dynamic boxes on a grid above and in the
+/// water, and one fixed box in the far corner (so the ground support passes run as with
+/// terrain).
+pub fn scene(n: u32, bodies_n: u32) -> (FluidParams, u32, Vec3, RigidBodySet, ColliderSet) {
+    let (params, side, corner) = column(n);
+    let w = params.domain.extent().x;
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let k = (bodies_n as f32).sqrt().ceil() as u32;
+    for i in 0..bodies_n {
+        let (x, z) = ((i % k) as f32 + 0.5, (i / k) as f32 + 0.5);
+        let b = bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(
+            x * w / k as f32,
+            0.3,
+            z * w / k as f32,
+        )));
+        let hs = (0.3 * w / k as f32).min(0.1);
+        colliders.insert_with_parent(
+            ColliderBuilder::cuboid(hs, hs * 0.5, hs).density(500.0),
+            b,
+            &mut bodies,
+        );
+    }
+    // A fixed rock in the far corner, so the ground support passes run as with terrain.
+    colliders.insert(
+        ColliderBuilder::cuboid(0.1 * w, 0.05, 0.1 * w).translation(Vector::new(
+            0.85 * w,
+            0.05,
+            0.85 * w,
+        )),
+    );
+    (params, side, corner, bodies, colliders)
 }

@@ -1,6 +1,10 @@
 // Before each substep's contact pass, one invocation per body: the impulse the body received
 // in the last substep (the change of its 64-bit sums since the last update) changes the velocity
-// the water sees, v += J / m, w += I^-1 T, so a body slows as it pushes water within a frame
+// the water sees, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m) with m_w the
+// mass of the particles it stopped (an inelastic collision's shared change: the contact pass
+// stops each particle as if the body were immovable, and a body lighter than the water it meets
+// in one substep would otherwise take J / m beyond the water's speed and blow up), so a body
+// slows as it pushes water within a frame
 // instead of only at the next frame (a body that did not respond for a whole frame of
 // substeps would overshoot, and light bodies would be thrown out). Gravity (the fluid's, times
 // the body's gravity scale) is added too, v += g dt, so a body resting on the water is seen
@@ -41,13 +45,16 @@ fn body_update(
     if b >= arrayLength(&bodies) {
         return;
     }
-    let base = b * 12u;
+    let base = b * WORDS_PER_BODY;
     var j = vec3<f32>(0.0);
     var t = vec3<f32>(0.0);
     for (var a = 0u; a < 3u; a++) {
         j[a] = delta(base + 2u * a) / C.scale;
         t[a] = delta(base + 6u + 2u * a) / C.scale;
     }
+    let count = atomicLoad(&accum[base + 12u]);
+    let water = f32(count - seen[base + 12u]) * C.mass;
+    seen[base + 12u] = count;
     var body = bodies[b];
     let ia = body.inv_inertia_a;
     let ib = body.inv_inertia_b;
@@ -56,8 +63,11 @@ fn body_update(
         ia.y * t.x + ia.w * t.y + ib.x * t.z,
         ia.z * t.x + ib.x * t.y + ib.y * t.z,
     );
-    body.linvel = vec4<f32>(body.linvel.xyz + j * body.inv_mass.xyz + body.gravity.xyz * state.dt, 0.0);
-    body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
+    let im = body.inv_mass.xyz;
+    let share = 1.0 / (1.0 + water * im);
+    let share_w = 1.0 / (1.0 + water * max(im.x, max(im.y, im.z)));
+    body.linvel = vec4<f32>(body.linvel.xyz + (j * im + body.gravity.xyz * state.dt) * share, 0.0);
+    body.angvel = vec4<f32>(body.angvel.xyz + w * share_w, 0.0);
     body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
     bodies[b] = body;
 }

@@ -26,7 +26,9 @@ struct Body {
 
 @group(2) @binding(0) var<uniform> C: ContactParams;
 @group(2) @binding(1) var<storage, read_write> bodies: array<Body>;
-@group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // 12 words a body
+// Per body: six 64-bit fixed-point sums (impulse, angular impulse), the contact count, a pad.
+const WORDS_PER_BODY: u32 = 14u;
+@group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // WORDS_PER_BODY a body
 @group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update
 
 // The moving layers at p as they are now: a body moves on within the frame (its velocity

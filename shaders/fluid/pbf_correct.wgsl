@@ -59,8 +59,8 @@ fn pbf_correct(
             }
         }
     }
-    dx += li * (terms[i].xyz - own);
-    var x = xi + P.omega * dx;
+    dx = P.omega * (dx + li * (terms[i].xyz - own));
+    var x = xi + dx;
     if !finite3(x) {
         x = xi;
     }

@@ -50,7 +50,7 @@ impl ContactParams {
 }
 
 /// u32 words of one body's impulse sums: 6 components (J, then T), 64-bit (lo, hi) each.
-pub const WORDS_PER_BODY: u64 = 12;
+pub const WORDS_PER_BODY: u64 = 14;
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
 #[repr(C)]
@@ -77,18 +77,26 @@ pub struct BodyGpu {
 }
 
 impl BodyGpu {
-    /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s): v += J / m + g dt,
-    /// offset += v dt, w += I^-1 T for an impulse `j` (N s) and angular impulse `t` (N m s).
-    pub fn apply(&mut self, j: Vec3, t: Vec3, dt: f32) {
+    /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s), for an impulse
+    /// `j` (N s) and angular impulse `t` (N m s) from contacts with particles of total mass
+    /// `water` (kg): the body and the water it stopped share the change, as in an inelastic
+    /// collision, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m_min), then
+    /// offset += v dt. (The contact pass stops each particle as if the body were immovable; a
+    /// body lighter than the water it meets in one substep would otherwise take
+    /// J / m > the water's own speed and throw it back harder each substep.)
+    pub fn apply(&mut self, j: Vec3, t: Vec3, water: f32, dt: f32) {
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
         let w = Vec3::new(
             a[0] * t.x + a[1] * t.y + a[2] * t.z,
             a[1] * t.x + a[3] * t.y + b[0] * t.z,
             a[2] * t.x + b[0] * t.y + b[1] * t.z,
         );
+        let im = self.inv_mass;
+        let share_w = 1.0 / (1.0 + water * im[0].max(im[1]).max(im[2]));
         for k in 0..3 {
-            self.linvel[k] += j[k] * self.inv_mass[k] + self.gravity[k] * dt;
-            self.angvel[k] += w[k];
+            let share = 1.0 / (1.0 + water * im[k]);
+            self.linvel[k] += (j[k] * im[k] + self.gravity[k] * dt) * share;
+            self.angvel[k] += w[k] * share_w;
             self.offset[k] += self.linvel[k] * dt;
         }
     }
@@ -243,12 +251,18 @@ impl BodyBuffers {
     pub fn read_impulses(&self, gpu: &Gpu) -> Result<Vec<[f64; 6]>> {
         Ok(decode_impulses(&self.accum.read(gpu, self.accum.len())?))
     }
+
+    /// Contacts counted per body since the sums were last cleared (blocking).
+    pub fn read_contacts(&self, gpu: &Gpu) -> Result<Vec<u32>> {
+        Ok(decode_contacts(&self.accum.read(gpu, self.accum.len())?))
+    }
 }
 
-/// Decodes the GPU impulse sums (12 u32 per body) into (impulse, angular impulse) per body.
+/// Decodes the GPU impulse sums ([`WORDS_PER_BODY`] u32 per body: six 64-bit sums, then the
+/// contact count) into (impulse, angular impulse) per body.
 pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
     words
-        .chunks_exact(12)
+        .chunks_exact(WORDS_PER_BODY as usize)
         .map(|w| {
             let mut out = [0.0; 6];
             for (k, o) in out.iter_mut().enumerate() {
@@ -257,5 +271,13 @@ pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
             }
             out
         })
+        .collect()
+}
+
+/// The contact count of each body from the GPU sums (see [`decode_impulses`]).
+pub fn decode_contacts(words: &[u32]) -> Vec<u32> {
+    words
+        .chunks_exact(WORDS_PER_BODY as usize)
+        .map(|w| w[12])
         .collect()
 }

@@ -1,0 +1,336 @@
+//! What a game pays per 1/60 s frame, for both solvers in one run: the dam-break column of
+//! `benches/sph.rs` (about N particles, s = 0.02 m, h = 0.04 m) stepped in adaptive frames of
+//! 1/60 s after 20 warm-up frames (the column is collapsing: the water moves), then 30 measured
+//! frames, in three set-ups:
+//! - `fluid`: `GpuFluid::step` alone;
+//! - `coupled`: `WaterWorld::step` with 100 dynamic boxes at a 1024^2 heightmap (256^2 on a CPU
+//!   adapter), rapier stepped each frame;
+//! - `surface`: the fluid plus `GpuSurface::update` each frame (N <= 1M).
+//!
+//! Columns: substeps x iterations per frame (mean; PBF iterations per substep, WCSPH none);
+//! GPU ms per frame, from the per-pass timestamps of 5 profiled frames (the sum of the passes'
+//! GPU time) where the device has timestamps, else wall time; wall ms per frame of frames
+//! submitted back to back (what bounds the frame rate when the GPU is the bottleneck); CPU us of
+//! the frame call itself (recording and submitting, no waiting); density error of the interior
+//! (particles with at least 26 neighbours within h, against 33 in a rest lattice), |rho / rho0 -
+//! 1| with rho recomputed on the CPU from the read-back positions, mean and 95th percentile, in %.
+//!
+//! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
+//! 1048576 4194304). Prints the table last, then one JSON line per row.
+
+mod common;
+
+use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::sph::grid::{GridSpec, NeighbourGrid};
+use cascata::sph::muller2003;
+use cascata::surface::{GpuSurface, SurfaceParams};
+use cascata::{FluidParams, GpuFluid, PbfParams, Solver};
+use rapier3d::prelude::*;
+use std::time::Instant;
+
+struct Row {
+    solver: &'static str,
+    setup: &'static str,
+    n: u32,
+    bodies: u32,
+    substeps: f64,
+    iterations: u32,
+    gpu_ms: f64,
+    wall_ms: f64,
+    cpu_us: f64,
+    err_mean: f64,
+    err_p95: f64,
+}
+
+const WARM: u32 = 20;
+const FRAMES: u32 = 30;
+const PROFILED: u32 = 5;
+const DT: f32 = 1.0 / 60.0;
+
+/// Interior density error (mean, p95) in %, recomputed on the CPU.
+fn density_error(f: &mut GpuFluid, p: &FluidParams) -> cascata::Result<(f64, f64)> {
+    let x = f.particles()?.positions;
+    let grid = NeighbourGrid::build(GridSpec::new(p), &x);
+    let sorted: Vec<_> = grid.order.iter().map(|&i| x[i as usize]).collect();
+    let (rho, nbr) = muller2003::density(&grid, &sorted, p);
+    let mut e: Vec<f64> = rho
+        .iter()
+        .zip(&nbr)
+        .filter(|(_, n)| **n >= 26)
+        .map(|(r, _)| ((r / p.rest_density) as f64 - 1.0).abs() * 100.0)
+        .collect();
+    if e.is_empty() {
+        return Ok((f64::NAN, f64::NAN));
+    }
+    e.sort_by(f64::total_cmp);
+    let mean = e.iter().sum::<f64>() / e.len() as f64;
+    Ok((mean, e[e.len() * 95 / 100]))
+}
+
+/// One set-up's frame and its fluid.
+trait Scene {
+    fn frame(&mut self) -> cascata::Result<()>;
+    fn fluid(&mut self) -> &mut GpuFluid;
+}
+
+struct Fluid {
+    f: GpuFluid,
+    surface: Option<GpuSurface>,
+}
+
+impl Scene for Fluid {
+    fn frame(&mut self) -> cascata::Result<()> {
+        self.f.step(DT)?;
+        if let Some(s) = &mut self.surface {
+            s.update(&self.f)?;
+        }
+        Ok(())
+    }
+    fn fluid(&mut self) -> &mut GpuFluid {
+        &mut self.f
+    }
+}
+
+struct Coupled {
+    water: WaterWorld,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    ip: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad: DefaultBroadPhase,
+    narrow: NarrowPhase,
+    joints: ImpulseJointSet,
+    multibody: MultibodyJointSet,
+    ccd: CCDSolver,
+}
+
+impl Scene for Coupled {
+    fn frame(&mut self) -> cascata::Result<()> {
+        self.water
+            .step(&mut self.bodies, &self.colliders, &self.ip)?;
+        self.pipeline.step(
+            Vector::new(0.0, -9.81, 0.0),
+            &self.ip,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.joints,
+            &mut self.multibody,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        Ok(())
+    }
+    fn fluid(&mut self) -> &mut GpuFluid {
+        &mut self.water.fluid
+    }
+}
+
+/// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on.
+/// Returns (substeps per frame, wall ms, CPU us, GPU ms).
+fn measure(s: &mut dyn Scene) -> cascata::Result<(f64, f64, f64, f64)> {
+    for _ in 0..WARM {
+        s.frame()?;
+    }
+    s.fluid().wait()?;
+    let s0 = s.fluid().stats_sync()?.substeps;
+    let (mut cpu, t) = (0.0, Instant::now());
+    for _ in 0..FRAMES {
+        let c = Instant::now();
+        s.frame()?;
+        cpu += c.elapsed().as_secs_f64();
+    }
+    s.fluid().wait()?;
+    let wall = t.elapsed().as_secs_f64() * 1e3 / FRAMES as f64;
+    let sub = (s.fluid().stats_sync()?.substeps - s0) as f64 / FRAMES as f64;
+    let mut gpu = wall;
+    if s.fluid().set_profiling(true) {
+        s.fluid().reset_timings();
+        for _ in 0..PROFILED {
+            s.frame()?;
+        }
+        gpu = s.fluid().timings().total_ms() / PROFILED as f64;
+        s.fluid().set_profiling(false);
+    }
+    Ok((sub, wall, cpu * 1e6 / FRAMES as f64, gpu))
+}
+
+fn solver_of(name: &str) -> Solver {
+    match name {
+        "wcsph" => Solver::Wcsph,
+        _ => Solver::Pbf(PbfParams::default()),
+    }
+}
+
+fn iterations(s: Solver) -> u32 {
+    match s {
+        Solver::Wcsph => 0,
+        Solver::Pbf(p) => p.iterations,
+    }
+}
+
+fn run(
+    gpu: &cascata::Gpu,
+    name: &'static str,
+    setup: &'static str,
+    n: u32,
+    cpu_adapter: bool,
+) -> cascata::Result<Row> {
+    let solver = solver_of(name);
+    let bodies_n = if setup == "coupled" {
+        std::env::var("CASCATA_BODIES").map_or(100, |v| v.parse().unwrap())
+    } else {
+        0
+    };
+    let (mut params, side, corner, bodies, colliders) = common::scene(n, bodies_n.max(1));
+    params.solver = solver;
+    let mut row = Row {
+        solver: name,
+        setup,
+        n: side * side * side * 9,
+        bodies: bodies_n,
+        substeps: 0.0,
+        iterations: iterations(solver),
+        gpu_ms: 0.0,
+        wall_ms: 0.0,
+        cpu_us: 0.0,
+        err_mean: 0.0,
+        err_p95: 0.0,
+    };
+    let mut scene: Box<dyn Scene> = match setup {
+        "coupled" => {
+            let res = if cpu_adapter { 256 } else { 1024 };
+            let cp = CouplingParams {
+                resolution: [res, res],
+                readback: Readback::Async,
+                ..Default::default()
+            };
+            let mut water = WaterWorld::new(gpu, params, cp)?;
+            water.fluid.spawn_block(corner, [side, 9 * side, side])?;
+            Box::new(Coupled {
+                water,
+                bodies,
+                colliders,
+                ip: IntegrationParameters::default(),
+                pipeline: PhysicsPipeline::new(),
+                islands: IslandManager::new(),
+                broad: DefaultBroadPhase::new(),
+                narrow: NarrowPhase::new(),
+                joints: ImpulseJointSet::new(),
+                multibody: MultibodyJointSet::new(),
+                ccd: CCDSolver::new(),
+            })
+        }
+        _ => {
+            let mut f = GpuFluid::new(gpu, params)?;
+            f.spawn_block(corner, [side, 9 * side, side])?;
+            let surface = if setup == "surface" {
+                let k = row.n.max(1 << 16);
+                Some(GpuSurface::new(
+                    &f,
+                    SurfaceParams {
+                        max_nodes: 4 * k,
+                        max_vertices: 2 * k,
+                        max_triangles: 4 * k,
+                        ..Default::default()
+                    },
+                )?)
+            } else {
+                None
+            };
+            Box::new(Fluid { f, surface })
+        }
+    };
+    (row.substeps, row.wall_ms, row.cpu_us, row.gpu_ms) = measure(scene.as_mut())?;
+    (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
+    let st = scene.fluid().stats_sync()?;
+    if st.alive != row.n {
+        println!(
+            "{name} {setup} N={}: {} particles left ({st:?})",
+            row.n, st.alive
+        );
+    }
+    Ok(row)
+}
+
+fn main() {
+    let (gpu, cpu_adapter) = common::device();
+    let sizes = common::sizes(cpu_adapter, &[8192], &[65536, 262144, 1048576, 4194304]);
+    let solvers: Vec<&'static str> = match std::env::var("CASCATA_SOLVERS") {
+        Ok(s) if s == "pbf" => vec!["pbf"],
+        Ok(s) if s == "wcsph" => vec!["wcsph"],
+        _ => vec!["pbf", "wcsph"],
+    };
+    let mut rows = Vec::new();
+    for &n in &sizes {
+        for setup in ["fluid", "coupled", "surface"] {
+            if setup == "surface" && n > 1 << 20 {
+                continue;
+            }
+            for &s in &solvers {
+                match run(&gpu, s, setup, n, cpu_adapter) {
+                    Ok(r) => {
+                        println!(
+                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms, CPU {:.0} us, density error {:.2} % / {:.2} %",
+                            r.solver,
+                            r.setup,
+                            r.n,
+                            r.bodies,
+                            r.substeps,
+                            r.iterations,
+                            r.gpu_ms,
+                            r.wall_ms,
+                            r.cpu_us,
+                            r.err_mean,
+                            r.err_p95
+                        );
+                        rows.push(r);
+                    }
+                    Err(e) => println!("{s} {setup} N={n}: error {e}"),
+                }
+            }
+        }
+    }
+    println!("\nadapter: {}", gpu.adapter_name());
+    println!(
+        "| solver | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | CPU us/frame | density error mean % | density error p95 % |"
+    );
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.0} | {:.2} | {:.2} |",
+            r.solver,
+            r.setup,
+            r.n,
+            r.bodies,
+            r.substeps,
+            r.iterations,
+            r.gpu_ms,
+            r.wall_ms,
+            r.cpu_us,
+            r.err_mean,
+            r.err_p95
+        );
+    }
+    for r in &rows {
+        println!(
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"cpu_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3}}}",
+            gpu.adapter_name(),
+            r.solver,
+            r.setup,
+            r.n,
+            r.bodies,
+            r.substeps,
+            r.iterations,
+            r.gpu_ms,
+            r.wall_ms,
+            r.cpu_us,
+            r.err_mean,
+            r.err_p95
+        );
+    }
+}
