@@ -5,13 +5,12 @@ use cascata::coupling::contact::*;
 use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
 use cascata::fluid::Stage;
 use cascata::heightmap::Layers;
-use cascata::{Domain, FluidParams, GpuFluid};
+use cascata::{Domain, FluidParams, GpuFluid, Solver};
 use glam::{Quat, Vec3};
 use rand::Rng;
 use rapier3d::prelude::*;
 
-#[test]
-fn contact_matches_cpu_and_leaves_no_particle_inside() {
+fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
     let gpu = common::gpu();
     let mut r = common::rng("contact_matches_cpu_and_leaves_no_particle_inside");
     let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.8, 1.0));
@@ -51,6 +50,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
     } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
     // Particles raining down everywhere, fast enough to cross surfaces in one substep.
     let p = FluidParams {
+        solver,
         domain,
         capacity: 3000,
         ..Default::default()
@@ -118,6 +118,10 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         radius: gpu_bodies.params().radius,
     };
     let mut imp = vec![[0.0f64; 6]; table.len()];
+    let response = match solver {
+        Solver::Wcsph => Response::Reflect,
+        Solver::Pbf(_) => Response::Project { dt },
+    };
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     let (mut hits, mut close) = (0, 0);
     for i in 0..before.count as usize {
@@ -136,6 +140,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
             p.particle_mass(),
             &body_data,
             moved,
+            response,
             &mut imp,
         );
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));
@@ -168,3 +173,5 @@ fn contact_matches_cpu_and_leaves_no_particle_inside() {
         "impulse sums differ by {diff} of {scale}"
     );
 }
+
+common::both_solvers!(contact_matches_cpu_and_leaves_no_particle_inside);

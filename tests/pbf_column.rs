@@ -1,21 +1,18 @@
-//! Settled water under the position-based solver: incompressibility and hydrostatic height,
-//! measured on the CPU from read-back positions.
+//! Water under the position-based solver, measured on the CPU from read-back positions:
+//! a settled column's compressibility and height, a dam break's stability over 20 s, and the
+//! frame's substep and iteration counts.
 
 mod common;
 use cascata::sph::grid::{GridSpec, NeighbourGrid};
-use cascata::sph::muller2003;
+use cascata::sph::{muller2003, pbf2013};
 use cascata::{Domain, FluidParams, GpuFluid, PbfParams, Solver};
 use glam::Vec3;
+use rand::Rng;
 
-struct Settled {
-    mean: f32,
-    p95: f32,
-    height: f32,
-    want_height: f32,
-}
-
-/// A column `cols` x `depth` x `cols` particles in a box just as wide, settled for `secs`.
-fn settle(cols: u32, depth: u32, s: PbfParams, secs: f32) -> Settled {
+/// A column `cols` x `depth` x `cols` at rest spacing in a box as wide, settled for `secs`:
+/// (interior rho / rho0 sorted, height from the centroid, height of the particles' volume at
+/// rho0, mean v^2).
+fn settle(cols: u32, depth: u32, s: PbfParams, secs: f32) -> (Vec<f32>, f32, f32, f32) {
     let gpu = common::gpu();
     let sp = 0.02;
     let w = cols as f32 * sp;
@@ -27,16 +24,18 @@ fn settle(cols: u32, depth: u32, s: PbfParams, secs: f32) -> Settled {
     };
     let mut f = GpuFluid::new(&gpu, p).unwrap();
     f.spawn_block(Vec3::ZERO, [cols, depth, cols]).unwrap();
-    let frames = (secs * 60.0) as u32;
-    for _ in 0..frames {
+    for _ in 0..(secs * 60.0) as u32 {
         f.step(1.0 / 60.0).unwrap();
     }
     let parts = f.particles().unwrap();
     let x = &parts.positions;
+    assert_eq!(x.len() as u32, cols * cols * depth, "particles lost");
+    assert!(x.iter().all(|v| v.is_finite() && p.domain.contains(*v)));
     let grid = NeighbourGrid::build(GridSpec::new(&p), x);
     let sorted: Vec<Vec3> = grid.order.iter().map(|&i| x[i as usize]).collect();
     let (rho, _) = muller2003::density(&grid, &sorted, &p);
     let top = sorted.iter().map(|v| v.y).fold(0.0f32, f32::max);
+    // The interior: deeper than h below the free surface, whose kernels are cut.
     let mut inner: Vec<f32> = sorted
         .iter()
         .zip(&rho)
@@ -44,85 +43,140 @@ fn settle(cols: u32, depth: u32, s: PbfParams, secs: f32) -> Settled {
         .map(|(_, r)| r / p.rest_density)
         .collect();
     inner.sort_by(f32::total_cmp);
-    let mean = inner.iter().sum::<f32>() / inner.len() as f32;
-    let p95 = inner[inner.len() * 95 / 100];
-    // Height of the water from its centroid: a column of uniform density from the floor to H
-    // has its mean particle height at H / 2 (a rest lattice's exactly).
+    // A column of uniform density from the floor to H has its centroid at H / 2.
     let height = 2.0 * x.iter().map(|v| v.y).sum::<f32>() / x.len() as f32;
-    let ke = parts
+    let want = x.len() as f32 * p.particle_mass() / p.rest_density / (w * w);
+    let v2 = parts
         .velocities
         .iter()
         .map(|v| v.length_squared())
         .sum::<f32>()
         / x.len() as f32;
-    eprintln!("mean v^2 {ke:.2e}, top {top}");
-    let mut prof = vec![(0.0f32, 0u32); 40];
-    for (v, r) in sorted.iter().zip(&rho) {
-        let l = ((v.y / (3.0 * sp)) as usize).min(39);
-        prof[l].0 += r / p.rest_density;
-        prof[l].1 += 1;
-    }
-    let line: Vec<String> = prof
-        .iter()
-        .filter(|a| a.1 > 0)
-        .map(|(a, n)| format!("{:.3}/{}", a / *n as f32, n))
-        .collect();
-    eprintln!("profile (3 s bins from the floor): {}", line.join(" "));
-    let want_height = x.len() as f32 * sp * sp * sp / (w * w);
-    Settled {
-        mean,
-        p95,
-        height,
-        want_height,
-    }
+    (inner, height, want, v2)
 }
 
 #[test]
-#[ignore]
-fn explore() {
-    let depth: u32 = std::env::var("DEPTH")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(30);
-    let omega: f32 = std::env::var("OMEGA")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(1.0);
-    let cols: u32 = std::env::var("COLS")
-        .map(|v| v.parse().unwrap())
-        .unwrap_or(4);
-    let list: Vec<(u32, u32)> = std::env::var("CASES")
-        .unwrap_or("3x3,4x4,6x4".into())
-        .split(',')
-        .map(|c| {
-            let (a, b) = c.split_once('x').unwrap();
-            (a.parse().unwrap(), b.parse().unwrap())
-        })
-        .collect();
-    for (n, it) in list {
-        let s = PbfParams {
-            substeps: n,
-            iterations: it,
-            over_relaxation: omega,
-            xsph: std::env::var("XSPH")
-                .map(|v| v.parse().unwrap())
-                .unwrap_or(0.01),
-            ..Default::default()
-        };
-        let t = std::time::Instant::now();
-        let r = settle(
-            cols,
-            depth,
-            s,
-            std::env::var("SECS")
-                .map(|v| v.parse().unwrap())
-                .unwrap_or(3.0),
-        );
-        eprintln!(
-            "{n}x{it}: mean {:.4} p95 {:.4} height {:.4} want {:.4} ({:.1}s)",
-            r.mean,
-            r.p95,
-            r.height,
-            r.want_height,
-            t.elapsed().as_secs_f32()
-        );
+fn a_settled_column_thirty_deep_is_incompressible() {
+    // Jacobi PBF leaves a compression that grows with depth and shrinks with substeps^2 x
+    // iterations (measured at 30 deep: mean +1.8 %, p95 +6 % at 3 x 3; +0.8 % / +3.7 % at
+    // 4 x 4; -0.4 % / +1.6 % at 6 x 4): deep water needs more of them than the default.
+    let s = PbfParams {
+        substeps: 6,
+        iterations: 4,
+        xsph: 0.05,
+        ..Default::default()
+    };
+    let (rho, height, want, v2) = settle(4, 30, s, 4.0);
+    let mean = rho.iter().sum::<f32>() / rho.len() as f32;
+    let p95 = rho[rho.len() * 95 / 100];
+    eprintln!(
+        "rho/rho0: mean {mean:.4}, p95 {p95:.4}; height {height:.4} m of {want:.4} m; v^2 {v2:.2e}"
+    );
+    assert!((mean - 1.0).abs() <= 0.01, "mean density {mean} rho0");
+    assert!(p95 <= 1.03, "95th percentile density {p95} rho0");
+    // The height: measured 3.2 % short of the particles' volume at rho0. A settled, disordered
+    // packing reads about 3 % less in the kernel sum than a lattice of the same number density,
+    // so at rho = rho0 by the kernel it is about 3 % denser in particles per volume.
+    assert!(
+        (height / want - 1.0).abs() <= 0.045,
+        "height {height} m against {want} m"
+    );
+    // At rest: mean v^2 below (0.05 m/s)^2.
+    assert!(v2 < 2.5e-3, "still moving: mean v^2 {v2}");
+}
+
+#[test]
+fn a_dam_break_stays_sound_for_twenty_seconds() {
+    // Default settings: every particle finite and inside, none lost, and the kinetic energy
+    // falls once the water has come to rest.
+    let gpu = common::gpu();
+    let mut r = common::rng("a_dam_break_stays_sound_for_twenty_seconds");
+    let p = FluidParams {
+        solver: Solver::Pbf(Default::default()),
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.5, 0.5, 0.2)),
+        capacity: 1200,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    let (nx, ny, nz) = (r.random_range(6..9), r.random_range(12..16), 8);
+    f.spawn_block(Vec3::ZERO, [nx, ny, nz]).unwrap();
+    let n = nx * ny * nz;
+    let ke = |f: &mut GpuFluid| -> f32 {
+        let v = f.particles().unwrap().velocities;
+        0.5 * p.particle_mass() * v.iter().map(|v| v.length_squared()).sum::<f32>()
+    };
+    let mut peak = 0.0f32;
+    let (mut mid, mut late) = (Vec::new(), Vec::new());
+    for frame in 0..1200 {
+        f.step(1.0 / 60.0).unwrap();
+        if frame % 60 == 59 {
+            let e = ke(&mut f);
+            peak = peak.max(e);
+            if frame >= 900 {
+                late.push(e);
+            } else if frame >= 300 {
+                mid.push(e);
+            }
+            let parts = f.particles().unwrap();
+            assert_eq!(parts.len() as u32, n, "frame {frame}: particles lost");
+            assert!(
+                parts
+                    .positions
+                    .iter()
+                    .all(|x| x.is_finite() && p.domain.contains(*x)),
+                "frame {frame}: a particle non-finite or outside"
+            );
+        }
     }
+    eprintln!("kinetic energy: peak {peak:.3e} J, last 5 s {late:?}");
+    let (first, last) = (late[0], *late.last().unwrap());
+    assert!(peak > 0.0 && first < 0.05 * peak, "not at rest after 15 s");
+    assert!(
+        last <= first * 1.5 + 1e-6 * peak,
+        "energy rising at rest: {late:?}"
+    );
+}
+
+#[test]
+fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
+    let gpu = common::gpu();
+    let mut r =
+        common::rng("a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule");
+    let s = PbfParams {
+        substeps: r.random_range(1..4),
+        iterations: r.random_range(1..5),
+        ..Default::default()
+    };
+    let p = FluidParams {
+        solver: Solver::Pbf(s),
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(1.0)),
+        capacity: 600,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    // Fast particles: the speed rule must raise the count above the minimum.
+    let pos = common::random_points(&mut r, 500, Vec3::splat(0.2), Vec3::splat(0.8));
+    let speed = r.random_range(3.0..8.0);
+    let vel = common::random_velocities(&mut r, 500, speed);
+    f.spawn(&pos, &vel).unwrap();
+    let dt = 1.0 / 60.0;
+    let mut raised = false;
+    for _ in 0..6 {
+        let before = f.stats_sync().unwrap();
+        let want = pbf2013::substeps_for(before.v_max, dt, &p, &s);
+        assert_eq!(f.planned_substeps(dt), want);
+        let mut frame = f.begin_frame(dt).unwrap();
+        assert_eq!(frame.substeps(), want);
+        assert_eq!(frame.iterations(), s.iterations);
+        for _ in 0..frame.substeps() {
+            f.substep(&mut frame);
+        }
+        f.end_frame(frame).unwrap();
+        // The frame ran exactly those substeps and covered dt: no debt left.
+        let after = f.stats_sync().unwrap();
+        assert_eq!(after.substeps - before.substeps, want as u64);
+        assert!(after.time_debt < 1e-6, "debt {}", after.time_debt);
+        raised |= want > s.substeps;
+    }
+    assert!(raised, "the speed rule never raised the substeps");
 }

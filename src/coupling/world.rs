@@ -155,34 +155,40 @@ impl WaterWorld {
         let solids = solids(colliders, &visible);
         self.raster.encode(frame.recorder().encoder(), &solids);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
-        let pbf = matches!(f.params().solver, Solver::Pbf(_));
+        let solver = f.params().solver;
         for _ in 0..frame.substeps() {
-            f.plan_substep(&mut frame);
-            if pbf {
-                f.predict_positions(&mut frame);
-                f.build_grid(&mut frame);
-                for _ in 0..frame.iterations() {
+            match solver {
+                Solver::Pbf(_) => {
+                    f.plan_substep(&mut frame);
+                    b.update_bodies(&mut frame, f, r);
+                    f.predict_positions(&mut frame);
+                    f.build_grid(&mut frame);
+                    for _ in 0..frame.iterations() {
+                        f.compute_density(&mut frame);
+                        if self.ground {
+                            self.support.add_solid_density(&mut frame, f, r);
+                        }
+                        f.correct_positions(&mut frame);
+                        self.contact.resolve_contacts(&mut frame, f, r, b);
+                    }
+                    f.update_velocities(&mut frame);
+                }
+                Solver::Wcsph => {
+                    f.plan_substep(&mut frame);
+                    f.build_grid(&mut frame);
                     f.compute_density(&mut frame);
                     if self.ground {
                         self.support.add_solid_density(&mut frame, f, r);
                     }
-                    f.correct_positions(&mut frame);
+                    f.compute_forces(&mut frame);
+                    if self.ground {
+                        self.support.add_solid_forces(&mut frame, f, r);
+                    }
+                    f.integrate(&mut frame);
+                    b.update_bodies(&mut frame, f, r);
+                    self.contact.resolve_contacts(&mut frame, f, r, b);
                 }
-                f.update_velocities(&mut frame);
-            } else {
-                f.build_grid(&mut frame);
-                f.compute_density(&mut frame);
-                if self.ground {
-                    self.support.add_solid_density(&mut frame, f, r);
-                }
-                f.compute_forces(&mut frame);
-                if self.ground {
-                    self.support.add_solid_forces(&mut frame, f, r);
-                }
-                f.integrate(&mut frame);
             }
-            b.update_bodies(&mut frame, f, r);
-            self.contact.resolve_contacts(&mut frame, f, r, b);
         }
         // Impulses out: the frame's sums into the read-back ring (when all slots are in flight
         // they stay on the GPU and keep accumulating).
