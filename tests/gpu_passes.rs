@@ -45,15 +45,9 @@ fn grid_matches_cpu_counting_sort() {
     let cpu = NeighbourGrid::build(GridSpec::new(&p), &pos);
     assert_eq!(d.count as usize, pos.len());
     assert_eq!(d.cell_start, cpu.cell_start, "cell starts");
-    // Same particles in every cell (order inside a cell follows the GPU's atomics).
-    for c in 0..cpu.spec.cells() as usize {
-        let (a, b) = (cpu.cell_start[c] as usize, cpu.cell_start[c + 1] as usize);
-        let mut g: Vec<u32> = d.ids[a..b].to_vec();
-        let mut w: Vec<u32> = cpu.order[a..b].to_vec(); // ids are spawn indices
-        g.sort_unstable();
-        w.sort_unstable();
-        assert_eq!(g, w, "cell {c}");
-    }
+    // The same order: by cell, then id (the GPU's atomics are undone by the stable pass; the
+    // CPU's counting sort is stable and its input is in id order, ids being spawn indices).
+    assert_eq!(d.ids, cpu.order, "order within cells");
     // Data moved with its id.
     for k in 0..d.count as usize {
         assert_eq!(v3(&d.pos[k]), pos[d.ids[k] as usize]);

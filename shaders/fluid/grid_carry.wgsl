@@ -1,10 +1,12 @@
-// Carries one more per-particle array through the counting sort, as grid_scatter moves the
-// particles: out[cell_start[cell] + rank] = in[i] (PBF: the substep's start positions).
+// Carries one more per-particle array through the counting sort, as grid_scatter and
+// grid_permute move the particles: out[slots[cell_start[cell] + rank]] = in[i] (PBF: the
+// substep's start positions).
 
 @group(0) @binding(0) var<storage, read> cellrank: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(2) var<storage, read> carry_in: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> carry_out: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> slots: array<u32>;
 
 @compute @workgroup_size(256)
 fn grid_carry(
@@ -20,5 +22,5 @@ fn grid_carry(
     if cr.x == SKIP {
         return;
     }
-    carry_out[cell_start[cr.x] + cr.y] = carry_in[i];
+    carry_out[slots[cell_start[cr.x] + cr.y]] = carry_in[i];
 }

@@ -187,6 +187,8 @@ pub(crate) struct FluidBuffers {
     pub(crate) prev: GpuArray<[f32; 4]>,
     /// (cell, rank in cell) of each unsorted particle.
     pub(crate) cellrank: GpuArray<[u32; 2]>,
+    /// Stable slot of each scattered particle (`grid_rank.wgsl`).
+    pub(crate) slots: GpuArray<u32>,
     /// Cell counts, scanned in place into cell starts (num_cells + 1 entries).
     pub(crate) cells: GpuArray<u32>,
 }
@@ -232,6 +234,7 @@ impl FluidBuffers {
                 none,
             ),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
+            slots: GpuArray::new(gpu, "slots", cap, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
         }
     }

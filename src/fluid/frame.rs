@@ -182,8 +182,8 @@ impl GpuFluid {
         frame.rec.stage("plan", |p| self.plan.encode(p));
     }
 
-    /// Stage: the neighbour grid by counting sort; the particles move to the other array
-    /// (bind the fluid's groups after this stage).
+    /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by
+    /// cell, then id: the same input gives the same order, run after run).
     pub fn build_grid(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
         frame
@@ -193,12 +193,14 @@ impl GpuFluid {
         frame
             .rec
             .stage("grid_scatter", |p| self.grid.encode_scatter(p, cur, upper));
+        frame
+            .rec
+            .stage("grid_stable", |p| self.grid.encode_stable(p, cur, upper));
         if let Some(pbf) = &self.pbf {
             frame
                 .rec
                 .stage("grid_carry", |p| pbf.encode_carry(p, upper));
         }
-        self.cur = 1 - self.cur;
     }
 
     /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's

@@ -2,10 +2,15 @@ use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
-/// `fluid/grid.wgsl` + `gpu/scan.wgsl` + `fluid/grid_scatter.wgsl` + `fluid/grid_commit.wgsl`:
-/// the neighbour grid by counting sort. Reads particles `[cur]`, writes them sorted into
-/// `[1 - cur]`.
+/// `fluid/grid.wgsl` + `gpu/scan.wgsl` + `fluid/grid_scatter.wgsl` + `fluid/grid_commit.wgsl`
+/// + `fluid/grid_rank.wgsl` + `fluid/grid_permute.wgsl`: the neighbour grid by counting sort,
+/// stable within cells (by id). Reads particles `[cur]`, scatters them into `[1 - cur]` and
+/// permutes them back into `[cur]` sorted by (cell, id).
 pub(crate) struct GridPass {
+    rank: ComputeKernel,
+    permute: ComputeKernel,
+    rank_groups: [wgpu::BindGroup; 2],
+    permute_groups: [wgpu::BindGroup; 2],
     clear: ComputeKernel,
     clear_group: wgpu::BindGroup,
     count: ComputeKernel,
@@ -79,11 +84,53 @@ impl GridPass {
             )
         });
         let commit_group = commit.bind(gpu, &[b.state.raw(), b.cells.raw()]);
+        let m = shader(gpu, "grid_rank", source("grid_rank"));
+        let rank = ComputeKernel::new(
+            gpu,
+            &m,
+            "grid_rank",
+            &[Slot::uniform::<SimParamsGpu>(), ru, r4, ru, wu],
+        );
+        let m = shader(gpu, "grid_permute", source("grid_permute"));
+        let permute =
+            ComputeKernel::new(gpu, &m, "grid_permute", &[ru, ru, r4, r4, ru, w4, w4, wu]);
+        // After the scatter from `[c]` the particles are in `[1 - c]`.
+        let rank_groups = [0, 1].map(|c| {
+            rank.bind(
+                gpu,
+                &[
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.pos[1 - c].raw(),
+                    b.ids[1 - c].raw(),
+                    b.slots.raw(),
+                ],
+            )
+        });
+        let permute_groups = [0, 1].map(|c| {
+            permute.bind(
+                gpu,
+                &[
+                    b.cells.raw(),
+                    b.slots.raw(),
+                    b.pos[1 - c].raw(),
+                    b.vel[1 - c].raw(),
+                    b.ids[1 - c].raw(),
+                    b.pos[c].raw(),
+                    b.vel[c].raw(),
+                    b.ids[c].raw(),
+                ],
+            )
+        });
         let m = shader(gpu, "grid_clear", source("grid_clear"));
         let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[wu]);
         let clear_group = clear.bind(gpu, &[b.cells.raw()]);
         let scan = PrefixScan::new(gpu, b.cells.raw(), b.cells.len() as u32);
         Self {
+            rank,
+            permute,
+            rank_groups,
+            permute_groups,
             clear,
             clear_group,
             count,
@@ -113,5 +160,12 @@ impl GridPass {
         self.scatter
             .dispatch(pass, &self.scatter_groups[cur], upper);
         self.commit.dispatch_one(pass, &self.commit_group);
+    }
+
+    /// The stable order within cells: from `[1 - cur]` back into `[cur]` sorted by (cell, id).
+    pub(crate) fn encode_stable(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.rank.dispatch(pass, &self.rank_groups[cur], upper);
+        self.permute
+            .dispatch(pass, &self.permute_groups[cur], upper);
     }
 }

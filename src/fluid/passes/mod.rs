@@ -35,7 +35,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 14] = [
+pub(crate) const SOURCES: [(&str, &str); 16] = [
     ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
     ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
     (
@@ -63,6 +63,14 @@ pub(crate) const SOURCES: [(&str, &str); 14] = [
     (
         "pbf_predict",
         include_str!("../../../shaders/fluid/pbf_predict.wgsl"),
+    ),
+    (
+        "grid_rank",
+        include_str!("../../../shaders/fluid/grid_rank.wgsl"),
+    ),
+    (
+        "grid_permute",
+        include_str!("../../../shaders/fluid/grid_permute.wgsl"),
     ),
     (
         "grid_carry",

@@ -56,17 +56,18 @@ impl PbfPasses {
                     b.scratch.raw(),
                 ]
             }),
-            // Runs after the scatter: from the unsorted `[1 - cur]` order into sorted `[cur]`.
+            // Runs after the grid: from the order before it into the sorted one.
             carry: ParticlePass::new(
                 gpu,
                 "grid_carry",
-                &[Slot::read::<[u32; 2]>(), ru, r4, w4],
+                &[Slot::read::<[u32; 2]>(), ru, r4, w4, ru],
                 |_| {
                     vec![
                         b.cellrank.raw(),
                         b.cells.raw(),
                         b.scratch.raw(),
                         b.prev.raw(),
+                        b.slots.raw(),
                     ]
                 },
             ),
