@@ -2,8 +2,8 @@ use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
-/// `fluid/grid.wgsl` + `gpu/scan.wgsl` + `fluid/grid_scatter.wgsl` + `fluid/grid_commit.wgsl`
-/// + `fluid/grid_rank.wgsl` + `fluid/grid_permute.wgsl`: the neighbour grid by counting sort,
+/// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl`, `fluid/grid_commit.wgsl`,
+/// `fluid/grid_rank.wgsl` and `fluid/grid_permute.wgsl`: the neighbour grid by counting sort,
 /// stable within cells (by id). Reads particles `[cur]`, scatters them into `[1 - cur]` and
 /// permutes them back into `[cur]` sorted by (cell, id).
 pub(crate) struct GridPass {
