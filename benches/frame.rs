@@ -16,7 +16,8 @@
 //! 1| with rho recomputed on the CPU from the read-back positions, mean and 95th percentile, in %.
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
-//! 1048576 4194304). Prints the table last, then one JSON line per row.
+//! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SETUPS=fluid,coupled,surface` and
+//! `CASCATA_BODIES=n` narrow it. Prints the table last, then one JSON line per row.
 
 mod common;
 
@@ -268,7 +269,8 @@ fn main() {
     let mut rows = Vec::new();
     for &n in &sizes {
         for setup in ["fluid", "coupled", "surface"] {
-            if setup == "surface" && n > 1 << 20 {
+            let wanted = std::env::var("CASCATA_SETUPS").map_or(true, |v| v.contains(setup));
+            if !wanted || setup == "surface" && n > 1 << 20 {
                 continue;
             }
             for &s in &solvers {

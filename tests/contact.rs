@@ -118,10 +118,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         radius: gpu_bodies.params().radius,
     };
     let mut imp = vec![[0.0f64; 6]; table.len()];
-    let response = match solver {
-        Solver::Wcsph => Response::Reflect,
-        Solver::Pbf(_) => Response::Project { dt },
-    };
+    // Both solvers' substeps end with the same contact (the PBF one after its velocity update).
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     let (mut hits, mut close) = (0, 0);
     for i in 0..before.count as usize {
@@ -140,7 +137,6 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
             p.particle_mass(),
             &body_data,
             moved,
-            response,
             &mut imp,
         );
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));

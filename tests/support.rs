@@ -242,7 +242,6 @@ fn support_terms_and_body_update_match_cpu() {
             p.particle_mass(),
             &body_data,
             m,
-            Response::Reflect,
             &mut imp,
         );
         assert_eq!(

@@ -7,10 +7,7 @@
 // at A (the body moved into it) is pushed out through the nearer of the body's top and bottom
 // and takes the body's velocity along the normal. The momentum the particle gains goes, with
 // the opposite sign, to the body as impulse and angular impulse about its centre of mass,
-// summed in 64-bit fixed point (order-independent). Under PBF the pass runs after every
-// constraint iteration as a position projection: the particle is moved to D and keeps its
-// velocity (the velocity update derives it from the positions), and the body receives
-// -m (D - B) / dt. CPU twin: `coupling::contact::contact_cpu`.
+// summed in 64-bit fixed point (order-independent). CPU twin: `coupling::contact::contact_cpu`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
 
@@ -143,25 +140,16 @@ fn contact_pass(
         com = body.com.xyz;
         vb = body.linvel.xyz + cross(body.angvel.xyz, cpt - com);
     }
-    var j = vec3<f32>(0.0); // impulse on the body (N s)
-    if P.solver == 1u {
-        // PBF: a position projection inside the constraint iterations; the particle's velocity
-        // follows from its positions at the end of the substep, so the projection gives it
-        // m (D - B) / dt of momentum.
-        pos[i] = vec4<f32>(d, FLAG_ALIVE);
-        j = -C.mass * (d - b) / state.dt;
-    } else {
-        var vr = v0 - vb;
-        let vn = dot(vr, n);
-        if vn < 0.0 {
-            vr -= (1.0 + C.restitution) * vn * n;
-        }
-        let v1 = vb + vr;
-        pos[i] = vec4<f32>(d, FLAG_ALIVE);
-        vel[i] = vec4<f32>(v1, 0.0);
-        j = -C.mass * (v1 - v0);
+    var vr = v0 - vb;
+    let vn = dot(vr, n);
+    if vn < 0.0 {
+        vr -= (1.0 + C.restitution) * vn * n;
     }
+    let v1 = vb + vr;
+    pos[i] = vec4<f32>(d, FLAG_ALIVE);
+    vel[i] = vec4<f32>(v1, 0.0);
     if owner != 0u {
+        let j = -C.mass * (v1 - v0); // impulse on the body (N s)
         let tq = cross(cpt - com, j);
         let base = (owner - 1u) * WORDS_PER_BODY;
         add64(base + 0u, j.x);

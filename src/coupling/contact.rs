@@ -8,20 +8,6 @@ use crate::gpu::ComputeKernel;
 use crate::heightmap::{HeightmapRaster, Layers};
 use glam::Vec3;
 
-/// How a contact changes a particle (the solver decides, see `shaders/coupling/contact.wgsl`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Response {
-    /// Müller 2003: moved to D and its velocity relative to the body reflected; the body
-    /// receives -m dv.
-    Reflect,
-    /// PBF, inside the constraint iterations of a substep of `dt` seconds: moved to D, velocity
-    /// kept (it follows from the positions); the body receives -m (D - B) / dt.
-    Project {
-        /// The substep (s).
-        dt: f32,
-    },
-}
-
 /// Contact settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactSettings {
@@ -162,7 +148,6 @@ pub fn contact_cpu(
     mass: f32,
     bodies: &[BodyGpu],
     m: Moved,
-    response: Response,
     impulses: &mut [[f64; 6]],
 ) -> (Vec3, Vec3) {
     let (a, b, v0) = (m.prev, m.pos, m.vel);
@@ -268,19 +253,14 @@ pub fn contact_cpu(
     } else {
         (Vec3::ZERO, cpt)
     };
-    let (v1, j) = match response {
-        Response::Reflect => {
-            let mut vr = v0 - vb;
-            let vn = vr.dot(n);
-            if vn < 0.0 {
-                vr -= (1.0 + s.restitution) * vn * n;
-            }
-            let v1 = vb + vr;
-            (v1, -mass * (v1 - v0))
-        }
-        Response::Project { dt } => (v0, -mass * (d - b) / dt),
-    };
+    let mut vr = v0 - vb;
+    let vn = vr.dot(n);
+    if vn < 0.0 {
+        vr -= (1.0 + s.restitution) * vn * n;
+    }
+    let v1 = vb + vr;
     if owner != 0 {
+        let j = -mass * (v1 - v0);
         let tq = (cpt - com).cross(j);
         let acc = &mut impulses[owner as usize - 1];
         for (k, x) in [j.x, j.y, j.z, tq.x, tq.y, tq.z].into_iter().enumerate() {

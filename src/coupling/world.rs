@@ -160,7 +160,6 @@ impl WaterWorld {
             match solver {
                 Solver::Pbf(_) => {
                     f.plan_substep(&mut frame);
-                    b.update_bodies(&mut frame, f, r);
                     f.predict_positions(&mut frame);
                     f.build_grid(&mut frame);
                     for _ in 0..frame.iterations() {
@@ -169,9 +168,10 @@ impl WaterWorld {
                             self.support.add_solid_density(&mut frame, f, r);
                         }
                         f.correct_positions(&mut frame);
-                        self.contact.resolve_contacts(&mut frame, f, r, b);
                     }
                     f.update_velocities(&mut frame);
+                    b.update_bodies(&mut frame, f, r);
+                    self.contact.resolve_contacts(&mut frame, f, r, b);
                 }
                 Solver::Wcsph => {
                     f.plan_substep(&mut frame);
