@@ -11,7 +11,8 @@ source scripts/setup.sh
 n="${1:-20}"
 mapfile -t tests < <(for f in tests/*.rs; do
     grep -oE 'fn [a-z0-9_]+' "$f" | cut -c4- | sort -u | while read -r name; do
-        if grep -q "\"$name\"" "$f"; then echo "$name"; fi
+        # A test run under both solvers (`common::both_solvers!`) is `name::wcsph`, `name::pbf`.
+        if grep -q "\"$name\"" "$f"; then echo "$name"; echo "$name::wcsph"; echo "$name::pbf"; fi
     done
 done | sort -u)
 bin=$(mktemp -d)
