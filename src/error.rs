@@ -78,6 +78,12 @@ pub enum CascataError {
     /// The device was lost (driver reset, removal).
     #[error("GPU device lost: {0}")]
     DeviceLost(String),
+    /// A setting this part of the crate does not support.
+    #[error("{what} is not supported by {by}")]
+    Unsupported {
+        what: &'static str,
+        by: &'static str,
+    },
 }
 
 /// Crate-wide result type.

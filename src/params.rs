@@ -86,20 +86,21 @@ pub struct FluidParams {
     pub rest_density: f32,
     /// Particle mass m (kg); `None` means rho0 * s^3.
     pub mass: Option<f32>,
-    /// Stiffness k of p = k (rho - rho0) (m^2/s^2): the speed of sound is c = sqrt(k).
+    /// WCSPH: stiffness k of p = k (rho - rho0) (m^2/s^2): the speed of sound is c = sqrt(k).
     pub stiffness: f32,
-    /// Scale of negative pressures, in [0, 1]: 1 is the paper's p = k (rho - rho0) as is;
+    /// WCSPH: scale of negative pressures, in [0, 1]: 1 is the paper's p = k (rho - rho0) as is;
     /// 0 (the default) clamps p at 0. Free-surface and wall particles have a deficient kernel
     /// sum, so unscaled negative pressure pulls them together with a force of order k rho0 / h
     /// and a stiff fluid (k = 1600 m^2/s^2) explodes from its first step.
     pub negative_pressure_scale: f32,
-    /// Dynamic viscosity mu of the symmetrised viscosity force (Pa s = kg/(m s)). It is the
+    /// WCSPH: dynamic viscosity mu of the symmetrised viscosity force (Pa s = kg/(m s)). It is the
     /// model's only damping: keep mu >= about 0.0125 rho0 c h (an artificial viscosity of
     /// alpha ~ 0.1), 20 Pa s for the defaults, or a stiff fluid boils.
     pub viscosity: f32,
     /// Gravity (m/s^2).
     pub gravity: Vec3,
-    /// Restitution e in [0, 1] of the domain walls: the reflection uses c = 1 + e.
+    /// WCSPH: restitution e in [0, 1] of the domain walls: the reflection uses c = 1 + e (PBF
+    /// clamps particles inside, e = 0).
     pub wall_restitution: f32,
     /// Simulation box; it is also the extent of the neighbour grid.
     pub domain: Domain,
@@ -107,7 +108,7 @@ pub struct FluidParams {
     pub open: OpenSides,
     /// Maximum number of particles, fixed at creation.
     pub capacity: u32,
-    /// Courant factor lambda of dt <= lambda h / (c + v_max), in (0, 1]. Default 0.2: with
+    /// WCSPH: Courant factor lambda of dt <= lambda h / (c + v_max), in (0, 1]. Default 0.2: with
     /// h = 2 s this is the classic 0.4 of the particle spacing.
     pub courant: f32,
     /// Most substeps one `step(dt)` may take (the remainder is carried to the next call).

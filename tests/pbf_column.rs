@@ -172,10 +172,16 @@ fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
             f.substep(&mut frame);
         }
         f.end_frame(frame).unwrap();
-        // The frame ran exactly those substeps and covered dt: no debt left.
+        // The frame ran exactly those substeps. The GPU caps each substep by the same rule
+        // from the last substep's v_max (particles can speed up within the frame beyond the
+        // CPU's one-frame-old estimate): what that leaves is carried, within the debt cap.
         let after = f.stats_sync().unwrap();
         assert_eq!(after.substeps - before.substeps, want as u64);
-        assert!(after.time_debt < 1e-6, "debt {}", after.time_debt);
+        assert!(
+            after.time_debt <= p.max_time_debt + 1e-6,
+            "debt {}",
+            after.time_debt
+        );
         raised |= want > s.substeps;
     }
     assert!(raised, "the speed rule never raised the substeps");

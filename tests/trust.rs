@@ -133,7 +133,18 @@ fn a_hitch_is_dropped_past_the_debt_cap_and_the_debt_can_be_cleared(solver: Solv
     assert_eq!(f.stats_sync().unwrap().time_debt, 0.0);
     assert!(f.planned_substeps(dt) < p.max_substeps);
     // The CPU twin caps the same way.
-    let mut c = cascata::CpuFluid::new(p).unwrap();
+    // (The whole-solver CPU twin is of the Müller 2003 model; it refuses PBF by name.)
+    if let Solver::Pbf(_) = p.solver {
+        assert!(matches!(
+            cascata::CpuFluid::new(p),
+            Err(cascata::CascataError::Unsupported { .. })
+        ));
+    }
+    let wcsph = FluidParams {
+        solver: Solver::Wcsph,
+        ..p
+    };
+    let mut c = cascata::CpuFluid::new(wcsph).unwrap();
     c.spawn_block(Vec3::splat(0.05), [4, 4, 4]).unwrap();
     c.step(10.0).unwrap();
     c.step(dt).unwrap();

@@ -24,9 +24,17 @@ pub struct CpuFluid {
 }
 
 impl CpuFluid {
-    /// Validates `params` and creates an empty fluid.
+    /// Validates `params` and creates an empty fluid. The whole-solver twin is of the Müller
+    /// 2003 model only: `Solver::Pbf` is [`CascataError::Unsupported`] (its passes' CPU twins
+    /// are the functions of [`crate::sph::pbf2013`]).
     pub fn new(params: FluidParams) -> Result<Self> {
         params.validate()?;
+        if let crate::params::Solver::Pbf(_) = params.solver {
+            return Err(CascataError::Unsupported {
+                what: "Solver::Pbf",
+                by: "CpuFluid",
+            });
+        }
         Ok(Self {
             spec: GridSpec::new(&params),
             params,
