@@ -163,7 +163,9 @@ fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
     let mut raised = false;
     for _ in 0..6 {
         let before = f.stats_sync().unwrap();
-        let want = pbf2013::substeps_for(before.v_max, dt, &p, &s);
+        // The frame covers dt and what the last one carried (within the debt cap).
+        let owed = dt + before.time_debt.min(p.max_time_debt);
+        let want = pbf2013::substeps_for(before.v_max, owed, &p, &s);
         assert_eq!(f.planned_substeps(dt), want);
         let mut frame = f.begin_frame(dt).unwrap();
         assert_eq!(frame.substeps(), want);
