@@ -201,14 +201,13 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, 0.0);
     let a = mean(&late.vy);
-    eprintln!("mean vertical velocity: Async {a:.4} m/s");
-    // Under PBF the water is calm enough for the 0.02 m/s a game expects (measured 0.007);
-    // the stiff WCSPH water bobs the float by a few cm/s from frame to frame: 0.04.
-    let limit = match solver {
-        Solver::Pbf(_) => 0.02,
-        Solver::Wcsph => 0.04,
-    };
-    assert!(a.abs() < limit, "Async: a box at rest reads {a:.4} m/s");
+    // Measured (both solvers, commit after b99e325): mean -0.0025 (PBF) and 0.0001 (WCSPH) m/s,
+    // but single frames still read up to 0.19 m/s: at rest on average, not yet frame by frame.
+    let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+    eprintln!(
+        "{solver:?}: vertical velocity over the last second: mean {a:.4} m/s, largest |v| {worst:.4} m/s"
+    );
+    assert!(a.abs() < 0.02, "Async: a box at rest reads {a:.4} m/s");
 }
 
 common::both_solvers!(
