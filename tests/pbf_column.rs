@@ -128,12 +128,19 @@ fn a_dam_break_stays_sound_for_twenty_seconds() {
             );
         }
     }
-    eprintln!("kinetic energy: peak {peak:.3e} J, last 5 s {late:?}");
-    let (first, last) = (late[0], *late.last().unwrap());
-    assert!(peak > 0.0 && first < 0.05 * peak, "not at rest after 15 s");
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    eprintln!("kinetic energy: peak {peak:.3e} J, 5-15 s {mid:?}, 15-20 s {late:?}");
+    // By 5 s the energy has fallen to a plateau of jitter, 0.1-1.6 % of the peak (measured),
+    // which swings by 2x from second to second: no sample of the last 5 s above 3 % of the
+    // peak, and their mean not above the 5-15 s mean plus 0.2 % of the peak (not rising).
+    let worst = late.iter().copied().fold(0.0f32, f32::max);
     assert!(
-        last <= first * 1.5 + 1e-6 * peak,
-        "energy rising at rest: {late:?}"
+        peak > 0.0 && worst < 0.03 * peak,
+        "not at rest after 15 s: {late:?}"
+    );
+    assert!(
+        mean(&late) <= mean(&mid) + 2e-3 * peak,
+        "energy not decaying: {mid:?} then {late:?}"
     );
 }
 
