@@ -7,6 +7,7 @@
 use crate::coupling::gpu_bodies::{BodyGpu, ContactParams};
 use crate::fluid::buffers::{FrameGpu, SimParamsGpu, StateGpu};
 use crate::fluid::passes::SpawnBatchGpu;
+use crate::fluid::sources::{EmitFrame, FaucetGpu, SinkGpu};
 use crate::heightmap::raster::{HeightmapGrid, RasterParams};
 use crate::render::Globals;
 use crate::surface::{SurfaceParamsGpu, SurfaceState};
@@ -87,9 +88,33 @@ fn mirrors() -> Vec<Mirror> {
                 serial,
                 substeps_lo,
                 substeps_hi,
+                drained_new,
+                emitted_lo,
+                emitted_hi,
+                drained_lo,
+                drained_hi,
+                paused,
             ]
         ),
         mirror!(SpawnBatchGpu, "SpawnBatch", [count]),
+        mirror!(EmitFrame, "EmitFrame", [faucets, requested, sinks]),
+        mirror!(
+            FaucetGpu,
+            "FaucetGpu",
+            [
+                origin,
+                speed,
+                dir,
+                age0,
+                period,
+                layers,
+                lattice_start,
+                lattice_len,
+                request_start,
+                id_base,
+            ]
+        ),
+        mirror!(SinkGpu, "SinkGpu", [kind, a, b]),
         mirror!(crate::gpu::scan::ScanParams, "ScanParams", [n]),
         mirror!(
             SurfaceParamsGpu,
@@ -287,6 +312,11 @@ fn shared_constants_agree() {
         ("FLAG_ALIVE", vec![flag::ALIVE as f64]),
         ("FLAG_ESCAPED", vec![flag::ESCAPED as f64]),
         ("FLAG_NON_FINITE", vec![flag::NON_FINITE as f64]),
+        ("FLAG_DRAINED", vec![flag::DRAINED as f64]),
+        (
+            "SINK_SPHERE",
+            vec![crate::fluid::sources::SINK_SPHERE as f64],
+        ),
         ("COINCIDENT_DIR", vec![d.x as f64, d.y as f64, d.z as f64]),
         ("MIN_NY", vec![crate::coupling::support::MIN_NY as f64]),
         (

@@ -78,6 +78,12 @@ pub enum CascataError {
     /// The device was lost (driver reset, removal).
     #[error("GPU device lost: {0}")]
     DeviceLost(String),
+    /// More of something than a fluid holds.
+    #[error("at most {max} {what} per fluid")]
+    TooMany { what: &'static str, max: u32 },
+    /// A handle that names nothing (removed, or from another fluid).
+    #[error("no {what} with handle {id}")]
+    UnknownHandle { what: &'static str, id: u32 },
     /// A setting this part of the crate does not support.
     #[error("{what} is not supported by {by}")]
     Unsupported {

@@ -33,6 +33,7 @@ pub mod heightmap;
 pub mod params;
 pub mod particles;
 pub mod render;
+pub mod sources;
 pub mod sph;
 pub mod surface;
 
@@ -44,6 +45,7 @@ pub use fluid::GpuFluid;
 pub use gpu::Gpu;
 pub use params::{Domain, FluidParams, OpenSides, PbfParams, Solver};
 pub use particles::{FluidStats, Particles, block_positions};
+pub use sources::{Faucet, Sink};
 pub use sph::cpu::CpuFluid;
 
 /// The types a bevy resource (or any other thread) holds are `Send + Sync`: checked when the

@@ -144,7 +144,7 @@ impl Default for FluidParams {
     }
 }
 
-fn finite(field: &'static str, v: f32) -> Result<()> {
+pub(crate) fn finite(field: &'static str, v: f32) -> Result<()> {
     if v.is_finite() {
         Ok(())
     } else {
@@ -152,7 +152,7 @@ fn finite(field: &'static str, v: f32) -> Result<()> {
     }
 }
 
-fn positive(field: &'static str, v: f32) -> Result<()> {
+pub(crate) fn positive(field: &'static str, v: f32) -> Result<()> {
     finite(field, v)?;
     if v > 0.0 {
         Ok(())

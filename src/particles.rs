@@ -74,6 +74,13 @@ pub struct FluidStats {
     /// Simulated time not yet covered because `max_substeps` was reached (s); the next step
     /// takes it on.
     pub time_debt: f32,
+    /// Particles emitted by faucets since creation.
+    pub emitted: u64,
+    /// Particles removed by sinks since creation.
+    pub drained: u64,
+    /// Faucets that paused in the last frame because the capacity was full (they resume when
+    /// sinks, escapes or removals free room; never an error).
+    pub faucets_paused: u32,
 }
 
 /// Positions of a block of `counts` particles at pitch `spacing` from corner `min` (the first

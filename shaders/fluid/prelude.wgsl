@@ -7,6 +7,8 @@ const SKIP: u32 = 0xffffffffu;
 const FLAG_ALIVE: f32 = 0.0;
 const FLAG_ESCAPED: f32 = 1.0;
 const FLAG_NON_FINITE: f32 = 2.0;
+const FLAG_DRAINED: f32 = 3.0;
+const SINK_SPHERE: u32 = 1u;
 const BIG: f32 = 1.0e30;
 const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
 
@@ -71,7 +73,48 @@ struct SimState {
     serial: u32,
     substeps_lo: u32,
     substeps_hi: u32,
-    _pad: u32,
+    drained_new: atomic<u32>,       // removed by sinks since the last emit_reserve
+    emitted_lo: u32,                // particles emitted by faucets since creation (64 bits)
+    emitted_hi: u32,
+    drained_lo: u32,                // particles removed by sinks since creation (64 bits)
+    drained_hi: u32,
+    paused: u32,                    // faucets that did not fit in the capacity last frame
+    _s0: u32,
+    _s1: u32,
+}
+
+// Faucets and sinks of one frame (uniform, written by each step call).
+struct EmitFrame {
+    faucets: u32,                   // faucet records in use
+    requested: u32,                 // particles all faucets ask for this frame
+    sinks: u32,                     // sink records in use
+    _e0: u32,
+}
+
+// One faucet's emission this frame (`sources::Faucet`, storage).
+struct FaucetGpu {
+    origin: vec3<f32>,              // nozzle centre (m)
+    speed: f32,                     // exit speed u (m/s)
+    dir: vec3<f32>,                 // unit exit direction
+    age0: f32,                      // age of the newest layer (s)
+    period: f32,                    // time between layers T (s)
+    layers: u32,                    // layers this frame
+    lattice_start: u32,             // first of its lattice offsets
+    lattice_len: u32,               // lattice points per layer
+    request_start: u32,             // its first particle among the frame's request
+    id_base: u32,                   // id of its first particle this frame
+    _f0: u32,
+    _f1: u32,
+}
+
+// A sink (`sources::Sink`, storage): box a.xyz..b.xyz, or sphere centre a.xyz radius a.w.
+struct SinkGpu {
+    kind: u32,                      // 0 box, SINK_SPHERE
+    _k0: u32,
+    _k1: u32,
+    _k2: u32,
+    a: vec4<f32>,
+    b: vec4<f32>,
 }
 
 // Exponent bits all set: inf or NaN. WGSL may assume NaN never occurs, so test the bits.

@@ -151,6 +151,8 @@ impl WaterWorld {
         let visible = self.bodies_to_gpu(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
         let mut frame = self.fluid.begin_frame(ip.dt)?;
+        // Sinks and faucets.
+        self.fluid.run_sources(&mut frame);
         // Rasterize the world.
         let solids = solids(colliders, &visible);
         self.raster.encode(frame.recorder().encoder(), &solids);

@@ -136,7 +136,14 @@ pub struct StateGpu {
     pub serial: u32,
     pub substeps_lo: u32,
     pub substeps_hi: u32,
-    pub _pad: u32,
+    pub drained_new: u32,
+    pub emitted_lo: u32,
+    pub emitted_hi: u32,
+    pub drained_lo: u32,
+    pub drained_hi: u32,
+    pub paused: u32,
+    pub _s0: u32,
+    pub _s1: u32,
 }
 
 impl StateGpu {
@@ -152,6 +159,10 @@ impl StateGpu {
             last_dt: self.dt,
             substeps: ((self.substeps_hi as u64) << 32) | self.substeps_lo as u64,
             time_debt: self.remaining,
+            emitted: ((self.emitted_hi as u64) << 32) | self.emitted_lo as u64,
+            drained: (((self.drained_hi as u64) << 32) | self.drained_lo as u64)
+                + self.drained_new as u64,
+            faucets_paused: self.paused,
         }
     }
 }

@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! begin_frame                      plan the substeps, open the command encoder
+//! run_sources                      sinks drain, faucets emit (when the fluid has any)
 //! per substep, Solver::Wcsph (Müller 2003):
 //!     plan_substep                 dt_sub on the GPU from the last substep's reductions
 //!     build_grid                   counting sort into the other particle array
@@ -34,6 +35,7 @@ use crate::sph::timestep::{substep_limit, substeps_for};
 /// One frame being recorded: its command encoder and the substeps it was planned with.
 pub struct Frame {
     rec: Recorder,
+    time: f32,
     substeps: u32,
     iterations: u32,
     scope: ErrorScope,
@@ -43,6 +45,11 @@ impl Frame {
     /// Substeps this frame runs.
     pub fn substeps(&self) -> u32 {
         self.substeps
+    }
+
+    /// Simulated time the frame covers (s): the step's dt, or substeps x dt when fixed.
+    pub fn time(&self) -> f32 {
+        self.time
     }
 
     /// Constraint iterations per substep (PBF; 0 under WCSPH).
@@ -67,6 +74,7 @@ pub enum Stage {
     Predict,
     Correct,
     Velocity,
+    Sources,
 }
 
 impl GpuFluid {
@@ -78,6 +86,7 @@ impl GpuFluid {
     /// most `max_time_debt` of it.
     pub fn step(&mut self, dt: f32) -> Result<()> {
         let mut frame = self.begin_frame(dt)?;
+        self.run_sources(&mut frame);
         for _ in 0..frame.substeps() {
             self.substep(&mut frame);
         }
@@ -93,6 +102,7 @@ impl GpuFluid {
     /// (benchmarks: amortises the per-submit cost).
     pub fn step_substeps(&mut self, dt: f32, n: u32) -> Result<()> {
         let mut frame = self.begin_fixed(dt, n)?;
+        self.run_sources(&mut frame);
         for _ in 0..n {
             self.substep(&mut frame);
         }
@@ -171,6 +181,10 @@ impl GpuFluid {
         };
         Frame {
             rec: Recorder::new(&self.gpu, "cascata frame", prof),
+            time: match mode {
+                StepMode::Adaptive => dt,
+                StepMode::Fixed => dt * substeps as f32,
+            },
             substeps,
             iterations,
             scope,
@@ -303,6 +317,7 @@ impl GpuFluid {
                 Stage::Predict => self.predict_positions(&mut frame),
                 Stage::Correct => self.correct_positions(&mut frame),
                 Stage::Velocity => self.update_velocities(&mut frame),
+                Stage::Sources => self.run_sources(&mut frame),
             }
         }
         self.end_frame(frame)

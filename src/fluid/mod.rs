@@ -6,10 +6,12 @@
 pub(crate) mod buffers;
 pub mod frame;
 pub(crate) mod passes;
+pub mod sources;
 
 pub use buffers::{FluidGroups, StepMode};
 pub use frame::{Frame, Stage};
 pub use passes::Rows;
+pub use sources::{FaucetId, SinkId};
 
 use crate::error::{CascataError, Result};
 use crate::gpu::{Gpu, Profiler, ReadbackRing, Requirements, TimingTable};
@@ -18,6 +20,8 @@ use crate::particles::{FluidStats, Particles, block_positions, check_spawn};
 use buffers::{FluidBuffers, StateGpu};
 use glam::Vec3;
 use passes::*;
+use sources::Sources;
+use std::collections::VecDeque;
 
 /// Raw sorted GPU arrays, for tests that compare passes with their CPU twins.
 #[doc(hidden)]
@@ -50,6 +54,10 @@ pub struct GpuFluid {
     /// The position-based solver's passes, when it is the model.
     pbf: Option<PbfPasses>,
     spawner: SpawnPass,
+    sources: Sources,
+    /// Particles appended by frames and spawns whose statistics have not come back yet, by
+    /// the serial of the frame they are part of (they tighten the dispatch bound later).
+    appended: VecDeque<(u32, u32)>,
     /// Which of the double-buffered particle arrays holds the latest data.
     cur: usize,
     /// Upper bound on the GPU particle count (dispatch size).
@@ -89,6 +97,8 @@ impl GpuFluid {
             pbf: matches!(params.solver, crate::params::Solver::Pbf(_))
                 .then(|| PbfPasses::new(gpu, &bufs)),
             spawner: SpawnPass::new(gpu),
+            sources: Sources::new(gpu),
+            appended: VecDeque::new(),
             groups: FluidGroups::new(gpu, &bufs),
             ring: ReadbackRing::new(
                 "cascata stats ring",
@@ -208,7 +218,7 @@ impl GpuFluid {
         self.gpu.submit([enc.finish()]);
         scope.finish("spawn")?;
         self.next_id += n as u32;
-        self.upper += n as u32;
+        self.grow_bound_after(n as u32, self.serial.wrapping_add(1));
         Ok(first)
     }
 
@@ -221,16 +231,37 @@ impl GpuFluid {
 
     fn harvest(&mut self) -> Result<()> {
         self.gpu.poll()?;
-        if let Some((_, bytes)) = self.ring.newest() {
+        if let Some((serial, bytes)) = self.ring.newest() {
             self.known = bytemuck::pod_read_unaligned(&bytes);
+            // The count at the end of frame `serial`, plus what later frames and spawns append,
+            // bounds the count now.
+            self.appended
+                .retain(|&(s, _)| s.wrapping_sub(serial) as i32 > 0);
+            let later: u64 = self.appended.iter().map(|&(_, n)| n as u64).sum();
+            let bound = (self.known.count as u64 + later).min(self.params.capacity as u64);
+            self.upper = self.upper.min(bound as u32);
         }
         Ok(())
+    }
+
+    /// Raises the dispatch bound by `n` particles appended in this frame.
+    fn grow_bound(&mut self, n: u32) {
+        self.grow_bound_after(n, self.serial);
+    }
+
+    fn grow_bound_after(&mut self, n: u32, serial: u32) {
+        if n == 0 {
+            return;
+        }
+        self.upper = (self.upper as u64 + n as u64).min(self.params.capacity as u64) as u32;
+        self.appended.push_back((serial, n));
     }
 
     fn sync_state(&mut self) -> Result<()> {
         let s = self.bufs.state.read(&self.gpu, 1)?[0];
         self.known = s;
         self.upper = s.count;
+        self.appended.clear();
         Ok(())
     }
 

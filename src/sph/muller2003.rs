@@ -26,6 +26,8 @@ pub mod flag {
     pub const ESCAPED: f32 = 1.0;
     /// Position or velocity became non-finite; removed at the next grid build.
     pub const NON_FINITE: f32 = 2.0;
+    /// Inside a sink ([`crate::sources::Sink`]); removed at the next grid build.
+    pub const DRAINED: f32 = 3.0;
 }
 
 /// rho_i = sum_j m W_poly6(|x_i - x_j|, h) over j with r < h (j = i included), plus the

@@ -35,7 +35,13 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 16] = [
+pub(crate) const SOURCES: [(&str, &str); 19] = [
+    (
+        "emit_reserve",
+        include_str!("../../../shaders/fluid/emit_reserve.wgsl"),
+    ),
+    ("emit", include_str!("../../../shaders/fluid/emit.wgsl")),
+    ("drain", include_str!("../../../shaders/fluid/drain.wgsl")),
     ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
     ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
     (
