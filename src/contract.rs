@@ -7,6 +7,7 @@
 use crate::coupling::gpu_bodies::{BodyGpu, ContactParams};
 use crate::fluid::buffers::{FrameGpu, SimParamsGpu, StateGpu};
 use crate::fluid::passes::SpawnBatchGpu;
+use crate::fluid::queries::QueryFrame;
 use crate::fluid::sources::{EmitFrame, FaucetGpu, SinkGpu};
 use crate::heightmap::raster::{HeightmapGrid, RasterParams};
 use crate::render::Globals;
@@ -115,6 +116,7 @@ fn mirrors() -> Vec<Mirror> {
             ]
         ),
         mirror!(SinkGpu, "SinkGpu", [kind, a, b]),
+        mirror!(QueryFrame, "QueryFrame", [count, spacing]),
         mirror!(crate::gpu::scan::ScanParams, "ScanParams", [n]),
         mirror!(
             SurfaceParamsGpu,
@@ -313,6 +315,16 @@ fn shared_constants_agree() {
         ("FLAG_ESCAPED", vec![flag::ESCAPED as f64]),
         ("FLAG_NON_FINITE", vec![flag::NON_FINITE as f64]),
         ("FLAG_DRAINED", vec![flag::DRAINED as f64]),
+        ("SPARSE_HI", vec![crate::surface::cpu::SPARSE_HI as f64]),
+        ("SPARSE_LO", vec![crate::surface::cpu::SPARSE_LO as f64]),
+        (
+            "SPARSE_BOOST",
+            vec![crate::surface::cpu::SPARSE_BOOST as f64],
+        ),
+        (
+            "QUERY_COLUMN",
+            vec![crate::fluid::queries::QUERY_COLUMN as f64],
+        ),
         (
             "SINK_SPHERE",
             vec![crate::fluid::sources::SINK_SPHERE as f64],

@@ -84,6 +84,18 @@ pub enum CascataError {
     /// A handle that names nothing (removed, or from another fluid).
     #[error("no {what} with handle {id}")]
     UnknownHandle { what: &'static str, id: u32 },
+    /// A scene file that cannot be read: bad syntax, a missing or unknown field, or a value
+    /// out of range on its own.
+    #[error("{file}:{line}:{column}: {message}")]
+    SceneSyntax {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A scene value that is wrong beside the others (`place` names it, e.g. `faucets[1]`).
+    #[error("scene {place}: {message}")]
+    SceneValue { place: String, message: String },
     /// A setting this part of the crate does not support.
     #[error("{what} is not supported by {by}")]
     Unsupported {

@@ -25,6 +25,8 @@
 //! # Ok::<(), cascata::CascataError>(())
 //! ```
 
+#[cfg(feature = "bevy")]
+pub mod bevy;
 pub mod coupling;
 pub mod error;
 pub mod fluid;
@@ -32,7 +34,9 @@ pub mod gpu;
 pub mod heightmap;
 pub mod params;
 pub mod particles;
+pub mod queries;
 pub mod render;
+pub mod scene;
 pub mod sources;
 pub mod sph;
 pub mod surface;
@@ -41,7 +45,7 @@ pub mod surface;
 mod contract;
 
 pub use error::{CascataError, Result};
-pub use fluid::GpuFluid;
+pub use fluid::{FaucetId, GpuFluid, SinkId};
 pub use gpu::Gpu;
 pub use params::{Domain, FluidParams, OpenSides, PbfParams, Solver};
 pub use particles::{FluidStats, Particles, block_positions};

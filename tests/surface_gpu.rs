@@ -247,3 +247,56 @@ fn a_growing_splash_never_draws_an_empty_frame_and_stays_in_the_domain() {
         "the mesh never reached the floor: {lowest}"
     );
 }
+
+/// Connected pieces of a welded mesh (triangles sharing a vertex are connected).
+fn components(m: &cascata::surface::SurfaceMesh) -> usize {
+    let n = m.positions.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for t in m.indices.chunks_exact(3) {
+        let a = find(&mut parent, t[0] as usize);
+        for &v in &t[1..] {
+            let b = find(&mut parent, v as usize);
+            parent[b] = a;
+        }
+    }
+    let used: std::collections::BTreeSet<usize> = m
+        .indices
+        .iter()
+        .map(|&v| find(&mut parent, v as usize))
+        .collect();
+    used.len()
+}
+
+/// A one-particle-wide falling stream (a column of particles whose gaps grow from s to a
+/// random 1.3-1.38 h, as gravity stretches a poured stream) gives one connected surface; a
+/// random lateral wobble of up to 0.1 s keeps it off the grid lines. Without the sparse-particle
+/// volume boost the mesh falls apart into one blob per particle past gaps of 1.22 h.
+#[test]
+fn falling_stream_stays_one_surface() {
+    let mut r = common::rng("falling_stream_stays_one_surface");
+    let p0 = FluidParams::default();
+    let (s, h) = (p0.spacing, p0.h);
+    let widest = r.random_range(1.3..1.38) * h;
+    let mut pos = Vec::new();
+    let mut y = 0.55;
+    let n = 10;
+    for k in 0..n {
+        let wobble = Vec3::new(r.random_range(-0.1..0.1), 0.0, r.random_range(-0.1..0.1)) * s;
+        pos.push(Vec3::new(0.3, y, 0.3) + wobble);
+        y -= s + (widest - s) * k as f32 / (n - 1) as f32;
+    }
+    assert!(y > 0.02, "the stream fits the domain");
+    let (f, _) = fluid_with(&pos, 64);
+    let mut surf = GpuSurface::new(&f, SurfaceParams::default()).unwrap();
+    surf.update(&f).unwrap();
+    let mesh = surf.read_mesh().unwrap();
+    assert!(mesh.triangles() > 0);
+    assert_eq!(components(&mesh), 1, "the stream broke into pieces");
+}

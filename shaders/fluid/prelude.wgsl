@@ -9,6 +9,7 @@ const FLAG_ESCAPED: f32 = 1.0;
 const FLAG_NON_FINITE: f32 = 2.0;
 const FLAG_DRAINED: f32 = 3.0;
 const SINK_SPHERE: u32 = 1u;
+const QUERY_COLUMN: f32 = 1.0;
 const BIG: f32 = 1.0e30;
 const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
 
@@ -81,6 +82,14 @@ struct SimState {
     paused: u32,                    // faucets that did not fit in the capacity last frame
     _s0: u32,
     _s1: u32,
+}
+
+// Water queries of one frame (uniform, written when they change).
+struct QueryFrame {
+    count: u32,                     // queries in use
+    spacing: f32,                   // rest spacing s (m)
+    _q0: u32,
+    _q1: u32,
 }
 
 // Faucets and sinks of one frame (uniform, written by each step call).

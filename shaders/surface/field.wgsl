@@ -1,6 +1,18 @@
-// Volume-fraction field at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h),
-// gathered through the SPH neighbour grid (no float atomics); particles spawned since the
-// last density pass (rho = 0) are left out. CPU twin: `surface::cpu::field`.
+// Volume-fraction field at every node: phi(x) = sum_j V_j W_poly6(|x - x_j|, h), with
+// V_j = (m / rho_j) b(rho_j / rho0), gathered through the SPH neighbour grid (no float atomics);
+// particles spawned since the last density pass (rho = 0) are left out. b fattens sparse
+// particles (streams, sheets, drops) so that they stay above the iso-level: 1 above
+// rho / rho0 = SPARSE_HI, SPARSE_BOOST below SPARSE_LO, smooth between. CPU twin:
+// `surface::cpu::field`.
+
+const SPARSE_HI: f32 = 0.6;
+const SPARSE_LO: f32 = 0.3;
+const SPARSE_BOOST: f32 = 4.0;
+
+fn sparse_boost(rho: f32) -> f32 {
+    let t = clamp((rho / P.rest_density - SPARSE_HI) / (SPARSE_LO - SPARSE_HI), 0.0, 1.0);
+    return 1.0 + (SPARSE_BOOST - 1.0) * t * t * (3.0 - 2.0 * t);
+}
 
 // Groups: 0 the fluid's read-only view (`fluid/view.wgsl`), 1 this pass's own.
 @group(1) @binding(0) var<uniform> S: SurfaceParams;
@@ -41,7 +53,7 @@ fn surface_field(
                 let rho = density[j];
                 if r2 < P.h2 && rho > 0.0 {
                     let w = P.h2 - r2;
-                    sum += w * w * w / rho;
+                    sum += w * w * w * sparse_boost(rho) / rho;
                 }
             }
         }

@@ -10,9 +10,11 @@ pub mod bodies;
 pub mod contact;
 pub mod gpu_bodies;
 pub mod support;
+pub mod water_data;
 pub mod world;
 
 pub use gpu_bodies::BodyGpu;
+pub use water_data::{BodyWater, WaterEvent};
 pub use world::{CouplingParams, Readback, WaterWorld};
 
 /// The coupling's WGSL preludes, after the gpu prelude: the fluid's prelude and read-write

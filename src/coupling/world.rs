@@ -7,11 +7,14 @@ use super::bodies::{
 use super::contact::{ContactPass, ContactSettings};
 use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
+use super::water_data::{BodyWater, WaterData, WaterEvent};
 use crate::error::Result;
+use crate::fluid::Answers;
 use crate::fluid::GpuFluid;
 use crate::gpu::{Gpu, ReadbackRing, Requirements};
 use crate::heightmap::{HeightmapRaster, HeightmapSpec};
 use crate::params::{FluidParams, Solver};
+use crate::queries::WaterQuery;
 use rapier3d::prelude::{
     ColliderSet, IntegrationParameters, InteractionGroups, RigidBodyHandle, RigidBodySet,
 };
@@ -77,6 +80,7 @@ pub struct WaterWorld {
     ground: bool,
     /// Frames stepped so far.
     frame: u64,
+    water_data: WaterData,
 }
 
 impl WaterWorld {
@@ -111,6 +115,7 @@ impl WaterWorld {
             quarantine: Quarantine::default(),
             ground: false,
             frame: 0,
+            water_data: WaterData::default(),
         };
         scope.finish("creating the coupling")?;
         Ok(world)
@@ -145,12 +150,20 @@ impl WaterWorld {
         colliders: &ColliderSet,
         ip: &IntegrationParameters,
     ) -> Result<()> {
-        // Impulses in: the sums that came back, applied to the bodies.
+        // Impulses in: the sums that came back, applied to the bodies; the answers that came
+        // back, read into the bodies' water data.
         self.impulses_in(bodies, ip.dt)?;
+        self.answers_in(bodies, colliders)?;
         // The bodies the water sees this frame, as plain data.
         let visible = self.bodies_to_gpu(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
         let mut frame = self.fluid.begin_frame(ip.dt)?;
+        // The queries this frame answers: the game's, then probes beside the moving bodies.
+        let h = self.fluid.params().h;
+        let queries = self
+            .water_data
+            .queries(self.fluid.frame_serial(), bodies, colliders, h);
+        self.fluid.set_queries(&queries)?;
         // Sinks and faucets.
         self.fluid.run_sources(&mut frame);
         // Rasterize the world.
@@ -192,6 +205,8 @@ impl WaterWorld {
                 }
             }
         }
+        // Water queries.
+        f.answer_queries(&mut frame);
         // Impulses out: the frame's sums into the read-back ring (when all slots are in flight
         // they stay on the GPU and keep accumulating).
         let enc = frame.recorder().encoder();
@@ -239,15 +254,62 @@ impl WaterWorld {
         } else {
             self.fluid.gpu().poll()?;
         }
-        let (frame, applier) = (self.frame, &mut self.impulses);
+        let (frame, applier, data) = (self.frame, &mut self.impulses, &mut self.water_data);
         self.ring.drain(|batch, bytes| {
             // Rapier stepped the frames since the batch's without it.
             let late = frame.saturating_sub(batch.frame) as f32 * dt;
             let words: Vec<u32> = bytemuck::pod_collect_to_vec(bytes);
-            applier.correct(bodies, &batch, &decode_impulses(&words), late);
+            let impulses = decode_impulses(&words);
+            data.set_impulses(&batch.handles, &impulses, dt);
+            applier.correct(bodies, &batch, &impulses, late);
         });
         self.impulses.retain(bodies);
         Ok(())
+    }
+
+    /// Takes the newest query answers that came back: the bodies' water levels and fractions.
+    fn answers_in(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Result<()> {
+        if let Some(a) = self.fluid.answers()? {
+            let (serial, answers) = (a.frame, a.answers.clone());
+            self.water_data
+                .take_answers(serial, &answers, bodies, colliders);
+        }
+        Ok(())
+    }
+
+    /// Sets the game's water queries ([`crate::queries`]); each frame answers them a frame
+    /// late ([`WaterWorld::answers`]). With a `WaterWorld`, set them here, not on the fluid:
+    /// the world adds its own probes beside the bodies.
+    pub fn set_queries(&mut self, queries: &[WaterQuery]) -> Result<()> {
+        if queries.len() > crate::queries::MAX_QUERIES {
+            return Err(crate::CascataError::TooMany {
+                what: "queries",
+                max: crate::queries::MAX_QUERIES as u32,
+            });
+        }
+        self.water_data.user = queries.to_vec();
+        Ok(())
+    }
+
+    /// The newest answers to the game's queries (about a frame old), without waiting.
+    pub fn answers(&mut self) -> Result<Option<Answers>> {
+        let n = self.water_data.user.len();
+        Ok(self.fluid.answers()?.map(|a| Answers {
+            frame: a.frame,
+            queries: a.queries.iter().take(n).copied().collect(),
+            answers: a.answers.iter().take(n).copied().collect(),
+        }))
+    }
+
+    /// What the water does to body `h` (force, torque, submerged fraction; a frame late), once
+    /// known.
+    pub fn body_water(&self, h: RigidBodyHandle) -> Option<BodyWater> {
+        self.water_data.get(h)
+    }
+
+    /// Bodies that entered or left the water since the last call.
+    pub fn water_events(&mut self) -> Vec<WaterEvent> {
+        self.water_data.take_events()
     }
 
     /// Uploads the bodies and draws the heightmap in a submission of its own (the first part

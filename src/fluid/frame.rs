@@ -17,6 +17,7 @@
 //!         compute_density          density and constraint gradients at x*
 //!         correct_positions        lambda, dx, walls
 //!     update_velocities            v = (x* - x) / dt, XSPH
+//! answer_queries                   water queries, their answers into a read-back ring
 //! end_frame                        statistics into the read-back ring, submit
 //! ```
 //!
@@ -75,6 +76,7 @@ pub enum Stage {
     Correct,
     Velocity,
     Sources,
+    Queries,
 }
 
 impl GpuFluid {
@@ -90,6 +92,7 @@ impl GpuFluid {
         for _ in 0..frame.substeps() {
             self.substep(&mut frame);
         }
+        self.answer_queries(&mut frame);
         self.end_frame(frame)
     }
 
@@ -106,6 +109,7 @@ impl GpuFluid {
         for _ in 0..n {
             self.substep(&mut frame);
         }
+        self.answer_queries(&mut frame);
         self.end_frame(frame)
     }
 
@@ -299,6 +303,7 @@ impl GpuFluid {
         );
         let timed = frame.rec.submit(&self.gpu, &mut self.profiler);
         self.ring.submitted();
+        self.queries.ring.submitted();
         self.profiled_steps += timed? as u64;
         frame.scope.finish("step")
     }
@@ -318,6 +323,7 @@ impl GpuFluid {
                 Stage::Correct => self.correct_positions(&mut frame),
                 Stage::Velocity => self.update_velocities(&mut frame),
                 Stage::Sources => self.run_sources(&mut frame),
+                Stage::Queries => self.answer_queries(&mut frame),
             }
         }
         self.end_frame(frame)

@@ -6,11 +6,13 @@
 pub(crate) mod buffers;
 pub mod frame;
 pub(crate) mod passes;
+pub mod queries;
 pub mod sources;
 
 pub use buffers::{FluidGroups, StepMode};
 pub use frame::{Frame, Stage};
 pub use passes::Rows;
+pub use queries::Answers;
 pub use sources::{FaucetId, SinkId};
 
 use crate::error::{CascataError, Result};
@@ -55,6 +57,7 @@ pub struct GpuFluid {
     pbf: Option<PbfPasses>,
     spawner: SpawnPass,
     sources: Sources,
+    queries: queries::Queries,
     /// Particles appended by frames and spawns whose statistics have not come back yet, by
     /// the serial of the frame they are part of (they tighten the dispatch bound later).
     appended: VecDeque<(u32, u32)>,
@@ -70,6 +73,16 @@ pub struct GpuFluid {
     profiling: bool,
     profiled_steps: u64,
     rows: Option<Rows>,
+}
+
+/// What the device must allow for a fluid of `params` with its coupling: storage buffers per
+/// stage and the largest storage binding (bytes).
+pub fn required_limits(params: &FluidParams) -> Requirements {
+    Requirements {
+        storage_binding: FluidBuffers::largest_binding(params),
+        storage_buffers_per_stage: STORAGE_BUFFERS_PER_STAGE
+            .max(crate::coupling::world::STORAGE_BUFFERS_PER_STAGE),
+    }
 }
 
 /// Below this many particles the density and force passes use nine invocations per particle.
@@ -98,6 +111,7 @@ impl GpuFluid {
                 .then(|| PbfPasses::new(gpu, &bufs)),
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
+            queries: queries::Queries::new(gpu, &bufs),
             appended: VecDeque::new(),
             groups: FluidGroups::new(gpu, &bufs),
             ring: ReadbackRing::new(
@@ -123,6 +137,11 @@ impl GpuFluid {
         };
         scope.finish("creating the fluid")?;
         Ok(fluid)
+    }
+
+    /// Serial of the frame being recorded, or of the last one (one more each frame, wrapping).
+    pub fn frame_serial(&self) -> u32 {
+        self.serial
     }
 
     /// Parameters.

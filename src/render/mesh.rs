@@ -1,6 +1,9 @@
 //! Solid triangle meshes for the renderer.
 
+use crate::error::{CascataError, Result};
+use crate::heightmap::{ShapeMesh, tessellate};
 use glam::Vec3;
+use rapier3d::prelude::{Collider, ColliderHandle, ColliderSet};
 
 /// A flat-shaded solid with one colour.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,6 +46,38 @@ impl SolidMesh {
             }
         }
         m
+    }
+
+    /// The collider's shape where it is now (world frame), as the heightmap rasterizer sees
+    /// it ([`crate::heightmap::tessellate`]: curved shapes 64 x 32). A shape without volume
+    /// (segment, polyline) or a custom one gives [`CascataError::Unsupported`].
+    pub fn from_collider(collider: &Collider, color: [f32; 4]) -> Result<Self> {
+        let mut soup = ShapeMesh::default();
+        tessellate(collider.shape(), collider.position(), &mut soup).map_err(|what| {
+            CascataError::Unsupported {
+                what,
+                by: "SolidMesh::from_collider",
+            }
+        })?;
+        Ok(Self {
+            indices: (0..soup.positions.len() as u32).collect(),
+            positions: soup.positions,
+            normals: soup.normals,
+            color,
+        })
+    }
+
+    /// Every collider of `colliders` with a volume, coloured by `color(handle, collider)`:
+    /// the rapier world the water sees, for the renderer. Colliders without a volume are left
+    /// out.
+    pub fn from_colliders(
+        colliders: &ColliderSet,
+        mut color: impl FnMut(ColliderHandle, &Collider) -> [f32; 4],
+    ) -> Vec<Self> {
+        colliders
+            .iter()
+            .filter_map(|(h, c)| Self::from_collider(c, color(h, c)).ok())
+            .collect()
     }
 
     /// Interleaved position, normal, colour (10 floats a vertex).

@@ -280,6 +280,11 @@ impl Renderer {
         })
     }
 
+    /// Image size (width, height) in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
     /// Renders the solids, then the water (if any), and reads the image back.
     pub fn render(
         &mut self,

@@ -7,8 +7,25 @@ use crate::sph::grid::{GridSpec, NeighbourGrid};
 use crate::sph::kernels::SmoothingKernels;
 use glam::Vec3;
 
-/// phi at every node: phi(x) = sum_j (m / rho_j) W_poly6(|x - x_j|, h), x-fastest order;
-/// particles with rho = 0 (not yet through a density pass) are left out.
+/// Relative density above which a particle's volume in the field is its own, m / rho (-).
+pub const SPARSE_HI: f32 = 0.6;
+/// Relative density below which it is [`SPARSE_BOOST`] times that (-).
+pub const SPARSE_LO: f32 = 0.3;
+/// The largest volume factor of a sparse particle: an isolated particle's blob at iso 0.5
+/// grows from 0.45 h to 0.71 h in radius, so a one-particle stream stays connected while its
+/// particles are less than about 1.55 h apart (1.22 h without).
+pub const SPARSE_BOOST: f32 = 4.0;
+
+/// b(rho / rho0): 1 above [`SPARSE_HI`], [`SPARSE_BOOST`] below [`SPARSE_LO`], a smoothstep
+/// between (as `field.wgsl`).
+pub fn sparse_boost(relative: f32) -> f32 {
+    let t = ((relative - SPARSE_HI) / (SPARSE_LO - SPARSE_HI)).clamp(0.0, 1.0);
+    1.0 + (SPARSE_BOOST - 1.0) * t * t * (3.0 - 2.0 * t)
+}
+
+/// phi at every node: phi(x) = sum_j V_j W_poly6(|x - x_j|, h), V_j = (m / rho_j)
+/// [`sparse_boost`]`(rho_j / rho0)`, x-fastest order; particles with rho = 0 (not yet through a
+/// density pass) are left out.
 pub fn field(grid: &FieldGrid, pos: &[Vec3], density: &[f32], p: &FluidParams) -> Vec<f32> {
     let ng = NeighbourGrid::build(GridSpec::new(p), pos);
     let sorted: Vec<Vec3> = ng.order.iter().map(|&i| pos[i as usize]).collect();
@@ -18,7 +35,7 @@ pub fn field(grid: &FieldGrid, pos: &[Vec3], density: &[f32], p: &FluidParams) -
         .map(|&i| {
             let rho = density[i as usize];
             if rho > 0.0 {
-                p.particle_mass() / rho
+                p.particle_mass() / rho * sparse_boost(rho / p.rest_density)
             } else {
                 0.0
             }

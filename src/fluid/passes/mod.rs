@@ -35,7 +35,8 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 19] = [
+pub(crate) const SOURCES: [(&str, &str); 20] = [
+    ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
         include_str!("../../../shaders/fluid/emit_reserve.wgsl"),

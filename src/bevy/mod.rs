@@ -1,0 +1,365 @@
+//! The bevy 0.19 plugin (feature `bevy`, with bevy_rapier3d 0.36: the same wgpu 29, rapier and
+//! glam as the crate). The water lives in the main world beside bevy_rapier's sets:
+//!
+//! ```text
+//! PhysicsSet::SyncBackend                 bevy_rapier: components -> rapier sets
+//! WaterSet::Setup                         new water volumes, faucets and sinks synced
+//! WaterSet::Step                          WaterWorld::step on the context's rapier sets
+//! WaterSet::Writeback                     stats, body water data, enter/leave messages
+//! PhysicsSet::StepSimulation              bevy_rapier steps rapier
+//! ```
+//!
+//! all in the schedule given to [`CascataPlugin`] (bevy_rapier's default, `PostUpdate`; pass
+//! the same one as to `RapierPhysicsPlugin`). One water volume per rapier context (the
+//! default context is used).
+//!
+//! **dt** comes from bevy_rapier's [`TimestepMode`]: `Fixed { dt, .. }` steps the water by
+//! `dt` every tick, as rapier does; `Variable { max_dt, time_scale, .. }` by
+//! `min(max_dt, delta * time_scale)`, as rapier does; under `Interpolated { dt, time_scale, .. }`
+//! rapier takes whole steps of `dt` when real time has caught up, zero or more per tick,
+//! while the water advances every tick by `delta * time_scale` (its frames are adaptive): the
+//! two clocks agree over time but a body may be up to one `dt` ahead of or behind the water,
+//! and impulses are applied per tick.
+//!
+//! **Gravity** is the context's `RapierConfiguration::gravity` when the water is created
+//! (later changes are not followed).
+//!
+//! **The GPU** is bevy's when a `RenderDevice` exists (`Gpu::from_device`: no device-lost or
+//! uncaptured-error callback is installed on it); else the plugin makes its own headless
+//! device. [`CascataPlugin`] checks the limits the water needs when it is created and logs
+//! [`required_limits`] for the `WgpuSettings` a game should pass when bevy's are too low.
+
+use crate::coupling::{BodyWater, CouplingParams, WaterEvent, WaterWorld};
+use crate::error::Result;
+use crate::gpu::Gpu;
+use crate::params::FluidParams;
+use crate::sources::{Faucet, Sink};
+use crate::{FaucetId, FluidStats, SinkId};
+use ::bevy::ecs::intern::Interned;
+use ::bevy::ecs::schedule::ScheduleLabel;
+use ::bevy::prelude::*;
+use bevy_rapier3d::plugin::context::{RapierContextColliders, RapierRigidBodySet};
+use bevy_rapier3d::plugin::{PhysicsSet, RapierConfiguration, TimestepMode};
+use bevy_rapier3d::prelude::RapierRigidBodyHandle;
+use rapier3d::prelude::IntegrationParameters;
+use std::collections::HashMap;
+
+/// The plugin. Add it after `RapierPhysicsPlugin`, with the same schedule.
+pub struct CascataPlugin {
+    /// The schedule the water's systems run in (bevy_rapier's).
+    pub schedule: Interned<dyn ScheduleLabel>,
+}
+
+impl Default for CascataPlugin {
+    fn default() -> Self {
+        Self {
+            schedule: PostUpdate.intern(),
+        }
+    }
+}
+
+/// The water's system sets, in order, between bevy_rapier's `SyncBackend` and
+/// `StepSimulation`.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum WaterSet {
+    /// New water volumes are created; faucets and sinks follow their components.
+    Setup,
+    /// The water steps, coupled to the rapier sets.
+    Step,
+    /// Statistics, body water data and messages are written.
+    Writeback,
+}
+
+impl Plugin for CascataPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_message::<WaterContact>()
+            .init_resource::<WaterGpu>()
+            .configure_sets(
+                self.schedule,
+                (WaterSet::Setup, WaterSet::Step, WaterSet::Writeback)
+                    .chain()
+                    .after(PhysicsSet::SyncBackend)
+                    .before(PhysicsSet::StepSimulation),
+            )
+            .add_systems(
+                self.schedule,
+                (
+                    (create_water, sync_faucets, sync_sinks)
+                        .chain()
+                        .in_set(WaterSet::Setup),
+                    step_water.in_set(WaterSet::Step),
+                    write_back.in_set(WaterSet::Writeback),
+                ),
+            );
+    }
+}
+
+/// A body of water: spawn an entity with this; the plugin adds [`Water`] and [`WaterStats`].
+#[derive(Component, Debug, Clone, PartialEq)]
+pub struct WaterVolume {
+    /// Fluid parameters (its gravity is replaced by rapier's).
+    pub fluid: FluidParams,
+    /// Coupling parameters.
+    pub coupling: CouplingParams,
+    /// Blocks of water at rest to start with: corner (m) and particle counts.
+    pub blocks: Vec<(Vec3, [u32; 3])>,
+}
+
+impl Default for WaterVolume {
+    fn default() -> Self {
+        Self {
+            fluid: FluidParams::default(),
+            coupling: CouplingParams::default(),
+            blocks: Vec::new(),
+        }
+    }
+}
+
+/// The simulation of a [`WaterVolume`] (its GPU state; `Send + Sync`).
+#[derive(Component)]
+pub struct Water(pub WaterWorld);
+
+/// The water's latest statistics (about a frame old).
+#[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
+pub struct WaterStats(pub FluidStats);
+
+/// A faucet of the (first) water volume: add, change or remove the component.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct WaterFaucet(pub Faucet);
+
+/// A sink of the (first) water volume.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct WaterSink(pub Sink);
+
+/// What the water does to a rapier body: inserted on rigid-body entities the water touches.
+#[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
+pub struct InWater(pub BodyWater);
+
+/// A body entered (`entered`) or left the water.
+#[derive(Message, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WaterContact {
+    pub body: Entity,
+    pub entered: bool,
+}
+
+/// The water's GPU context, shared by the volumes.
+#[derive(Resource, Default)]
+pub struct WaterGpu(pub Option<Gpu>);
+
+/// The limits a `WgpuSettings` should ask for so that bevy's device can run the water of
+/// `fluid` (storage buffers per stage and the largest storage binding).
+pub fn required_limits(fluid: &FluidParams) -> wgpu::Limits {
+    let need = crate::fluid::required_limits(fluid);
+    wgpu::Limits {
+        max_storage_buffers_per_shader_stage: need.storage_buffers_per_stage,
+        max_storage_buffer_binding_size: need.storage_binding,
+        ..Default::default()
+    }
+}
+
+fn gpu(world_gpu: &mut WaterGpu, device: Option<Gpu>) -> Result<Gpu> {
+    if let Some(g) = &world_gpu.0 {
+        return Ok(g.clone());
+    }
+    let g = match device {
+        Some(g) => g,
+        None => Gpu::new()?,
+    };
+    world_gpu.0 = Some(g.clone());
+    Ok(g)
+}
+
+fn bevy_device(world: &World) -> Option<Gpu> {
+    let d = world.get_resource::<::bevy::render::renderer::RenderDevice>()?;
+    let q = world.get_resource::<::bevy::render::renderer::RenderQueue>()?;
+    Some(Gpu::from_device(d.wgpu_device().clone(), (**q.0).clone()))
+}
+
+/// Creates the simulation of each new [`WaterVolume`].
+fn create_water(world: &mut World) {
+    let mut new = world.query_filtered::<(Entity, &WaterVolume), Without<Water>>();
+    let volumes: Vec<(Entity, WaterVolume)> =
+        new.iter(world).map(|(e, v)| (e, v.clone())).collect();
+    if volumes.is_empty() {
+        return;
+    }
+    let gravity = world
+        .query::<&RapierConfiguration>()
+        .iter(world)
+        .next()
+        .map(|c| c.gravity);
+    let device = bevy_device(world);
+    let mut res = world.resource_mut::<WaterGpu>();
+    let g = match gpu(&mut res, device) {
+        Ok(g) => g,
+        Err(e) => {
+            error!("cascata: no GPU for the water: {e}");
+            return;
+        }
+    };
+    for (e, v) in volumes {
+        let mut fluid = v.fluid;
+        if let Some(g) = gravity {
+            fluid.gravity = g;
+        }
+        let made = WaterWorld::new(&g, fluid, v.coupling).and_then(|mut w| {
+            for (min, counts) in &v.blocks {
+                w.fluid.spawn_block(*min, *counts)?;
+            }
+            Ok(w)
+        });
+        match made {
+            Ok(w) => {
+                world
+                    .entity_mut(e)
+                    .insert((Water(w), WaterStats::default(), Sources::default()));
+            }
+            Err(err) => {
+                error!(
+                    "cascata: water volume {e} not created: {err} (limits a game should request: {:?})",
+                    required_limits(&fluid)
+                );
+                world.entity_mut(e).remove::<WaterVolume>();
+            }
+        }
+    }
+}
+
+/// The faucet and sink handles of one volume, by entity.
+#[derive(Component, Default)]
+struct Sources {
+    faucets: HashMap<Entity, (FaucetId, Faucet)>,
+    sinks: HashMap<Entity, (SinkId, Sink)>,
+}
+
+fn sync_faucets(
+    faucets: Query<(Entity, &WaterFaucet)>,
+    mut volumes: Query<(&mut Water, &mut Sources)>,
+) {
+    let Some((mut water, mut src)) = volumes.iter_mut().next() else {
+        return;
+    };
+    let fluid = &mut water.0.fluid;
+    let mut seen = Vec::new();
+    for (e, f) in &faucets {
+        seen.push(e);
+        match src.faucets.get(&e).copied() {
+            Some((_, old)) if old == f.0 => {}
+            Some((id, _)) => match fluid.set_faucet(id, f.0) {
+                Ok(()) => {
+                    src.faucets.insert(e, (id, f.0));
+                }
+                Err(err) => warn!("cascata: faucet {e}: {err}"),
+            },
+            None => match fluid.add_faucet(f.0) {
+                Ok(id) => {
+                    src.faucets.insert(e, (id, f.0));
+                }
+                Err(err) => warn!("cascata: faucet {e}: {err}"),
+            },
+        }
+    }
+    src.faucets.retain(|e, (id, _)| {
+        let keep = seen.contains(e);
+        if !keep {
+            let _ = fluid.remove_faucet(*id);
+        }
+        keep
+    });
+}
+
+fn sync_sinks(sinks: Query<(Entity, &WaterSink)>, mut volumes: Query<(&mut Water, &mut Sources)>) {
+    let Some((mut water, mut src)) = volumes.iter_mut().next() else {
+        return;
+    };
+    let fluid = &mut water.0.fluid;
+    let mut seen = Vec::new();
+    for (e, s) in &sinks {
+        seen.push(e);
+        let known = src.sinks.get(&e).copied();
+        if known.is_some_and(|(_, old)| old == s.0) {
+            continue;
+        }
+        if let Some((id, _)) = known {
+            let _ = fluid.remove_sink(id);
+            src.sinks.remove(&e);
+        }
+        match fluid.add_sink(s.0) {
+            Ok(id) => {
+                src.sinks.insert(e, (id, s.0));
+            }
+            Err(err) => warn!("cascata: sink {e}: {err}"),
+        }
+    }
+    src.sinks.retain(|e, (id, _)| {
+        let keep = seen.contains(e);
+        if !keep {
+            let _ = fluid.remove_sink(*id);
+        }
+        keep
+    });
+}
+
+/// The water's dt this tick under bevy_rapier's timestep mode (see the module docs).
+pub fn water_dt(mode: &TimestepMode, delta: f32) -> f32 {
+    match *mode {
+        TimestepMode::Fixed { dt, .. } => dt,
+        TimestepMode::Variable {
+            max_dt, time_scale, ..
+        } => (delta * time_scale).min(max_dt),
+        TimestepMode::Interpolated { time_scale, .. } => delta * time_scale,
+    }
+}
+
+fn step_water(
+    mut volumes: Query<&mut Water>,
+    mut context: Query<(&mut RapierRigidBodySet, &RapierContextColliders)>,
+    mode: Res<TimestepMode>,
+    time: Res<Time>,
+) {
+    let dt = water_dt(&mode, time.delta_secs());
+    if dt <= 0.0 {
+        return;
+    }
+    let Some((mut set, colliders)) = context.iter_mut().next() else {
+        return;
+    };
+    let ip = IntegrationParameters {
+        dt,
+        ..Default::default()
+    };
+    for mut water in &mut volumes {
+        if let Err(e) = water.0.step(&mut set.bodies, &colliders.colliders, &ip) {
+            error!("cascata: water step failed: {e}");
+        }
+    }
+}
+
+fn write_back(
+    mut commands: Commands,
+    mut volumes: Query<(&mut Water, &mut WaterStats)>,
+    bodies: Query<(Entity, &RapierRigidBodyHandle)>,
+    mut messages: MessageWriter<WaterContact>,
+) {
+    for (mut water, mut stats) in &mut volumes {
+        if let Ok(s) = water.0.fluid.stats() {
+            stats.0 = s;
+        }
+        let events = water.0.water_events();
+        let by_handle: HashMap<_, _> = bodies.iter().map(|(e, h)| (h.0, e)).collect();
+        for ev in events {
+            let (h, entered) = match ev {
+                WaterEvent::Entered(h) => (h, true),
+                WaterEvent::Left(h) => (h, false),
+            };
+            if let Some(&body) = by_handle.get(&h) {
+                messages.write(WaterContact { body, entered });
+            }
+        }
+        for (e, h) in &bodies {
+            if let Some(w) = water.0.body_water(h.0) {
+                commands.entity(e).insert(InWater(w));
+            }
+        }
+    }
+}

@@ -1,0 +1,225 @@
+//! What the water does to each body, for gameplay: the force and torque of its impulses, its
+//! submerged volume fraction, and events when it enters or leaves the water. All from data
+//! that comes back a frame late; nothing here waits for the GPU.
+//!
+//! The submerged fraction: four column queries ([`WaterQuery::Column`]) probe the water just
+//! outside the corners of the body's box (h beyond it in x and z); the water level beside the
+//! body is the median of the wet probes' surfaces; the fraction is the share of the body's
+//! volume below that level, from a lattice of 8 x 8 x 8 cells over each collider's local box
+//! (the cells whose centres are inside the shape, each counted by the share of its vertical
+//! extent below the level: exact for an upright box). A stream falling onto a probe counts as
+//! water up to the stream's top.
+
+use crate::queries::{WaterAnswer, WaterQuery};
+use glam::Vec3;
+use rapier3d::prelude::{ColliderHandle, ColliderSet, RigidBodyHandle, RigidBodySet};
+use std::collections::{HashMap, VecDeque};
+
+/// The water's effect on one body.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyWater {
+    /// Share of the body's volume under the water level beside it (0..=1).
+    pub submerged: f32,
+    /// The water level beside the body (m), if any probe is wet.
+    pub level: Option<f32>,
+    /// Mean force of the water over the last frame whose impulses came back (N).
+    pub force: Vec3,
+    /// Mean torque about the centre of mass over that frame (N m).
+    pub torque: Vec3,
+}
+
+/// A body entering or leaving the water (submerged fraction becoming > 0, or 0 again).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaterEvent {
+    Entered(RigidBodyHandle),
+    Left(RigidBodyHandle),
+}
+
+/// Probes per body.
+pub const PROBES: usize = 4;
+const LATTICE: u32 = 8;
+
+#[derive(Default)]
+pub(crate) struct WaterData {
+    bodies: HashMap<RigidBodyHandle, BodyWater>,
+    events: Vec<WaterEvent>,
+    /// Interior sample points of each collider (local frame, m) and the cell size (m).
+    lattices: HashMap<ColliderHandle, (Vec<Vec3>, Vec3)>,
+    /// Bodies probed by each frame still in flight, by fluid frame serial.
+    layouts: VecDeque<(u32, Vec<RigidBodyHandle>)>,
+    /// The user's own queries (they come first in the fluid's list).
+    pub(crate) user: Vec<WaterQuery>,
+}
+
+impl WaterData {
+    pub(crate) fn get(&self, h: RigidBodyHandle) -> Option<BodyWater> {
+        self.bodies.get(&h).copied()
+    }
+
+    pub(crate) fn take_events(&mut self) -> Vec<WaterEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// Records the mean force and torque of one frame's impulses (N s and N m s over `dt`).
+    pub(crate) fn set_impulses(
+        &mut self,
+        handles: &[RigidBodyHandle],
+        impulses: &[[f64; 6]],
+        dt: f32,
+    ) {
+        for (h, j) in handles.iter().zip(impulses) {
+            let e = self.bodies.entry(*h).or_default();
+            e.force = Vec3::new(j[0] as f32, j[1] as f32, j[2] as f32) / dt;
+            e.torque = Vec3::new(j[3] as f32, j[4] as f32, j[5] as f32) / dt;
+        }
+    }
+
+    /// The query list for the frame `serial`: the user's, then four probes per moving body.
+    pub(crate) fn queries(
+        &mut self,
+        serial: u32,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+        h: f32,
+    ) -> Vec<WaterQuery> {
+        let mut list = self.user.clone();
+        let mut probed = Vec::new();
+        for (bh, rb) in bodies.iter() {
+            if rb.is_fixed() || list.len() + PROBES > crate::queries::MAX_QUERIES {
+                continue;
+            }
+            let mut lo = Vec3::splat(f32::MAX);
+            let mut hi = Vec3::splat(f32::MIN);
+            for &ch in rb.colliders() {
+                if let Some(c) = colliders.get(ch) {
+                    let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
+                    let b = c.shape().compute_aabb(&pose);
+                    lo = lo.min(b.mins);
+                    hi = hi.max(b.maxs);
+                }
+            }
+            if !(lo.is_finite() && hi.is_finite()) {
+                continue;
+            }
+            for (x, z) in [(lo.x, lo.z), (hi.x, lo.z), (lo.x, hi.z), (hi.x, hi.z)] {
+                let dx = if x == lo.x { -h } else { h };
+                let dz = if z == lo.z { -h } else { h };
+                list.push(WaterQuery::Column {
+                    x: x + dx,
+                    z: z + dz,
+                });
+            }
+            probed.push(bh);
+        }
+        self.layouts.push_back((serial, probed));
+        while self.layouts.len() > 8 {
+            self.layouts.pop_front();
+        }
+        list
+    }
+
+    /// Takes the answers of frame `serial` (from the fluid's ring): levels and fractions, and
+    /// the events of bodies whose wetness changed.
+    pub(crate) fn take_answers(
+        &mut self,
+        serial: u32,
+        answers: &[WaterAnswer],
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+    ) {
+        let Some(k) = self.layouts.iter().position(|(s, _)| *s == serial) else {
+            return;
+        };
+        let (_, probed) = self.layouts[k].clone();
+        self.layouts.drain(..=k);
+        let probes = answers.get(self.user.len()..).unwrap_or(&[]);
+        for (i, bh) in probed.iter().enumerate() {
+            let Some(rb) = bodies.get(*bh) else {
+                continue;
+            };
+            let mut wet: Vec<f32> = probes
+                .get(i * PROBES..(i + 1) * PROBES)
+                .unwrap_or(&[])
+                .iter()
+                .filter_map(WaterAnswer::surface)
+                .collect();
+            wet.sort_by(f32::total_cmp);
+            let level = (!wet.is_empty()).then(|| {
+                let n = wet.len();
+                if n % 2 == 1 {
+                    wet[n / 2]
+                } else {
+                    0.5 * (wet[n / 2 - 1] + wet[n / 2])
+                }
+            });
+            let submerged = match level {
+                Some(l) => self.fraction_below(rb, colliders, l),
+                None => 0.0,
+            };
+            let e = self.bodies.entry(*bh).or_default();
+            let was = e.submerged > 0.0;
+            e.level = level;
+            e.submerged = submerged;
+            match (was, submerged > 0.0) {
+                (false, true) => self.events.push(WaterEvent::Entered(*bh)),
+                (true, false) => self.events.push(WaterEvent::Left(*bh)),
+                _ => {}
+            }
+        }
+        self.bodies.retain(|h, _| bodies.get(*h).is_some());
+    }
+
+    /// Share of the body's volume below height `level`.
+    fn fraction_below(
+        &mut self,
+        rb: &rapier3d::prelude::RigidBody,
+        colliders: &ColliderSet,
+        level: f32,
+    ) -> f32 {
+        let (mut below, mut all) = (0.0f64, 0.0f64);
+        for &ch in rb.colliders() {
+            let Some(c) = colliders.get(ch) else {
+                continue;
+            };
+            let (pts, step) = self
+                .lattices
+                .entry(ch)
+                .or_insert_with(|| interior_lattice(c.shape()));
+            let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
+            // Each cell counts by the share of its vertical extent below the level.
+            let r = glam::Mat3::from_quat(pose.rotation);
+            let row = Vec3::new(r.x_axis.y, r.y_axis.y, r.z_axis.y).abs();
+            let dy = row.dot(*step).max(1e-9);
+            let cell = (step.x * step.y * step.z) as f64;
+            for p in pts.iter() {
+                let y = (pose * *p).y;
+                all += cell;
+                below += cell * ((level - y) / dy + 0.5).clamp(0.0, 1.0) as f64;
+            }
+        }
+        if all > 0.0 { (below / all) as f32 } else { 0.0 }
+    }
+}
+
+/// Centres of the cells of an 8 x 8 x 8 lattice over the shape's local box that lie inside
+/// it, and the cell size (m). Shapes without volume give none.
+fn interior_lattice(shape: &dyn rapier3d::parry::shape::Shape) -> (Vec<Vec3>, Vec3) {
+    let b = shape.compute_local_aabb();
+    let size = b.maxs - b.mins;
+    if !size.is_finite() || size.min_element() <= 0.0 || size.max_element() > 1e3 {
+        return (Vec::new(), Vec3::ZERO);
+    }
+    let step = size / LATTICE as f32;
+    let mut pts = Vec::new();
+    for i in 0..LATTICE {
+        for j in 0..LATTICE {
+            for k in 0..LATTICE {
+                let p = b.mins + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) * step;
+                if shape.contains_local_point(p) {
+                    pts.push(p);
+                }
+            }
+        }
+    }
+    (pts, step)
+}

@@ -1,0 +1,467 @@
+//! Runs a [`Scene`]: a rapier world and the water coupled to it, frame by frame, with the
+//! surface, rendered frames and per-frame metrics.
+
+use super::{BodyKind, BodySpec, Scene, ShapeSpec};
+use crate::coupling::{CouplingParams, WaterWorld};
+use crate::error::{CascataError, Result};
+use crate::gpu::Gpu;
+use crate::render::{Camera, Renderer, SolidMesh};
+use crate::surface::{GpuSurface, SurfaceParams};
+use glam::{EulerRot, Quat, Vec3};
+use rapier3d::parry::utils::Array2;
+use rapier3d::prelude::*;
+use serde::Serialize;
+
+/// One body's state in a frame's metrics.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BodyMetrics {
+    /// Its index in the scene's `bodies`.
+    pub index: usize,
+    /// Centre (m).
+    pub position: [f32; 3],
+    /// Rotation quaternion (x, y, z, w).
+    pub rotation: [f32; 4],
+    /// Linear velocity (m/s).
+    pub velocity: [f32; 3],
+}
+
+/// What one frame did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameMetrics {
+    pub frame: u64,
+    /// Simulated time at the end of the frame (s).
+    pub time: f64,
+    pub particles: u32,
+    /// Totals since the start.
+    pub emitted: u64,
+    pub drained: u64,
+    pub escaped: u32,
+    pub non_finite: u32,
+    /// Faucets paused for want of capacity.
+    pub faucets_paused: u32,
+    /// Solver substeps of this frame.
+    pub substeps: u64,
+    /// 1/2 sum m v^2 (J) and the largest speed (m/s), from a read-back of the particles.
+    pub kinetic_energy: f64,
+    pub max_speed: f32,
+    /// The bodies that exist so far.
+    pub bodies: Vec<BodyMetrics>,
+    /// GPU time per stage (ms, this frame), where the device has timestamps.
+    pub gpu_ms: Vec<(String, f64)>,
+}
+
+/// A scene being run.
+pub struct SceneRun {
+    scene: Scene,
+    water: WaterWorld,
+    surface: Option<GpuSurface>,
+    renderer: Option<Renderer>,
+    camera: Camera,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad: DefaultBroadPhase,
+    narrow: NarrowPhase,
+    joints: ImpulseJointSet,
+    multibody: MultibodyJointSet,
+    ccd: CCDSolver,
+    ip: IntegrationParameters,
+    gravity: Vec3,
+    /// Per scene body: its rapier handle once it has appeared.
+    handles: Vec<Option<RigidBodyHandle>>,
+    colors: Vec<(ColliderHandle, [f32; 4])>,
+    frame: u64,
+    time: f64,
+    substeps: u64,
+}
+
+impl SceneRun {
+    /// Builds the water, its sources and the rapier world (with a floor and walls just outside
+    /// the domain's closed faces, so that bodies stay over the water).
+    pub fn new(gpu: &Gpu, scene: &Scene) -> Result<Self> {
+        let p = scene.fluid_params()?;
+        let faucets = scene.faucets(&p)?;
+        let sinks = scene.sinks()?;
+        let coupling = CouplingParams {
+            resolution: scene.resolution,
+            ..Default::default()
+        };
+        let mut water =
+            WaterWorld::new(gpu, p, coupling).map_err(|e| super::at("resolution", e))?;
+        for (i, b) in scene.blocks.iter().enumerate() {
+            let (lo, hi) = (Vec3::from(b.min), Vec3::from(b.max));
+            let counts = ((hi - lo) / p.spacing).floor().max(Vec3::ZERO).as_uvec3();
+            water
+                .fluid
+                .spawn_block(lo, counts.to_array())
+                .map_err(|e| super::at(&format!("blocks[{i}]"), e))?;
+        }
+        for f in faucets {
+            water.fluid.add_faucet(f)?;
+        }
+        for s in sinks {
+            water.fluid.add_sink(s)?;
+        }
+        let surface = GpuSurface::new(&water.fluid, SurfaceParams::for_fluid(&p))?;
+        let d = p.domain;
+        let camera = match scene.camera {
+            Some(c) => Camera {
+                eye: c.eye.into(),
+                target: c.target.into(),
+                fov_y: c.fov.0.to_radians(),
+                ..Camera::overlooking(d.min, d.max)
+            },
+            None => Camera::overlooking(d.min, d.max),
+        };
+        let ip = IntegrationParameters {
+            dt: 1.0 / scene.fps.0,
+            ..Default::default()
+        };
+        let mut run = Self {
+            scene: scene.clone(),
+            water,
+            surface: Some(surface),
+            renderer: None,
+            camera,
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad: DefaultBroadPhase::new(),
+            narrow: NarrowPhase::new(),
+            joints: ImpulseJointSet::new(),
+            multibody: MultibodyJointSet::new(),
+            ccd: CCDSolver::new(),
+            ip,
+            gravity: p.gravity,
+            handles: vec![None; scene.bodies.len()],
+            colors: Vec::new(),
+            frame: 0,
+            time: 0.0,
+            substeps: 0,
+        };
+        run.basin();
+        for (i, b) in scene.bodies.iter().enumerate() {
+            let _ = body_collider(b).map_err(|e| super::at(&format!("bodies[{i}]"), e))?;
+        }
+        run.spawn_due();
+        Ok(run)
+    }
+
+    /// Fixed slabs on the domain's closed faces except the top (a floor under it, walls
+    /// around it), outside the domain. They render as the basin.
+    fn basin(&mut self) {
+        let p = *self.water.fluid.params();
+        let (lo, hi) = (p.domain.min, p.domain.max);
+        let (c, e) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+        let t = 0.05f32.max(2.0 * p.h);
+        let o = p.open;
+        let walls = [
+            (
+                !o.neg_y,
+                Vec3::new(c.x, lo.y - t, c.z),
+                Vec3::new(e.x + 2.0 * t, t, e.z + 2.0 * t),
+            ),
+            (
+                !o.neg_x,
+                Vec3::new(lo.x - t, c.y, c.z),
+                Vec3::new(t, e.y, e.z + 2.0 * t),
+            ),
+            (
+                !o.pos_x,
+                Vec3::new(hi.x + t, c.y, c.z),
+                Vec3::new(t, e.y, e.z + 2.0 * t),
+            ),
+            (
+                !o.neg_z,
+                Vec3::new(c.x, c.y, lo.z - t),
+                Vec3::new(e.x, e.y, t),
+            ),
+            (
+                !o.pos_z,
+                Vec3::new(c.x, c.y, hi.z + t),
+                Vec3::new(e.x, e.y, t),
+            ),
+        ];
+        for (closed, centre, half) in walls {
+            if closed {
+                let h = self
+                    .colliders
+                    .insert(ColliderBuilder::cuboid(half.x, half.y, half.z).translation(centre));
+                self.colors.push((h, [0.62, 0.6, 0.56, 1.0]));
+            }
+        }
+    }
+
+    /// Inserts the bodies whose time has come.
+    fn spawn_due(&mut self) {
+        for i in 0..self.scene.bodies.len() {
+            if self.handles[i].is_none() && self.scene.bodies[i].at as f64 <= self.time + 1e-9 {
+                let spec = self.scene.bodies[i].clone();
+                self.handles[i] = Some(self.insert(&spec));
+            }
+        }
+    }
+
+    fn insert(&mut self, b: &BodySpec) -> RigidBodyHandle {
+        let rot = rotation(b);
+        let rb = match b.kind {
+            BodyKind::Dynamic => RigidBodyBuilder::dynamic().linvel(Vec3::from(b.velocity)),
+            BodyKind::Fixed => RigidBodyBuilder::fixed(),
+            BodyKind::Kinematic { .. } => RigidBodyBuilder::kinematic_position_based(),
+        }
+        .translation(b.position.into())
+        .rotation(rot.to_scaled_axis())
+        .build();
+        let h = self.bodies.insert(rb);
+        let collider = body_collider(b)
+            .expect("checked in SceneRun::new")
+            .density(b.density.0);
+        let c = self
+            .colliders
+            .insert_with_parent(collider, h, &mut self.bodies);
+        let color = b.color.unwrap_or(if b.density.0 < 1000.0 {
+            [0.75, 0.55, 0.3, 1.0]
+        } else {
+            [0.35, 0.35, 0.4, 1.0]
+        });
+        self.colors.push((c, color));
+        h
+    }
+
+    /// Adds a body now (a game drops one on a key press); returns its index.
+    pub fn add_body(&mut self, mut spec: BodySpec) -> Result<usize> {
+        let _ = body_collider(&spec)?;
+        spec.at = self.time as f32;
+        self.scene.bodies.push(spec.clone());
+        let h = self.insert(&spec);
+        self.handles.push(Some(h));
+        Ok(self.handles.len() - 1)
+    }
+
+    /// One frame: bodies due appear, kinematic bodies take their path's next position, the
+    /// water steps (sources, heightmap, substeps, impulses), rapier steps, the surface is
+    /// rebuilt.
+    pub fn step(&mut self) -> Result<()> {
+        self.spawn_due();
+        let next = self.time + self.ip.dt as f64;
+        for (i, spec) in self.scene.bodies.iter().enumerate() {
+            if let (BodyKind::Kinematic { path, repeat }, Some(h)) = (&spec.kind, self.handles[i])
+                && let Some(x) = along(path, *repeat, next as f32)
+            {
+                self.bodies[h].set_next_kinematic_translation(x);
+            }
+        }
+        self.water
+            .step(&mut self.bodies, &self.colliders, &self.ip)?;
+        self.pipeline.step(
+            self.gravity,
+            &self.ip,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.joints,
+            &mut self.multibody,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        if let Some(s) = &mut self.surface {
+            s.update(&self.water.fluid)?;
+        }
+        self.frame += 1;
+        self.time = next;
+        Ok(())
+    }
+
+    /// The water and its coupling.
+    pub fn water(&self) -> &WaterWorld {
+        &self.water
+    }
+
+    /// The water and its coupling, mutable (faucets, sinks, spawns).
+    pub fn water_mut(&mut self) -> &mut WaterWorld {
+        &mut self.water
+    }
+
+    /// The scene as given (with bodies added since).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Rapier's bodies and colliders.
+    pub fn rapier(&self) -> (&RigidBodySet, &ColliderSet) {
+        (&self.bodies, &self.colliders)
+    }
+
+    /// Scene body `index`, once it has appeared.
+    pub fn body(&self, index: usize) -> Option<&RigidBody> {
+        self.handles
+            .get(index)
+            .copied()
+            .flatten()
+            .map(|h| &self.bodies[h])
+    }
+
+    /// The water surface.
+    pub fn surface(&mut self) -> Option<&mut GpuSurface> {
+        self.surface.as_mut()
+    }
+
+    /// Frames stepped, and the simulated time (s).
+    pub fn clock(&self) -> (u64, f64) {
+        (self.frame, self.time)
+    }
+
+    /// Turns per-stage GPU timestamps on (where the device has them); they then fill
+    /// [`FrameMetrics::gpu_ms`]. Returns whether they are on.
+    pub fn set_profiling(&mut self, on: bool) -> bool {
+        self.water.fluid.set_profiling(on)
+    }
+
+    /// The last frame's metrics. Waits for the GPU and reads the particles back.
+    pub fn metrics(&mut self) -> Result<FrameMetrics> {
+        let st = self.water.fluid.stats_sync()?;
+        let p = self.water.fluid.particles()?;
+        let mass = self.water.fluid.params().particle_mass();
+        let bodies = (0..self.handles.len())
+            .filter_map(|i| {
+                self.body(i).map(|b| BodyMetrics {
+                    index: i,
+                    position: b.translation().to_array(),
+                    rotation: b.rotation().to_array(),
+                    velocity: b.linvel().to_array(),
+                })
+            })
+            .collect();
+        let t = self.water.fluid.timings();
+        let gpu_ms = t
+            .passes
+            .iter()
+            .map(|p| (p.name.to_string(), p.total_ms / t.steps.max(1) as f64))
+            .collect();
+        self.water.fluid.reset_timings();
+        let m = FrameMetrics {
+            frame: self.frame,
+            time: self.time,
+            particles: st.alive,
+            emitted: st.emitted,
+            drained: st.drained,
+            escaped: st.removed_escaped,
+            non_finite: st.removed_non_finite,
+            faucets_paused: st.faucets_paused,
+            substeps: st.substeps - self.substeps,
+            kinetic_energy: p.kinetic_energy(mass),
+            max_speed: p.max_speed(),
+            bodies,
+            gpu_ms,
+        };
+        self.substeps = st.substeps;
+        Ok(m)
+    }
+
+    /// The solids as the water sees them, coloured.
+    pub fn solid_meshes(&self) -> Vec<SolidMesh> {
+        self.colors
+            .iter()
+            .filter_map(|&(h, color)| {
+                let c = self.colliders.get(h)?;
+                SolidMesh::from_collider(c, color).ok()
+            })
+            .collect()
+    }
+
+    /// Renders the frame (solids and water) from the scene's camera.
+    pub fn render(&mut self, width: u32, height: u32) -> Result<image::RgbaImage> {
+        let gpu = self.water.fluid.gpu().clone();
+        if self
+            .renderer
+            .as_ref()
+            .is_none_or(|r| r.size() != (width, height))
+        {
+            self.renderer = Some(Renderer::new(&gpu, width, height)?);
+        }
+        let solids = self.solid_meshes();
+        let r = self.renderer.as_mut().expect("made above");
+        r.render(&self.camera, &solids, self.surface.as_ref())
+    }
+}
+
+fn rotation(b: &BodySpec) -> Quat {
+    let [x, y, z] = b.rotation.0.map(f32::to_radians);
+    Quat::from_euler(EulerRot::XYZ, x, y, z)
+}
+
+/// The body's collider, or why it cannot be built.
+fn body_collider(b: &BodySpec) -> Result<ColliderBuilder> {
+    let bad = |what: &'static str| CascataError::Unsupported {
+        what,
+        by: "scene bodies",
+    };
+    let c = match &b.shape {
+        ShapeSpec::Cuboid { half } => {
+            let h = Vec3::from(*half);
+            if h.min_element() <= 0.0 {
+                return Err(bad("a cuboid with a half extent <= 0"));
+            }
+            ColliderBuilder::cuboid(h.x, h.y, h.z)
+        }
+        ShapeSpec::Ball { radius } => ColliderBuilder::ball(radius.0),
+        ShapeSpec::Capsule {
+            half_height,
+            radius,
+        } => ColliderBuilder::capsule_y(half_height.0, radius.0),
+        ShapeSpec::Cylinder {
+            half_height,
+            radius,
+        } => ColliderBuilder::cylinder(half_height.0, radius.0),
+        ShapeSpec::ConvexHull { points } => {
+            let pts: Vec<Vec3> = points.iter().map(|&p| p.into()).collect();
+            ColliderBuilder::convex_hull(&pts).ok_or(bad("a convex hull of flat or < 4 points"))?
+        }
+        ShapeSpec::Heightfield { heights, size } => {
+            let rows = heights.len();
+            let cols = heights.first().map_or(0, Vec::len);
+            if rows < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
+                return Err(bad("a heightfield that is not a grid of at least 2 x 2"));
+            }
+            if heights.iter().flatten().any(|h| !h.is_finite()) {
+                return Err(bad("a heightfield with a non-finite height"));
+            }
+            // Column-major: row i (along z) varies fastest.
+            let data: Vec<f32> = (0..cols)
+                .flat_map(|j| heights.iter().map(move |r| r[j]))
+                .collect();
+            ColliderBuilder::heightfield(Array2::new(rows, cols, data), Vec3::from(*size))
+        }
+    };
+    if let BodyKind::Kinematic { path, .. } = &b.kind
+        && (path.is_empty() || path.windows(2).any(|w| w[1].t <= w[0].t))
+    {
+        return Err(bad(
+            "a kinematic path that is empty or not increasing in time",
+        ));
+    }
+    Ok(c)
+}
+
+/// The path's position at time `t` (linear between waypoints; held past the ends, or looped).
+fn along(path: &[super::Waypoint], repeat: bool, t: f32) -> Option<Vec3> {
+    let (first, last) = (path.first()?, path.last()?);
+    let span = last.t - first.t;
+    let t = if repeat && span > 0.0 {
+        first.t + (t - first.t).rem_euclid(span)
+    } else {
+        t.clamp(first.t, last.t)
+    };
+    let k = path.iter().position(|w| w.t >= t).unwrap_or(path.len() - 1);
+    if k == 0 {
+        return Some(first.position.into());
+    }
+    let (a, b) = (path[k - 1], path[k]);
+    let f = (t - a.t) / (b.t - a.t);
+    Some(Vec3::from(a.position).lerp(b.position.into(), f))
+}
