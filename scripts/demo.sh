@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
-# Main demo: a headless dam break that prints per-frame statistics.
-# Usage: bash scripts/demo.sh [frames] [particles]
+# Main demo, headless: the faucet scene (a faucet pours into a basin with a drain; bodies of
+# five shapes and several densities drop under the stream). Writes PNG frames, per-frame
+# metrics and the last frame's surface and particles to out/faucet/.
+# Usage: bash scripts/demo.sh [frames]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
-cargo run --release --example dam_break -- "$@"
+frames="${1:-150}"
+cargo run --release --bin cascata -- run scenes/faucet.ron --frames "$frames" \
+    --png out/faucet --every 10 --metrics out/faucet/metrics.json --export-ply out/faucet

@@ -67,6 +67,7 @@ fn mirrors() -> Vec<Mirror> {
                 xsph,
                 omega,
                 pbf_reach,
+                pbf_substeps,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),
@@ -95,6 +96,7 @@ fn mirrors() -> Vec<Mirror> {
                 drained_lo,
                 drained_hi,
                 paused,
+                v_cap,
             ]
         ),
         mirror!(SpawnBatchGpu, "SpawnBatch", [count]),

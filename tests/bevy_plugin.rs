@@ -96,7 +96,7 @@ fn light_box_floats_heavy_ball_sinks() {
     assert!(world.query::<&Water>().single(world).is_ok());
     eprintln!("light box y {yl}, heavy ball y {yh}, water {stats:?}");
     assert_eq!(stats.removed_non_finite, 0);
-    assert!(stats.alive > 6000, "water lost: {stats:?}");
+    assert_eq!(stats.alive, 20 * 8 * 20, "water lost: {stats:?}");
     // Floating: its centre within a box height of the surface (d); sunk: on the floor.
     assert!((yl - d).abs() < 0.06, "light box at y {yl}, surface at {d}");
     assert!(yh < 0.04 + 0.03, "heavy ball at y {yh}");

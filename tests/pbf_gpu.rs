@@ -135,12 +135,15 @@ fn check_chain(
         );
     }
 
-    // Velocities and XSPH from the corrected positions and the start.
+    // Velocities and XSPH from the corrected positions and the start, the corrections' part
+    // capped at reach / dt (a fixed substep: dt is the nominal one).
+    let predicted: Vec<Vec3> = d.vel.iter().map(v3).collect();
     f.debug_stages(dt, &[Stage::Velocity]).unwrap();
     let d = f.debug_read().unwrap();
     let v = pbf2013::velocities(&corrected, &start, dt);
     let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
-    let want = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
+    let smooth = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
+    let want = pbf2013::capped_velocities(&v, &predicted, &smooth, s.max_move * p.h / dt);
     let vmax = want.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     for i in 0..x.len() {
         let escaped = d.pos[i][3] != 0.0;

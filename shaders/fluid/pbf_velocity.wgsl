@@ -1,7 +1,11 @@
 // PBF velocity update (Macklin and Müller 2013): v_i = (x*_i - x_i) / dt from the corrected
 // position and the substep's start (`prev`), then XSPH viscosity
 //   v_i += c sum_{j != i} (m / rho_j) (v_j - v_i) W_poly6(r)
-// with the neighbours' v_j taken the same way. Flags particles past an open face (escaped)
+// with the neighbours' v_j taken the same way. The part of v_i the corrections added,
+// v_i - v*_i (v*: the predicted velocity), is capped at state.v_cap = reach / nominal dt: a
+// correction that does not shrink with the substep (a contact pushing water into water) moves
+// the particle but does not turn into speed 1/dt times larger, which would shorten the next
+// substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
 // and non-finite ones; reduces the substep's max |v|. CPU twin: `sph::pbf2013::velocities`,
 // `xsph`.
 
@@ -27,6 +31,12 @@ fn pbf_velocity(
         let inv_dt = 1.0 / state.dt;
         let xi = pos[i].xyz;
         let vi = (xi - prev[i].xyz) * inv_dt;
+        let vp = vel[i].xyz;
+        var vc = vi - vp;
+        let lc = length(vc);
+        if lc > state.v_cap {
+            vc *= state.v_cap / lc;
+        }
         let c = cell_coords(xi, P);
         var dv = vec3<f32>(0.0);
         for (var dz = -1; dz <= 1; dz++) {
@@ -49,7 +59,13 @@ fn pbf_velocity(
                 }
             }
         }
-        let v = vi + P.xsph * dv;
+        // XSPH's share is capped likewise: it smooths the neighbours' raw velocities.
+        var sm = P.xsph * dv;
+        let ls = length(sm);
+        if ls > state.v_cap {
+            sm *= state.v_cap / ls;
+        }
+        let v = vp + vc + sm;
         var escaped = false;
         for (var a = 0u; a < 3u; a++) {
             let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;

@@ -45,7 +45,7 @@ struct SimParams {
     xsph: f32,              // PBF: XSPH viscosity c
     omega: f32,             // PBF: over-relaxation of the correction
     pbf_reach: f32,         // PBF: most a particle may move in one substep (m)
-    _p3: f32,
+    pbf_substeps: u32,      // PBF: substeps per frame asked for
     _p4: f32,
 }
 
@@ -80,7 +80,7 @@ struct SimState {
     drained_lo: u32,                // particles removed by sinks since creation (64 bits)
     drained_hi: u32,
     paused: u32,                    // faucets that did not fit in the capacity last frame
-    _s0: u32,
+    v_cap: f32,                     // PBF: most speed a substep's corrections may add (m/s)
     _s1: u32,
 }
 

@@ -5,7 +5,7 @@
 //! The submerged fraction: four column queries ([`WaterQuery::Column`]) probe the water just
 //! outside the corners of the body's box (h beyond it in x and z); the water level beside the
 //! body is the median of the wet probes' surfaces; the fraction is the share of the body's
-//! volume below that level, from a lattice of 8 x 8 x 8 cells over each collider's local box
+//! volume below that level, from a lattice of 6 x 6 x 6 cells over each collider's local box
 //! (the cells whose centres are inside the shape, each counted by the share of its vertical
 //! extent below the level: exact for an upright box). A stream falling onto a probe counts as
 //! water up to the stream's top.
@@ -37,7 +37,7 @@ pub enum WaterEvent {
 
 /// Probes per body.
 pub const PROBES: usize = 4;
-const LATTICE: u32 = 8;
+const LATTICE: u32 = 6;
 
 #[derive(Default)]
 pub(crate) struct WaterData {
@@ -81,11 +81,12 @@ impl WaterData {
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
         h: f32,
+        probe: bool,
     ) -> Vec<WaterQuery> {
         let mut list = self.user.clone();
         let mut probed = Vec::new();
         for (bh, rb) in bodies.iter() {
-            if rb.is_fixed() || list.len() + PROBES > crate::queries::MAX_QUERIES {
+            if !probe || rb.is_fixed() || list.len() + PROBES > crate::queries::MAX_QUERIES {
                 continue;
             }
             let mut lo = Vec3::splat(f32::MAX);
@@ -201,7 +202,7 @@ impl WaterData {
     }
 }
 
-/// Centres of the cells of an 8 x 8 x 8 lattice over the shape's local box that lie inside
+/// Centres of the cells of a 6 x 6 x 6 lattice over the shape's local box that lie inside
 /// it, and the cell size (m). Shapes without volume give none.
 fn interior_lattice(shape: &dyn rapier3d::parry::shape::Shape) -> (Vec<Vec3>, Vec3) {
     let b = shape.compute_local_aabb();

@@ -45,6 +45,10 @@ pub struct CouplingParams {
     pub max_bodies: u32,
     /// Impulse read-back mode.
     pub readback: Readback,
+    /// Probe the water beside every moving body for its submerged fraction and enter/leave
+    /// events ([`WaterWorld::body_water`]): 4 column queries per body on the GPU, about 0.2 us
+    /// per body of CPU time. Forces are reported either way.
+    pub probe_bodies: bool,
 }
 
 impl Default for CouplingParams {
@@ -55,6 +59,7 @@ impl Default for CouplingParams {
             contact: ContactSettings::default(),
             max_bodies: 1024,
             readback: Readback::Async,
+            probe_bodies: true,
         }
     }
 }
@@ -160,9 +165,13 @@ impl WaterWorld {
         let mut frame = self.fluid.begin_frame(ip.dt)?;
         // The queries this frame answers: the game's, then probes beside the moving bodies.
         let h = self.fluid.params().h;
-        let queries = self
-            .water_data
-            .queries(self.fluid.frame_serial(), bodies, colliders, h);
+        let queries = self.water_data.queries(
+            self.fluid.frame_serial(),
+            bodies,
+            colliders,
+            h,
+            self.params.probe_bodies,
+        );
         self.fluid.set_queries(&queries)?;
         // Sinks and faucets.
         self.fluid.run_sources(&mut frame);

@@ -44,7 +44,7 @@ pub struct SimParamsGpu {
     pub xsph: f32,
     pub omega: f32,
     pub pbf_reach: f32,
-    pub _p3: f32,
+    pub pbf_substeps: u32,
     pub _p4: f32,
 }
 
@@ -89,7 +89,7 @@ impl SimParamsGpu {
             xsph: s.xsph,
             omega: s.over_relaxation,
             pbf_reach: s.max_move * p.h,
-            _p3: 0.0,
+            pbf_substeps: s.substeps.max(1),
             _p4: 0.0,
         }
     }
@@ -142,7 +142,7 @@ pub struct StateGpu {
     pub drained_lo: u32,
     pub drained_hi: u32,
     pub paused: u32,
-    pub _s0: u32,
+    pub v_cap: f32,
     pub _s1: u32,
 }
 

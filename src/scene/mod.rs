@@ -272,12 +272,15 @@ fn default_fov() -> Positive {
 impl Scene {
     /// Reads a scene from RON text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
-        ron::from_str(text).map_err(|e| CascataError::SceneSyntax {
-            file: origin.to_string(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })
+        ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+            .from_str(text)
+            .map_err(|e| CascataError::SceneSyntax {
+                file: origin.to_string(),
+                line: e.span.start.line,
+                column: e.span.start.col,
+                message: e.code.to_string(),
+            })
     }
 
     /// Reads a scene file.
@@ -294,7 +297,9 @@ impl Scene {
 
     /// As RON text (pretty).
     pub fn to_ron(&self) -> String {
-        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+        ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+            .to_string_pretty(self, ron::ser::PrettyConfig::default())
             .expect("a scene always serializes")
     }
 

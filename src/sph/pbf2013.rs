@@ -301,6 +301,25 @@ pub fn velocities(pos: &[Vec3], start: &[Vec3], dt: f32) -> Vec<Vec3> {
         .collect()
 }
 
+/// The substep's final velocities, v* + clamp(v - v*, cap) + clamp(v_xsph - v, cap): the
+/// parts the corrections (`raw` v against the predicted v*) and XSPH (`smoothed` against
+/// `raw`) added, each capped at `cap` in length (m/s; the GPU's `v_cap` = reach / nominal
+/// substep), so that a correction that does not shrink with dt does not become speed.
+pub fn capped_velocities(
+    raw: &[Vec3],
+    predicted: &[Vec3],
+    smoothed: &[Vec3],
+    cap: f32,
+) -> Vec<Vec3> {
+    let clamp = |c: Vec3| {
+        let l = c.length();
+        if l > cap { c * (cap / l) } else { c }
+    };
+    (0..raw.len())
+        .map(|i| predicted[i] + clamp(raw[i] - predicted[i]) + clamp(smoothed[i] - raw[i]))
+        .collect()
+}
+
 /// XSPH: v_i + c sum_j (m / rho_j) (v_j - v_i) W_poly6(r), from the velocities `vel` and
 /// densities `rho` at positions `pos`.
 pub fn xsph(
