@@ -35,7 +35,8 @@ impl Domain {
 /// Which faces of the domain box are open: particles crossing an open face are removed and
 /// counted ([`crate::FluidStats::removed_escaped`]); closed faces reflect them with
 /// [`FluidParams::wall_restitution`]. All faces are closed by default.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct OpenSides {
     pub neg_x: bool,
     pub pos_x: bool,

@@ -300,3 +300,35 @@ fn falling_stream_stays_one_surface() {
     assert!(mesh.triangles() > 0);
     assert_eq!(components(&mesh), 1, "the stream broke into pieces");
 }
+
+/// `SurfaceParams::for_fluid` sizes the buffers from the domain: a 0.4 m deep pool filling a
+/// 0.6 m basin (which the defaults' 65536 nodes cannot hold) meshes on its first update.
+#[test]
+fn buffers_sized_from_the_domain_do_not_overflow() {
+    let p = FluidParams {
+        capacity: 20_000,
+        ..common::box_params(Vec3::new(0.6, 0.5, 0.6), 0)
+    };
+    let mut f = GpuFluid::new(&common::gpu(), p).unwrap();
+    f.spawn_block(Vec3::ZERO, [30, 20, 30]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
+    // The defaults are too small: their first frame grows the buffers (and is redone).
+    let mut defaults = GpuSurface::new(&f, SurfaceParams::default()).unwrap();
+    let before = defaults.capacities();
+    defaults.update(&f).unwrap();
+    defaults.state_sync().unwrap();
+    assert_ne!(
+        defaults.capacities(),
+        before,
+        "the defaults fit: the test tests nothing"
+    );
+    // Sized from the domain, the first frame fits as it is.
+    let mut s = GpuSurface::new(&f, SurfaceParams::for_fluid(&p)).unwrap();
+    let before = s.capacities();
+    s.update(&f).unwrap();
+    let st = s.state_sync().unwrap();
+    assert_eq!(s.capacities(), before, "{st:?}");
+    assert_eq!(s.overflows(), 0, "{st:?}");
+    assert!(st.triangles > 0);
+}

@@ -95,7 +95,7 @@ impl Plugin for CascataPlugin {
 }
 
 /// A body of water: spawn an entity with this; the plugin adds [`Water`] and [`WaterStats`].
-#[derive(Component, Debug, Clone, PartialEq)]
+#[derive(Component, Debug, Clone, PartialEq, Default)]
 pub struct WaterVolume {
     /// Fluid parameters (its gravity is replaced by rapier's).
     pub fluid: FluidParams,
@@ -103,16 +103,6 @@ pub struct WaterVolume {
     pub coupling: CouplingParams,
     /// Blocks of water at rest to start with: corner (m) and particle counts.
     pub blocks: Vec<(Vec3, [u32; 3])>,
-}
-
-impl Default for WaterVolume {
-    fn default() -> Self {
-        Self {
-            fluid: FluidParams::default(),
-            coupling: CouplingParams::default(),
-            blocks: Vec::new(),
-        }
-    }
 }
 
 /// The simulation of a [`WaterVolume`] (its GPU state; `Send + Sync`).

@@ -9,9 +9,11 @@
 //! (a faucet outside the domain, more flow than its nozzle carries) is refused when the scene
 //! is built, naming its place (`faucets[1].flow`).
 
+mod rapier;
 mod run;
 mod values;
 
+pub use rapier::RapierWorld;
 pub use run::{BodyMetrics, FrameMetrics, SceneRun};
 pub use values::{Positive, V3};
 
@@ -29,7 +31,7 @@ pub struct Scene {
     pub domain: DomainSpec,
     /// Open faces of the domain (water crossing them is removed).
     #[serde(default)]
-    pub open: OpenSpec,
+    pub open: OpenSides,
     /// The solver (default: the crate's default solver with its default settings).
     #[serde(default)]
     pub solver: SolverSpec,
@@ -75,18 +77,6 @@ pub struct DomainSpec {
     pub min: V3,
     /// Upper corner (m).
     pub max: V3,
-}
-
-/// Open faces.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct OpenSpec {
-    pub neg_x: bool,
-    pub pos_x: bool,
-    pub neg_y: bool,
-    pub pos_y: bool,
-    pub neg_z: bool,
-    pub pos_z: bool,
 }
 
 /// The solver: `Pbf(())` with the defaults, `Pbf((substeps: 4, iterations: 3))`, `Wcsph`.
@@ -307,7 +297,6 @@ impl Scene {
     pub fn fluid_params(&self) -> Result<FluidParams> {
         let d = FluidParams::default();
         let f = &self.fluid;
-        let o = self.open;
         let solver = match self.solver {
             SolverSpec::Wcsph => Solver::Wcsph,
             SolverSpec::Pbf(s) => {
@@ -322,14 +311,7 @@ impl Scene {
         };
         let p = FluidParams {
             domain: Domain::new(self.domain.min.into(), self.domain.max.into()),
-            open: OpenSides {
-                neg_x: o.neg_x,
-                pos_x: o.pos_x,
-                neg_y: o.neg_y,
-                pos_y: o.pos_y,
-                neg_z: o.neg_z,
-                pos_z: o.pos_z,
-            },
+            open: self.open,
             spacing: f.spacing.map_or(d.spacing, |v| v.0),
             h: f.h.map_or(d.h, |v| v.0),
             capacity: f.capacity.unwrap_or(d.capacity),

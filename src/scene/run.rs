@@ -1,7 +1,7 @@
 //! Runs a [`Scene`]: a rapier world and the water coupled to it, frame by frame, with the
 //! surface, rendered frames and per-frame metrics.
 
-use super::{BodyKind, BodySpec, Scene, ShapeSpec};
+use super::{BodyKind, BodySpec, RapierWorld, Scene, ShapeSpec};
 use crate::coupling::{CouplingParams, WaterWorld};
 use crate::error::{CascataError, Result};
 use crate::gpu::Gpu;
@@ -57,20 +57,12 @@ pub struct SceneRun {
     surface: Option<GpuSurface>,
     renderer: Option<Renderer>,
     camera: Camera,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad: DefaultBroadPhase,
-    narrow: NarrowPhase,
-    joints: ImpulseJointSet,
-    multibody: MultibodyJointSet,
-    ccd: CCDSolver,
-    ip: IntegrationParameters,
-    gravity: Vec3,
+    rapier: RapierWorld,
     /// Per scene body: its rapier handle once it has appeared.
     handles: Vec<Option<RigidBodyHandle>>,
     colors: Vec<(ColliderHandle, [f32; 4])>,
+    /// The basin's slabs (rendered but for the walls on the camera's side).
+    basin: Vec<ColliderHandle>,
     frame: u64,
     time: f64,
     substeps: u64,
@@ -124,19 +116,13 @@ impl SceneRun {
             surface: Some(surface),
             renderer: None,
             camera,
-            bodies: RigidBodySet::new(),
-            colliders: ColliderSet::new(),
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad: DefaultBroadPhase::new(),
-            narrow: NarrowPhase::new(),
-            joints: ImpulseJointSet::new(),
-            multibody: MultibodyJointSet::new(),
-            ccd: CCDSolver::new(),
-            ip,
-            gravity: p.gravity,
+            rapier: RapierWorld {
+                ip,
+                ..RapierWorld::new(p.gravity)
+            },
             handles: vec![None; scene.bodies.len()],
             colors: Vec::new(),
+            basin: Vec::new(),
             frame: 0,
             time: 0.0,
             substeps: 0,
@@ -187,9 +173,11 @@ impl SceneRun {
         for (closed, centre, half) in walls {
             if closed {
                 let h = self
+                    .rapier
                     .colliders
                     .insert(ColliderBuilder::cuboid(half.x, half.y, half.z).translation(centre));
                 self.colors.push((h, [0.62, 0.6, 0.56, 1.0]));
+                self.basin.push(h);
             }
         }
     }
@@ -214,13 +202,12 @@ impl SceneRun {
         .translation(b.position.into())
         .rotation(rot.to_scaled_axis())
         .build();
-        let h = self.bodies.insert(rb);
+        let h = self.rapier.bodies.insert(rb);
         let collider = body_collider(b)
             .expect("checked in SceneRun::new")
             .density(b.density.0);
-        let c = self
-            .colliders
-            .insert_with_parent(collider, h, &mut self.bodies);
+        let r = &mut self.rapier;
+        let c = r.colliders.insert_with_parent(collider, h, &mut r.bodies);
         let color = b.color.unwrap_or(if b.density.0 < 1000.0 {
             [0.75, 0.55, 0.3, 1.0]
         } else {
@@ -245,30 +232,17 @@ impl SceneRun {
     /// rebuilt.
     pub fn step(&mut self) -> Result<()> {
         self.spawn_due();
-        let next = self.time + self.ip.dt as f64;
+        let next = self.time + self.rapier.ip.dt as f64;
         for (i, spec) in self.scene.bodies.iter().enumerate() {
             if let (BodyKind::Kinematic { path, repeat }, Some(h)) = (&spec.kind, self.handles[i])
                 && let Some(x) = along(path, *repeat, next as f32)
             {
-                self.bodies[h].set_next_kinematic_translation(x);
+                self.rapier.bodies[h].set_next_kinematic_translation(x);
             }
         }
-        self.water
-            .step(&mut self.bodies, &self.colliders, &self.ip)?;
-        self.pipeline.step(
-            self.gravity,
-            &self.ip,
-            &mut self.islands,
-            &mut self.broad,
-            &mut self.narrow,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.joints,
-            &mut self.multibody,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        let r = &mut self.rapier;
+        self.water.step(&mut r.bodies, &r.colliders, &r.ip)?;
+        r.step();
         if let Some(s) = &mut self.surface {
             s.update(&self.water.fluid)?;
         }
@@ -294,7 +268,7 @@ impl SceneRun {
 
     /// Rapier's bodies and colliders.
     pub fn rapier(&self) -> (&RigidBodySet, &ColliderSet) {
-        (&self.bodies, &self.colliders)
+        (&self.rapier.bodies, &self.rapier.colliders)
     }
 
     /// Scene body `index`, once it has appeared.
@@ -303,7 +277,7 @@ impl SceneRun {
             .get(index)
             .copied()
             .flatten()
-            .map(|h| &self.bodies[h])
+            .map(|h| &self.rapier.bodies[h])
     }
 
     /// The water surface.
@@ -363,12 +337,23 @@ impl SceneRun {
         Ok(m)
     }
 
-    /// The solids as the water sees them, coloured.
+    /// The solids as the water sees them, coloured; the basin's walls on the camera's side are
+    /// left out so that they do not hide the water.
     pub fn solid_meshes(&self) -> Vec<SolidMesh> {
+        let d = self.water.fluid.params().domain;
+        let centre = (d.min + d.max) * 0.5;
+        let towards = self.camera.eye - centre;
         self.colors
             .iter()
             .filter_map(|&(h, color)| {
-                let c = self.colliders.get(h)?;
+                let c = self.rapier.colliders.get(h)?;
+                let p = c.translation();
+                let near_wall = self.basin.contains(&h)
+                    && (p.y > d.min.y)
+                    && (p - centre).with_y(0.0).dot(towards.with_y(0.0)) > 0.0;
+                if near_wall {
+                    return None;
+                }
                 SolidMesh::from_collider(c, color).ok()
             })
             .collect()

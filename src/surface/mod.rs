@@ -53,13 +53,14 @@ impl Default for SurfaceParams {
 
 impl SurfaceParams {
     /// Capacities sized for water filling `p`'s domain: the field grid over the whole domain
-    /// (cells of `cell_factor` s, plus h of margin on each side) and a surface of twice the
+    /// (cells of `cell_factor` s, plus the plan's padding of h + a cell on each side) and a surface of twice the
     /// domain's box area in triangles, so that a scene's first frames do not overflow. Capped
     /// at 2^24 nodes; they still grow if a frame needs more.
     pub fn for_fluid(p: &crate::FluidParams) -> Self {
         let d = Self::default();
         let cell = d.cell_factor * p.spacing;
-        let n = ((p.domain.extent() + 2.0 * p.h) / cell).ceil() + 1.0;
+        // The plan pads the particles' bounds by h + cell and snaps to the lattice.
+        let n = ((p.domain.extent() + 2.0 * (p.h + cell)) / cell).ceil() + 2.0;
         let nodes = (n.x as f64 * n.y as f64 * n.z as f64).min((1u64 << 24) as f64) as u32;
         let faces = 2.0 * (n.x * n.y + n.y * n.z + n.x * n.z) as f64;
         let triangles = (4.0 * faces).min((1u64 << 24) as f64) as u32;
