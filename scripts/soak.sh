@@ -16,8 +16,9 @@ mapfile -t tests < <(for f in tests/*.rs; do
     done
 done | sort -u)
 bin=$(mktemp -d)
+# Test harnesses only (the `cascata` binary is built for the tests too, and is no harness).
 cargo test --no-run --tests --message-format=json 2>/dev/null |
-    grep -oE '"executable":"[^"]+"' | cut -d'"' -f4 | while read -r exe; do cp "$exe" "$bin/"; done
+    grep -oE '"executable":"[^"]+/deps/[^"]+"' | cut -d'"' -f4 | while read -r exe; do cp "$exe" "$bin/"; done
 echo "soak: ${#tests[@]} seeded tests x $n seeds ($(ls "$bin" | wc -l) test binaries in $bin)"
 log=/tmp/cascata-soak.log
 for k in $(seq 1 "$n"); do
