@@ -22,6 +22,7 @@
 mod common;
 
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::scene::RapierWorld;
 use cascata::sph::grid::{GridSpec, NeighbourGrid};
 use cascata::sph::muller2003;
 use cascata::surface::{GpuSurface, SurfaceParams};
@@ -94,36 +95,14 @@ impl Scene for Fluid {
 
 struct Coupled {
     water: WaterWorld,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    ip: IntegrationParameters,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad: DefaultBroadPhase,
-    narrow: NarrowPhase,
-    joints: ImpulseJointSet,
-    multibody: MultibodyJointSet,
-    ccd: CCDSolver,
+    rapier: RapierWorld,
 }
 
 impl Scene for Coupled {
     fn frame(&mut self) -> cascata::Result<()> {
-        self.water
-            .step(&mut self.bodies, &self.colliders, &self.ip)?;
-        self.pipeline.step(
-            Vector::new(0.0, -9.81, 0.0),
-            &self.ip,
-            &mut self.islands,
-            &mut self.broad,
-            &mut self.narrow,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.joints,
-            &mut self.multibody,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        let r = &mut self.rapier;
+        self.water.step(&mut r.bodies, &r.colliders, &r.ip)?;
+        r.step();
         Ok(())
     }
     fn fluid(&mut self) -> &mut GpuFluid {
@@ -214,16 +193,11 @@ fn run(
             water.fluid.spawn_block(corner, [side, 9 * side, side])?;
             Box::new(Coupled {
                 water,
-                bodies,
-                colliders,
-                ip: IntegrationParameters::default(),
-                pipeline: PhysicsPipeline::new(),
-                islands: IslandManager::new(),
-                broad: DefaultBroadPhase::new(),
-                narrow: NarrowPhase::new(),
-                joints: ImpulseJointSet::new(),
-                multibody: MultibodyJointSet::new(),
-                ccd: CCDSolver::new(),
+                rapier: RapierWorld {
+                    bodies,
+                    colliders,
+                    ..RapierWorld::new(Vector::new(0.0, -9.81, 0.0))
+                },
             })
         }
         _ => {

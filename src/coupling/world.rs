@@ -279,9 +279,8 @@ impl WaterWorld {
     /// Takes the newest query answers that came back: the bodies' water levels and fractions.
     fn answers_in(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Result<()> {
         if let Some(a) = self.fluid.answers()? {
-            let (serial, answers) = (a.frame, a.answers.clone());
             self.water_data
-                .take_answers(serial, &answers, bodies, colliders);
+                .take_answers(a.frame, &a.answers, bodies, colliders);
         }
         Ok(())
     }

@@ -9,6 +9,7 @@ use crate::fluid::buffers::{FluidBuffers, SimParamsGpu};
 use crate::gpu::{ComputeKernel, Gpu, GpuArray, ReadbackRing, Slot};
 use crate::queries::{MAX_QUERIES, WaterAnswer, WaterQuery};
 use bytemuck::{Pod, Zeroable};
+use std::sync::Arc;
 
 /// `QueryFrame` of the fluid prelude (uniform).
 #[repr(C)]
@@ -29,19 +30,19 @@ pub struct Answers {
     /// The serial of the frame they describe (one more each step call, wrapping).
     pub frame: u32,
     /// The queries, as set then.
-    pub queries: Vec<WaterQuery>,
+    pub queries: Arc<[WaterQuery]>,
     /// One answer per query.
     pub answers: Vec<WaterAnswer>,
 }
 
 pub(crate) struct Queries {
-    list: Vec<WaterQuery>,
+    list: Arc<[WaterQuery]>,
     kernel: ComputeKernel,
     frame: GpuArray<QueryFrame>,
     points: GpuArray<[f32; 4]>,
     answers: GpuArray<[f32; 4]>,
     groups: [wgpu::BindGroup; 2],
-    pub(super) ring: ReadbackRing<(u32, Vec<WaterQuery>)>,
+    pub(super) ring: ReadbackRing<(u32, Arc<[WaterQuery]>)>,
     latest: Option<Answers>,
 }
 
@@ -83,7 +84,7 @@ impl Queries {
             )
         });
         Self {
-            list: Vec::new(),
+            list: Arc::from([]),
             kernel,
             frame,
             points,
@@ -117,7 +118,9 @@ impl GpuFluid {
             }
         }
         let q = &mut self.queries;
-        q.list = queries.to_vec();
+        if *q.list != *queries {
+            q.list = Arc::from(queries);
+        }
         let data: Vec<[f32; 4]> = queries
             .iter()
             .map(|q| match *q {
@@ -152,7 +155,7 @@ impl GpuFluid {
         frame.recorder().stage("query", |p| {
             q.kernel.dispatch(p, g, n * crate::gpu::WORKGROUP)
         });
-        let meta = (self.serial, q.list.clone());
+        let meta = (self.serial, Arc::clone(&q.list));
         if !q
             .ring
             .record(&self.gpu, frame.recorder().encoder(), q.answers.raw(), meta)
