@@ -165,7 +165,7 @@ fn mirrors() -> Vec<Mirror> {
                 offset,
             ]
         ),
-        mirror!(HeightmapGrid, "HeightmapGrid", [min_xz, texel, res]),
+        mirror!(HeightmapGrid, "HeightmapGrid", [min_xz, texel, res, slots]),
         mirror!(
             RasterParams,
             "RasterParams",

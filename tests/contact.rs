@@ -14,7 +14,8 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
     let gpu = common::gpu();
     let mut r = common::rng("contact_matches_cpu_and_leaves_no_particle_inside");
     let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.8, 1.0));
-    // A rotated fixed box, a fixed ball, a trimesh ramp and a moving (dynamic) box.
+    // A rotated fixed box, a fixed ball, a trimesh ramp, a moving (dynamic) box and a moving
+    // ball over it in the same column (drawn into a second moving slot).
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();
     let rot = Quat::from_euler(
@@ -43,6 +44,12 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
     let moving =
         bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(0.75, 0.3, 0.75)));
     colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.05, 0.1), moving, &mut bodies);
+    let over = bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(
+        0.75 + r.random_range(-0.05..0.05),
+        0.47,
+        0.75 + r.random_range(-0.05..0.05),
+    )));
+    colliders.insert_with_parent(ColliderBuilder::ball(0.08), over, &mut bodies);
     let common::heightmap::Drawn {
         raster,
         spec,

@@ -140,6 +140,64 @@ fn comparable(c: &[Texel], [nx, nz]: [u32; 2]) -> Vec<bool> {
     out
 }
 
+/// Compares one layer (every slot in use) of the GPU raster with its ray-cast twin on the
+/// comparable texels; returns how many were compared.
+fn compare(raster: &HeightmapRaster, spec: &HeightmapSpec, solids: &[Solid], layer: Layer) -> u32 {
+    let [nx, nz] = spec.resolution;
+    let g = raster.read_layer(layer).unwrap();
+    let c = cpu_heightmap(&spec, &solids, layer);
+    let mut compared = 0;
+    let mut worst: Vec<f32> = Vec::new();
+    assert_eq!(g.len(), c.len(), "{layer:?}: slots in use differ");
+    let n = (nx * nz) as usize;
+    let mut mask = Vec::new();
+    for slot in c.chunks(n) {
+        mask.extend(comparable(slot, spec.resolution));
+    }
+    for t in 0..g.len() {
+        let (i, k) = ((t % n) as u32 % nx, (t % n) as u32 / nx);
+        {
+            if !mask[t] {
+                continue;
+            }
+            assert_eq!(g[t].owner, c[t].owner, "{layer:?} texel ({i}, {k})");
+            if std::env::var("HM_DEBUG").is_ok() {
+                let e = (g[t].height - c[t].height).abs();
+                let o = c[t].owner as usize;
+                if worst.len() <= o {
+                    worst.resize(o + 1, 0.0f32);
+                }
+                worst[o] = worst[o].max(e);
+                continue;
+            }
+            assert!(
+                (g[t].height - c[t].height).abs() < 1e-3,
+                "{layer:?} texel ({i}, {k}): gpu {} cpu {}",
+                g[t].height,
+                c[t].height
+            );
+            let ang = g[t]
+                .normal
+                .normalize()
+                .dot(c[t].normal)
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees();
+            assert!(
+                ang < 5.0,
+                "{layer:?} texel ({i}, {k}): normals {} vs {} ({ang} deg)",
+                g[t].normal,
+                c[t].normal
+            );
+            compared += 1;
+        }
+    }
+    if std::env::var("HM_DEBUG").is_ok() {
+        eprintln!("{layer:?} worst per owner {worst:?}");
+    }
+    compared
+}
+
 #[test]
 fn gpu_heightmap_matches_ray_casts_for_every_shape() {
     let gpu = common::gpu();
@@ -167,57 +225,110 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
     gpu.submit([enc.finish()]);
     scope.finish("raster").unwrap();
     assert!(raster.skipped().is_empty());
-    let [nx, nz] = spec.resolution;
     for layer in [Layer::Ground, Layer::MovingTop, Layer::MovingBottom] {
-        let g = raster.read_layer(layer).unwrap();
-        let c = cpu_heightmap(&spec, &solids, layer);
-        let mut compared = 0;
-        let mut worst: Vec<f32> = Vec::new();
-        let mask = comparable(&c, spec.resolution);
-        for k in 0..nz as i32 {
-            for i in 0..nx as i32 {
-                let t = (k * nx as i32 + i) as usize;
-                if !mask[t] {
-                    continue;
-                }
-                assert_eq!(g[t].owner, c[t].owner, "{layer:?} texel ({i}, {k})");
-                if std::env::var("HM_DEBUG").is_ok() {
-                    let e = (g[t].height - c[t].height).abs();
-                    let o = c[t].owner as usize;
-                    if worst.len() <= o {
-                        worst.resize(o + 1, 0.0f32);
-                    }
-                    worst[o] = worst[o].max(e);
-                    continue;
-                }
-                assert!(
-                    (g[t].height - c[t].height).abs() < 1e-3,
-                    "{layer:?} texel ({i}, {k}): gpu {} cpu {}",
-                    g[t].height,
-                    c[t].height
-                );
-                let ang = g[t]
-                    .normal
-                    .normalize()
-                    .dot(c[t].normal)
-                    .clamp(-1.0, 1.0)
-                    .acos()
-                    .to_degrees();
-                assert!(
-                    ang < 5.0,
-                    "{layer:?} texel ({i}, {k}): normals {} vs {} ({ang} deg)",
-                    g[t].normal,
-                    c[t].normal
-                );
-                compared += 1;
-            }
-        }
-        if std::env::var("HM_DEBUG").is_ok() {
-            eprintln!("{layer:?} worst per owner {worst:?}");
-        }
+        let compared = compare(&raster, &spec, &solids, layer);
         // Precondition, true for every seed: the ball alone (r = 0.12 m, 15.4 texels) leaves a
         // disc of about 12.9 texels' radius in each moving layer once its |n_y| < 0.25 rim and
         // the 2-texel edge band are cut (about 520 texels); the ground has the tilted plane.
         assert!(compared > 400, "{layer:?}: only {compared} texels compared");
+    }
+}
+
+#[test]
+fn bodies_over_one_another_keep_the_water_between_them() {
+    // 2..=MOVING_SLOTS moving boxes and balls stacked in one column with gaps of 0.05-0.1 m
+    // between them (a pile under a faucet): each is drawn into its own slot, GPU and ray casts
+    // agree on every slot, and the gaps are free while every body's inside is solid and owned
+    // by that body.
+    let gpu = common::gpu();
+    let mut r = common::rng("bodies_over_one_another_keep_the_water_between_them");
+    let spec = HeightmapSpec {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(1.0, 2.0, 1.0)),
+        resolution: [128, 128],
+        y_margin: 1.0,
+    };
+    let count = r.random_range(2..=MOVING_SLOTS as usize);
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let mut y = 0.1;
+    let mut spans = Vec::new();
+    let mut handles = Vec::new();
+    for k in 0..count {
+        let half = r.random_range(0.07..0.12f32);
+        let shape = if k % 2 == 0 {
+            SharedShape::cuboid(half, half * 0.6, half)
+        } else {
+            SharedShape::ball(half)
+        };
+        let hy = if k % 2 == 0 { half * 0.6 } else { half };
+        let c = Vector::new(
+            0.5 + r.random_range(-0.03..0.03),
+            y + hy,
+            0.5 + r.random_range(-0.03..0.03),
+        );
+        spans.push((c, hy));
+        y += 2.0 * hy + r.random_range(0.05..0.1);
+        let b = bodies.insert(RigidBodyBuilder::dynamic().translation(c));
+        colliders.insert_with_parent(ColliderBuilder::new(shape), b, &mut bodies);
+        handles.push(b);
+    }
+    let mut table = BodyTable::default();
+    let visible = visible_colliders(
+        &bodies,
+        &colliders,
+        InteractionGroups::all(),
+        &mut table,
+        &mut Vec::new(),
+    );
+    let solids = solids(&colliders, &visible);
+    let (slot_of, used) = moving_slots(&spec, &solids);
+    assert_eq!(
+        used as usize, count,
+        "one slot per body of the pile: {slot_of:?}"
+    );
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let scope = gpu.scope();
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    raster.encode(&mut enc, &solids);
+    gpu.submit([enc.finish()]);
+    scope.finish("raster").unwrap();
+    assert_eq!(raster.slots(), used);
+    for layer in [Layer::MovingTop, Layer::MovingBottom] {
+        // Each body's top and bottom: a ball of r >= 0.07 m is a disc of 9 texels' radius,
+        // about 6.5 once its steep rim (|n_y| < 0.25) and the 2-texel edge band are cut: about
+        // 130 texels; a box's face is larger.
+        let compared = compare(&raster, &spec, &solids, layer);
+        assert!(
+            compared as usize > 30 * count,
+            "{layer:?}: only {compared} texels compared"
+        );
+    }
+    let [g, top, bottom] = common::heightmap::read(&raster);
+    let layers = Layers {
+        spec: &spec,
+        ground: &g,
+        top: &top,
+        bottom: &bottom,
+        bodies: &[],
+        radius: 0.0,
+    };
+    for (k, (c, hy)) in spans.iter().enumerate() {
+        let owner = table.get(handles[k]).unwrap() + 1;
+        let inside = Vec3::new(c.x, c.y, c.z);
+        assert_eq!(layers.solid_at(inside), 2, "body {k}'s centre is not solid");
+        assert_eq!(
+            layers.moving_at(inside).top.owner,
+            owner,
+            "body {k}'s centre owner"
+        );
+        if k + 1 < count {
+            let (n, nh) = spans[k + 1];
+            let gap = 0.5 * ((c.y + hy) + (n.y - nh));
+            assert_eq!(
+                layers.solid_at(Vec3::new(c.x, gap, c.z)),
+                0,
+                "the gap above body {k} is solid"
+            );
+        }
     }
 }

@@ -31,12 +31,14 @@ const WORDS_PER_BODY: u32 = 14u;
 @group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // WORDS_PER_BODY a body
 @group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update
 
-// The moving layers at p as they are now: a body moves on within the frame (its velocity
-// changes every substep), so its layers are read at p - offset and raised by offset.y, where
-// offset is its displacement since the heightmap was drawn (rotation within a frame is not
-// followed). Top and bottom are moved out by the particle radius: a particle stands for a
-// cube of water of side s around its centre, so its centre stays s/2 from a body's faces, as
-// the walls' virtual fluid keeps it from the domain's. owner 0: no body there.
+// The moving layers at p as they are now, in the first slot whose body holds p (H.slots
+// slots, one body over another in a column each in its own slot; `heightmap::moving_slots`):
+// a body moves on within the frame (its velocity changes every substep), so its layers are
+// read at p - offset and raised by offset.y, where offset is its displacement since the
+// heightmap was drawn (rotation within a frame is not followed). Top and bottom are moved out
+// by the particle radius: a particle stands for a cube of water of side s around its centre,
+// so its centre stays s/2 from a body's faces, as the walls' virtual fluid keeps it from the
+// domain's. owner 0: no body holds p.
 struct Moving {
     top: vec4<f32>,     // normal, height of the top
     bot: vec4<f32>,     // normal, height of the bottom
@@ -44,19 +46,29 @@ struct Moving {
     off: vec3<f32>,     // the body's offset (texel_of(p - off) is the texel read)
 }
 
-fn moving_at(p: vec3<f32>) -> Moving {
+fn moving_in(p: vec3<f32>, k: u32) -> Moving {
     var m = Moving(vec4<f32>(0.0), vec4<f32>(0.0), 0u, vec3<f32>(0.0));
-    let first = textureLoad(top_o, texel_of(p), 0).x;
+    let first = textureLoad(top_o, texel_of(p), k, 0).x;
     if first == 0u {
         return m;
     }
     let off = bodies[first - 1u].offset.xyz;
     m.off = off;
     let t = texel_of(p - off);
-    m.owner = textureLoad(top_o, t, 0).x;
-    m.top = textureLoad(top_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y + C.radius);
-    m.bot = textureLoad(bot_s, t, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y - C.radius);
+    m.owner = textureLoad(top_o, t, k, 0).x;
+    m.top = textureLoad(top_s, t, k, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y + C.radius);
+    m.bot = textureLoad(bot_s, t, k, 0) + vec4<f32>(0.0, 0.0, 0.0, off.y - C.radius);
     return m;
+}
+
+fn moving_at(p: vec3<f32>) -> Moving {
+    for (var k = 0u; k < H.slots; k++) {
+        let m = moving_in(p, k);
+        if m.owner != 0u && p.y <= m.top.w && p.y >= m.bot.w {
+            return m;
+        }
+    }
+    return Moving(vec4<f32>(0.0), vec4<f32>(0.0), 0u, vec3<f32>(0.0));
 }
 
 // 0: free, 1: below the ground, 2: inside a moving body.
@@ -64,8 +76,7 @@ fn solid_at(p: vec3<f32>) -> u32 {
     if p.y < textureLoad(ground_s, texel_of(p), 0).w {
         return 1u;
     }
-    let m = moving_at(p);
-    if m.owner != 0u && p.y <= m.top.w && p.y >= m.bot.w {
+    if moving_at(p).owner != 0u {
         return 2u;
     }
     return 0u;

@@ -24,16 +24,24 @@
 //! **Gravity** is the context's `RapierConfiguration::gravity` when the water is created
 //! (later changes are not followed).
 //!
+//! **Drawing**: with bevy's renderer in the app, each volume's surface is rebuilt on the GPU
+//! during bevy's extract and drawn in the transparent 3D phase from the crate's own buffers
+//! (see [`render`]); the water waits for bevy's device before it is created. Without a
+//! renderer (`MinimalPlugins`) no surface is built.
+//!
 //! **The GPU** is bevy's when a `RenderDevice` exists (`Gpu::from_device`: no device-lost or
 //! uncaptured-error callback is installed on it); else the plugin makes its own headless
 //! device. [`CascataPlugin`] checks the limits the water needs when it is created and logs
 //! [`required_limits`] for the `WgpuSettings` a game should pass when bevy's are too low.
+
+pub mod render;
 
 use crate::coupling::{BodyWater, CouplingParams, WaterEvent, WaterWorld};
 use crate::error::Result;
 use crate::gpu::Gpu;
 use crate::params::FluidParams;
 use crate::sources::{Faucet, Sink};
+use crate::surface::{GpuSurface, SurfaceParams};
 use crate::{FaucetId, FluidStats, SinkId};
 use ::bevy::ecs::intern::Interned;
 use ::bevy::ecs::schedule::ScheduleLabel;
@@ -42,7 +50,10 @@ use bevy_rapier3d::plugin::context::{RapierContextColliders, RapierRigidBodySet}
 use bevy_rapier3d::plugin::{PhysicsSet, RapierConfiguration, TimestepMode};
 use bevy_rapier3d::prelude::RapierRigidBodyHandle;
 use rapier3d::prelude::IntegrationParameters;
+use render::{WaterRendering, WaterSurface};
 use std::collections::HashMap;
+
+pub use render::WaterLook;
 
 /// The plugin. Add it after `RapierPhysicsPlugin`, with the same schedule.
 pub struct CascataPlugin {
@@ -92,6 +103,10 @@ impl Plugin for CascataPlugin {
                 ),
             );
     }
+
+    fn finish(&self, app: &mut App) {
+        render::add_render(app);
+    }
 }
 
 /// A body of water: spawn an entity with this; the plugin adds [`Water`] and [`WaterStats`].
@@ -103,6 +118,10 @@ pub struct WaterVolume {
     pub coupling: CouplingParams,
     /// Blocks of water at rest to start with: corner (m) and particle counts.
     pub blocks: Vec<(Vec3, [u32; 3])>,
+    /// Surface settings (`None`: [`SurfaceParams::for_fluid`]); used when the app renders.
+    pub surface: Option<SurfaceParams>,
+    /// How the water is drawn.
+    pub look: WaterLook,
 }
 
 /// The simulation of a [`WaterVolume`] (its GPU state; `Send + Sync`).
@@ -179,6 +198,11 @@ fn create_water(world: &mut World) {
         .next()
         .map(|c| c.gravity);
     let device = bevy_device(world);
+    let rendering = world.get_resource::<WaterRendering>().is_some_and(|r| r.0);
+    if rendering && device.is_none() {
+        // bevy's device is still being made: the water must live on it to be drawn.
+        return;
+    }
     let mut res = world.resource_mut::<WaterGpu>();
     let g = match gpu(&mut res, device) {
         Ok(g) => g,
@@ -196,13 +220,23 @@ fn create_water(world: &mut World) {
             for (min, counts) in &v.blocks {
                 w.fluid.spawn_block(*min, *counts)?;
             }
-            Ok(w)
+            let surface = if rendering && v.look.visible {
+                let s = v
+                    .surface
+                    .unwrap_or_else(|| SurfaceParams::for_fluid(&fluid));
+                Some(GpuSurface::new(&w.fluid, s)?)
+            } else {
+                None
+            };
+            Ok((w, surface))
         });
         match made {
-            Ok(w) => {
-                world
-                    .entity_mut(e)
-                    .insert((Water(w), WaterStats::default(), Sources::default()));
+            Ok((w, surface)) => {
+                let mut ent = world.entity_mut(e);
+                ent.insert((Water(w), WaterStats::default(), Sources::default()));
+                if let Some(s) = surface {
+                    ent.insert(WaterSurface(s));
+                }
             }
             Err(err) => {
                 error!(

@@ -174,6 +174,19 @@ impl TextureReader {
         h: u32,
         texel_bytes: u32,
     ) -> Result<Vec<T>> {
+        self.read_layer(gpu, tex, 0, w, h, texel_bytes)
+    }
+
+    /// As [`TextureReader::read`], array layer `layer` of a 2-D array texture.
+    pub fn read_layer<T: Pod>(
+        &self,
+        gpu: &Gpu,
+        tex: &wgpu::Texture,
+        layer: u32,
+        w: u32,
+        h: u32,
+        texel_bytes: u32,
+    ) -> Result<Vec<T>> {
         let row = (w * texel_bytes).div_ceil(256) * 256;
         let size = row as u64 * h as u64;
         let mut cached = self.staging.lock().unwrap();
@@ -183,7 +196,16 @@ impl TextureReader {
         let buf = cached.as_ref().unwrap();
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         enc.copy_texture_to_buffer(
-            tex.as_image_copy(),
+            wgpu::TexelCopyTextureInfo {
+                texture: tex,
+                mip_level: 0,
+                origin: wgpu::Origin3d {
+                    x: 0,
+                    y: 0,
+                    z: layer,
+                },
+                aspect: wgpu::TextureAspect::All,
+            },
             wgpu::TexelCopyBufferInfo {
                 buffer: buf,
                 layout: wgpu::TexelCopyBufferLayout {

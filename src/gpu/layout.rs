@@ -21,6 +21,10 @@ pub enum Slot {
     FloatTexture,
     /// `texture_2d<u32>`.
     UintTexture,
+    /// `texture_2d_array<f32>` (unfilterable).
+    FloatTextureArray,
+    /// `texture_2d_array<u32>`.
+    UintTextureArray,
 }
 
 impl Slot {
@@ -48,17 +52,24 @@ impl Slot {
             has_dynamic_offset: false,
             min_binding_size: NonZeroU64::new(size),
         };
-        let texture = |sample_type| wgpu::BindingType::Texture {
+        let texture = |sample_type, view_dimension| wgpu::BindingType::Texture {
             sample_type,
-            view_dimension: wgpu::TextureViewDimension::D2,
+            view_dimension,
             multisampled: false,
         };
+        let (d2, array) = (
+            wgpu::TextureViewDimension::D2,
+            wgpu::TextureViewDimension::D2Array,
+        );
+        let float = wgpu::TextureSampleType::Float { filterable: false };
         let ty = match *self {
             Self::Uniform(s) => buffer(wgpu::BufferBindingType::Uniform, s),
             Self::Read(s) => buffer(wgpu::BufferBindingType::Storage { read_only: true }, s),
             Self::ReadWrite(s) => buffer(wgpu::BufferBindingType::Storage { read_only: false }, s),
-            Self::FloatTexture => texture(wgpu::TextureSampleType::Float { filterable: false }),
-            Self::UintTexture => texture(wgpu::TextureSampleType::Uint),
+            Self::FloatTexture => texture(float, d2),
+            Self::UintTexture => texture(wgpu::TextureSampleType::Uint, d2),
+            Self::FloatTextureArray => texture(float, array),
+            Self::UintTextureArray => texture(wgpu::TextureSampleType::Uint, array),
         };
         wgpu::BindGroupLayoutEntry {
             binding,

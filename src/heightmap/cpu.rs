@@ -2,7 +2,7 @@
 //! layers uses (as `shaders/coupling/prelude.wgsl` does on the GPU), and [`cpu_heightmap`],
 //! the rasterizer's twin by parry ray casts.
 
-use super::{HeightmapSpec, Layer, NO_BOTTOM, NO_SURFACE, Solid, Texel};
+use super::{HeightmapSpec, Layer, NO_BOTTOM, NO_SURFACE, Solid, Texel, moving_slots};
 use crate::coupling::BodyGpu;
 use glam::Vec3;
 
@@ -10,7 +10,10 @@ use glam::Vec3;
 pub struct Layers<'a> {
     pub spec: &'a HeightmapSpec,
     pub ground: &'a [Texel],
+    /// The moving tops of every slot in use, slot-major (as `HeightmapRaster::read_layer`
+    /// and [`cpu_heightmap`] give them).
     pub top: &'a [Texel],
+    /// The moving bottoms, likewise.
     pub bottom: &'a [Texel],
     /// The bodies as the passes see them (their `offset` moves their layers); may be empty
     /// when every offset is zero.
@@ -48,17 +51,19 @@ impl Layers<'_> {
     pub fn at<'b>(&self, l: &'b [Texel], t: (i32, i32)) -> &'b Texel {
         &l[(t.1 as u32 * self.spec.resolution[0] + t.0 as u32) as usize]
     }
-    /// The moving layers at `p` now: read at p - offset and raised by offset.y, offset being the
-    /// displacement of the body found at `p` since the heightmap was drawn, top and bottom moved
-    /// out by the particle radius (as `shaders/coupling/prelude.wgsl`). `top.owner` 0: no body.
-    pub fn moving_at(&self, p: Vec3) -> Moving {
-        let first = self.at(self.top, self.texel_of(p)).owner;
+    /// Slot `k`'s moving layers at `p` now: read at p - offset and raised by offset.y, offset
+    /// being the displacement of the body found at `p` since the heightmap was drawn, top and
+    /// bottom moved out by the particle radius. `top.owner` 0: no body.
+    pub fn moving_in(&self, p: Vec3, k: usize) -> Moving {
+        let n = self.ground.len();
+        let (tops, bottoms) = (&self.top[k * n..][..n], &self.bottom[k * n..][..n]);
+        let first = self.at(tops, self.texel_of(p)).owner;
         let off = match self.bodies.get((first as usize).wrapping_sub(1)) {
             Some(b) if first != 0 => Vec3::from_slice(&b.offset[..3]),
             _ => Vec3::ZERO,
         };
         let t = self.texel_of(p - off);
-        let (mut top, mut bottom) = (*self.at(self.top, t), *self.at(self.bottom, t));
+        let (mut top, mut bottom) = (*self.at(tops, t), *self.at(bottoms, t));
         if first == 0 {
             top.owner = 0;
         }
@@ -70,13 +75,33 @@ impl Layers<'_> {
             offset: off,
         }
     }
+    /// The moving layers of the first slot whose body holds `p` (as
+    /// `shaders/coupling/prelude.wgsl`); `top.owner` 0: no body holds it.
+    pub fn moving_at(&self, p: Vec3) -> Moving {
+        let slots = self.top.len() / self.ground.len().max(1);
+        for k in 0..slots {
+            let m = self.moving_in(p, k);
+            if m.top.owner != 0 && p.y <= m.top.height && p.y >= m.bottom.height {
+                return m;
+            }
+        }
+        let none = Texel {
+            normal: Vec3::ZERO,
+            height: 0.0,
+            owner: 0,
+        };
+        Moving {
+            top: none,
+            bottom: none,
+            offset: Vec3::ZERO,
+        }
+    }
     /// 0 free, 1 below the ground, 2 inside a moving body.
     pub fn solid_at(&self, p: Vec3) -> u32 {
         if p.y < self.at(self.ground, self.texel_of(p)).height {
             return 1;
         }
-        let m = self.moving_at(p);
-        if m.top.owner != 0 && p.y <= m.top.height && p.y >= m.bottom.height {
+        if self.moving_at(p).top.owner != 0 {
             return 2;
         }
         0
@@ -84,8 +109,28 @@ impl Layers<'_> {
 }
 
 /// CPU twin of the rasterizer: per texel centre, parry ray casts straight down (ground,
-/// moving tops) and up (moving bottoms).
+/// moving tops) and up (moving bottoms); the moving layers for every slot in use, slot-major
+/// ([`moving_slots`]).
 pub fn cpu_heightmap(spec: &HeightmapSpec, solids: &[Solid], layer: Layer) -> Vec<Texel> {
+    if layer == Layer::Ground {
+        return slot_heightmap(spec, solids, layer, &|_| true);
+    }
+    let (slot_of, used) = moving_slots(spec, solids);
+    let mut out = Vec::new();
+    for slot in 0..used {
+        let in_slot = |k: usize| slot_of[k] == slot;
+        out.extend(slot_heightmap(spec, solids, layer, &in_slot));
+    }
+    out
+}
+
+/// One layer from the solids `keep` admits (by index).
+fn slot_heightmap(
+    spec: &HeightmapSpec,
+    solids: &[Solid],
+    layer: Layer,
+    keep: &dyn Fn(usize) -> bool,
+) -> Vec<Texel> {
     use rapier3d::parry::query::Ray;
     let (lo, hi) = spec.y_range();
     let [nx, nz] = spec.resolution;
@@ -110,7 +155,9 @@ pub fn cpu_heightmap(spec: &HeightmapSpec, solids: &[Solid], layer: Layer) -> Ve
             let mut best_t = f32::MAX;
             for v in solids
                 .iter()
-                .filter(|v| v.moving == (layer != Layer::Ground))
+                .enumerate()
+                .filter(|(j, v)| v.moving == (layer != Layer::Ground) && keep(*j))
+                .map(|(_, v)| v)
             {
                 if let Some(hit) = v
                     .shape

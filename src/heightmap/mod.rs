@@ -4,11 +4,15 @@
 //!
 //! - **ground**: top surface of fixed solids, one-sided;
 //! - **moving top / moving bottom**: highest and lowest surface of dynamic and kinematic
-//!   bodies, so water can sit under a floating body and push it up.
+//!   bodies, so water can sit under a floating body and push it up. There are
+//!   [`MOVING_SLOTS`] pairs of them: bodies whose footprints overlap (one dropped onto
+//!   another under a faucet) are drawn into different slots ([`moving_slots`]), so the water
+//!   between them stays water.
 //!
 //! A point is inside the solid when it is below the ground, or between a moving body's bottom
-//! and top at its texel. This cannot represent stacked moving bodies or hollow ones in one
-//! column (only the outermost interval is kept), nor overhangs of fixed geometry (the space
+//! and top at its texel in one of the slots. This cannot represent more than
+//! [`MOVING_SLOTS`] bodies over one another in one column (the extra ones share a slot, whose
+//! outermost interval is kept), hollow bodies, nor overhangs of fixed geometry (the space
 //! under a fixed overhang counts as solid).
 //!
 //! The seam is plain data: a slice of [`Solid`] (shape, pose, owner, layer). The rapier glue
@@ -55,6 +59,49 @@ impl std::fmt::Debug for Solid<'_> {
             .field("moving", &self.moving)
             .finish()
     }
+}
+
+/// Pairs of moving layers (top, bottom): up to this many moving bodies can be over one
+/// another in a column of the heightmap.
+pub const MOVING_SLOTS: u32 = 4;
+
+/// The moving slot each solid is drawn into (0 for fixed ones), and the number of slots in
+/// use (at least 1). Greedy, in the solids' order: a moving solid takes the first slot where
+/// no solid already placed has a footprint (its bounding box in x and z, widened by two
+/// texels) overlapping its own; when every slot has one, the slot where the overlapping
+/// footprints cover the least area.
+pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
+    let pad = 2.0 * spec.texel().max_element();
+    let n = MOVING_SLOTS as usize;
+    let mut placed: Vec<Vec<(glam::Vec2, glam::Vec2)>> = vec![Vec::new(); n];
+    let mut slots = Vec::with_capacity(solids.len());
+    let mut used = 1;
+    for s in solids {
+        if !s.moving {
+            slots.push(0);
+            continue;
+        }
+        let b = s.shape.compute_aabb(&s.pose);
+        let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
+        let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
+        let overlap = |(l, h): &(glam::Vec2, glam::Vec2)| {
+            let d = (hi.min(*h) - lo.max(*l)).max(glam::Vec2::ZERO);
+            d.x * d.y
+        };
+        let cost: Vec<f32> = placed
+            .iter()
+            .map(|p| p.iter().map(overlap).sum::<f32>())
+            .collect();
+        let k = cost.iter().position(|&c| c == 0.0).unwrap_or_else(|| {
+            (0..n)
+                .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
+                .unwrap_or(0)
+        });
+        placed[k].push((lo, hi));
+        used = used.max(k as u32 + 1);
+        slots.push(k as u32);
+    }
+    (slots, used)
 }
 
 /// Which layer a collider is drawn into.

@@ -1,8 +1,11 @@
-//! The GPU rasterizer of the three layers (`shaders/heightmap/raster.wgsl`), and the group
-//! through which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
+//! The GPU rasterizer of the layers (`shaders/heightmap/raster.wgsl`): the ground, and the
+//! moving tops and bottoms in [`MOVING_SLOTS`] slots (array layers), and the group through
+//! which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
 
 use super::shapes::{ShapeMesh, tessellate};
-use super::{HeightmapSpec, Layer, NO_BOTTOM, NO_SURFACE, Solid, Texel};
+use super::{
+    HeightmapSpec, Layer, MOVING_SLOTS, NO_BOTTOM, NO_SURFACE, Solid, Texel, moving_slots,
+};
 use crate::error::Result;
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader};
 use bytemuck::{Pod, Zeroable};
@@ -19,7 +22,8 @@ pub struct HeightmapGrid {
     pub min_xz: [f32; 2],
     pub texel: [f32; 2],
     pub res: [u32; 2],
-    pub _h0: u32,
+    /// Moving slots in use this frame (1..=[`MOVING_SLOTS`]).
+    pub slots: u32,
     pub _h1: u32,
 }
 
@@ -51,18 +55,22 @@ struct Cached {
     count: u32,
 }
 
-/// GPU rasterizer of the three layers.
+/// GPU rasterizer of the layers.
 pub struct HeightmapRaster {
     gpu: Gpu,
     spec: HeightmapSpec,
     pipeline: wgpu::RenderPipeline,
     groups: [wgpu::BindGroup; 3],
-    /// Per layer: surface (normal, height) and owner.
+    /// Per layer: surface (normal, height) and owner; the moving ones have
+    /// [`MOVING_SLOTS`] array layers.
     surface: [wgpu::Texture; 3],
     owner: [wgpu::Texture; 3],
-    /// Views of the layers (surface, owner) and of the depth buffer, made once.
-    views: Vec<(wgpu::TextureView, wgpu::TextureView)>,
+    /// Render views of each layer's slots (surface, owner) and of the depth buffer, made once.
+    views: [Vec<(wgpu::TextureView, wgpu::TextureView)>; 3],
     depth_view: wgpu::TextureView,
+    /// The grid uniform (its `slots` is written each frame) and the slots in use.
+    grid: wgpu::Buffer,
+    used: u32,
     cache: HashMap<u64, Cached>,
     vertices: Option<wgpu::Buffer>,
     instances: Option<wgpu::Buffer>,
@@ -82,13 +90,13 @@ impl HeightmapRaster {
         let scope = gpu.scope();
         let d = &gpu.device;
         let [nx, nz] = spec.resolution;
-        let tex = |label, format| {
+        let tex = |label, format, layers| {
             d.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size: wgpu::Extent3d {
                     width: nx,
                     height: nz,
-                    depth_or_array_layers: 1,
+                    depth_or_array_layers: layers,
                 },
                 mip_level_count: 1,
                 sample_count: 1,
@@ -100,9 +108,10 @@ impl HeightmapRaster {
                 view_formats: &[],
             })
         };
-        let surface = [0, 1, 2].map(|_| tex("heightmap surface", SURFACE));
-        let owner = [0, 1, 2].map(|_| tex("heightmap owner", OWNER));
-        let depth = tex("heightmap depth", wgpu::TextureFormat::Depth32Float);
+        let slots = [1, MOVING_SLOTS, MOVING_SLOTS];
+        let surface = slots.map(|n| tex("heightmap surface", SURFACE, n));
+        let owner = slots.map(|n| tex("heightmap owner", OWNER, n));
+        let depth = tex("heightmap depth", wgpu::TextureFormat::Depth32Float, 1);
         let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("heightmap"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -200,9 +209,25 @@ impl HeightmapRaster {
         });
         scope.finish("creating the heightmap rasterizer")?;
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-        let views: Vec<_> = (0..3)
-            .map(|l| (view(&surface[l]), view(&owner[l])))
-            .collect();
+        let slice = |t: &wgpu::Texture, k: u32| {
+            t.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: k,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        let views = [0, 1, 2].map(|l| {
+            (0..slots[l])
+                .map(|k| (slice(&surface[l], k), slice(&owner[l], k)))
+                .collect::<Vec<_>>()
+        });
+        let array = |t: &wgpu::Texture| {
+            t.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            })
+        };
         let t = spec.texel();
         let grid = GpuArray::from_slice(
             gpu,
@@ -211,29 +236,29 @@ impl HeightmapRaster {
                 min_xz: [spec.domain.min.x, spec.domain.min.z],
                 texel: t.into(),
                 res: spec.resolution,
-                _h0: 0,
+                slots: 1,
                 _h1: 0,
             }],
-            wgpu::BufferUsages::UNIFORM,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let (ft, ut) = (Slot::FloatTexture, Slot::UintTexture);
+        let (fa, ua) = (Slot::FloatTextureArray, Slot::UintTextureArray);
         let sample_layout = GroupLayout::new(
             gpu,
             "heightmap sample",
-            &[Slot::uniform::<HeightmapGrid>(), ft, ft, ft, ut, ut],
+            &[Slot::uniform::<HeightmapGrid>(), ft, fa, fa, ut, ua],
         );
         let tv = wgpu::BindingResource::TextureView;
-        let sample_group = sample_layout.bind(
-            gpu,
-            vec![
-                grid.binding(),
-                tv(&views[0].0),
-                tv(&views[1].0),
-                tv(&views[2].0),
-                tv(&views[0].1),
-                tv(&views[1].1),
-            ],
-        );
+        let sampled = [
+            view(&surface[0]),
+            array(&surface[1]),
+            array(&surface[2]),
+            view(&owner[0]),
+            array(&owner[1]),
+        ];
+        let mut entries = vec![grid.binding()];
+        entries.extend(sampled.iter().map(tv));
+        let sample_group = sample_layout.bind(gpu, entries);
         Ok(Self {
             gpu: gpu.clone(),
             spec,
@@ -241,6 +266,8 @@ impl HeightmapRaster {
             groups,
             views,
             depth_view: view(&depth),
+            grid: grid.buffer,
+            used: 1,
             surface,
             owner,
             cache: HashMap::new(),
@@ -327,9 +354,21 @@ impl HeightmapRaster {
         );
     }
 
-    /// Records the three layer passes for this frame's solids.
+    /// Moving slots in use at the last [`HeightmapRaster::encode`].
+    pub fn slots(&self) -> u32 {
+        self.used
+    }
+
+    /// Records the layer passes for this frame's solids: the ground, then each moving slot in
+    /// use ([`moving_slots`]), top and bottom.
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
         self.refresh_cache(solids);
+        let (slot_of, used) = moving_slots(&self.spec, solids);
+        self.used = used;
+        let slots_offset = std::mem::offset_of!(HeightmapGrid, slots) as u64;
+        self.gpu
+            .queue
+            .write_buffer(&self.grid, slots_offset, bytemuck::bytes_of(&used));
         let inst: Vec<Instance> = solids
             .iter()
             .map(|v| Instance {
@@ -354,8 +393,9 @@ impl HeightmapRaster {
                 .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
         }
         let vb = self.vertices.as_ref().unwrap();
-        for layer in 0..3 {
-            let (sv, ov) = &self.views[layer];
+        let passes = (0..3).flat_map(|l| (0..if l == 0 { 1 } else { used }).map(move |k| (l, k)));
+        for (layer, slot) in passes {
+            let (sv, ov) = &self.views[layer][slot as usize];
             let empty = if layer == 2 { NO_BOTTOM } else { NO_SURFACE } as f64;
             let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("heightmap layer"),
@@ -401,7 +441,7 @@ impl HeightmapRaster {
             rp.set_vertex_buffer(0, vb.slice(..));
             rp.set_vertex_buffer(1, ib.slice(..));
             for (k, v) in solids.iter().enumerate() {
-                if v.moving != (layer != 0) {
+                if v.moving != (layer != 0) || (v.moving && slot_of[k] != slot) {
                     continue;
                 }
                 let c = &self.cache[&v.key];
@@ -412,20 +452,23 @@ impl HeightmapRaster {
         }
     }
 
-    /// Reads one layer back (blocking; tests and debugging).
+    /// Reads one layer back (blocking; tests and debugging): for the moving layers, the
+    /// slots in use one after another (slot-major, as [`super::cpu_heightmap`] gives them).
     pub fn read_layer(&self, layer: Layer) -> Result<Vec<Texel>> {
         let [nx, nz] = self.spec.resolution;
         let l = layer as usize;
-        let surf: Vec<[f32; 4]> = self.reader.read(&self.gpu, &self.surface[l], nx, nz, 16)?;
-        let own: Vec<u32> = self.reader.read(&self.gpu, &self.owner[l], nx, nz, 4)?;
-        Ok(surf
-            .iter()
-            .zip(own)
-            .map(|(s, o)| Texel {
+        let slots = if layer == Layer::Ground { 1 } else { self.used };
+        let mut out = Vec::with_capacity((slots * nx * nz) as usize);
+        for k in 0..slots {
+            let r = &self.reader;
+            let surf: Vec<[f32; 4]> = r.read_layer(&self.gpu, &self.surface[l], k, nx, nz, 16)?;
+            let own: Vec<u32> = r.read_layer(&self.gpu, &self.owner[l], k, nx, nz, 4)?;
+            out.extend(surf.iter().zip(own).map(|(s, o)| Texel {
                 normal: Vec3::new(s[0], s[1], s[2]),
                 height: s[3],
                 owner: o,
-            })
-            .collect())
+            }));
+        }
+        Ok(out)
     }
 }
