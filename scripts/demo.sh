@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Main demo, headless: the faucet scene (a faucet pours into a basin with a drain; five bodies
-# of four shapes and several densities drop beside the stream). Writes PNG frames, per-frame
+# Main demo, headless: the faucet scene (a faucet pours into a basin with a drain; six bodies
+# of five shapes and several densities drop into the stream). Writes PNG frames, per-frame
 # metrics and the last frame's surface and particles to out/faucet/.
 # Usage: bash scripts/demo.sh [frames]
 set -euo pipefail

@@ -176,6 +176,8 @@ fn mirrors() -> Vec<Mirror> {
             "Globals",
             [view_proj, eye, light_dir, shallow, deep, near_far]
         ),
+        #[cfg(feature = "bevy")]
+        mirror!(crate::bevy::render::WaterLookUniform, "Look", [color, sky, light]),
     ]
 }
 
@@ -205,7 +207,20 @@ fn modules() -> Vec<(String, String)> {
     use crate::render::{PRELUDE, SOLID, WATER};
     out.push(("render/solid".into(), format!("{PRELUDE}\n{SOLID}")));
     out.push(("render/water".into(), format!("{PRELUDE}\n{WATER}")));
+    out.push((
+        "bevy/water".into(),
+        resolve_imports(include_str!("../shaders/bevy/water.wgsl")),
+    ));
     out
+}
+
+/// bevy's `#import bevy_render::view::View` (resolved by bevy's naga_oil) replaced by the
+/// members the water shader reads, so naga alone can check the rest of it.
+fn resolve_imports(src: &str) -> String {
+    src.replace(
+        "#import bevy_render::view::View",
+        "struct View { clip_from_world: mat4x4<f32>, world_position: vec3<f32> }",
+    )
 }
 
 fn parse(label: &str, src: &str) -> naga::Module {
@@ -253,7 +268,7 @@ fn every_shader_parses_and_validates() {
     }
     assert!(files.len() > 20, "found only {} shader files", files.len());
     for f in files {
-        let text = std::fs::read_to_string(&f).unwrap();
+        let text = resolve_imports(&std::fs::read_to_string(&f).unwrap());
         assert!(
             modules.iter().any(|(_, src)| src.contains(text.trim())),
             "{} is in no checked module",

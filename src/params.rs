@@ -76,7 +76,7 @@ pub use crate::sph::pbf2013::PbfParams;
 /// Parameters of the fluid. All SI: m, kg, s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FluidParams {
-    /// The model ([`Solver::Wcsph`] unless set).
+    /// The model ([`Solver::Pbf`] with [`PbfParams::default`] unless set).
     pub solver: Solver,
     /// Rest spacing of the particles s (m): blocks spawn on a lattice of this pitch.
     pub spacing: f32,
@@ -125,7 +125,7 @@ pub struct FluidParams {
 impl Default for FluidParams {
     fn default() -> Self {
         Self {
-            solver: Solver::Wcsph,
+            solver: Solver::Pbf(PbfParams::default()),
             spacing: 0.02,
             h: 0.04,
             rest_density: 1000.0,

@@ -1,8 +1,8 @@
-//! Whole-solver behaviour on the GPU (lavapipe in CI): conservation of the particle count,
+//! Whole-solver behaviour of WCSPH on the GPU (lavapipe in CI): conservation of the particle count,
 //! walls, hydrostatic rest, quarantine, open sides, and agreement with the CPU solver.
 
 mod common;
-use cascata::{CpuFluid, Domain, FluidParams, GpuFluid, OpenSides};
+use cascata::{CpuFluid, Domain, FluidParams, GpuFluid, OpenSides, Solver};
 use glam::Vec3;
 use rand::Rng;
 
@@ -183,6 +183,7 @@ fn open_sides_remove_and_count_leaving_particles() {
 fn adaptive_gpu_frame_matches_cpu_frame() {
     let gpu = common::gpu();
     let p = FluidParams {
+        solver: Solver::Wcsph,
         domain: Domain::new(Vec3::ZERO, Vec3::new(0.4, 0.4, 0.12)),
         capacity: 800,
         ..Default::default()

@@ -62,9 +62,11 @@ pub fn rng(test: &str) -> StdRng {
     StdRng::seed_from_u64(seed)
 }
 
-/// Unit-ish box params with a small capacity.
+/// Unit-ish box params with a small capacity, under WCSPH (the model these tests were written
+/// for, and the one `CpuFluid` twins; tests that want PBF set it).
 pub fn box_params(extent: Vec3, capacity: u32) -> FluidParams {
     FluidParams {
+        solver: Solver::Wcsph,
         domain: Domain::new(Vec3::ZERO, extent),
         capacity,
         ..Default::default()
