@@ -177,7 +177,11 @@ fn mirrors() -> Vec<Mirror> {
             [view_proj, eye, light_dir, shallow, deep, near_far]
         ),
         #[cfg(feature = "bevy")]
-        mirror!(crate::bevy::render::WaterLookUniform, "Look", [color, sky, light]),
+        mirror!(
+            crate::bevy::render::WaterLookUniform,
+            "Look",
+            [color, sky, light]
+        ),
     ]
 }
 

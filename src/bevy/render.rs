@@ -32,7 +32,7 @@ use ::bevy::render::render_phase::{
     AddRenderCommand, DrawFunctions, PhaseItem, PhaseItemExtraIndex, RenderCommand,
     RenderCommandResult, SetItemPipeline, TrackedRenderPass, ViewSortedRenderPhases,
 };
-use ::bevy::render::render_resource::binding_types::uniform_buffer;
+use ::bevy::render::render_resource::binding_types::{uniform_buffer, uniform_buffer_sized};
 use ::bevy::render::render_resource::*;
 use ::bevy::render::renderer::{RenderDevice, RenderQueue};
 use ::bevy::render::sync_world::MainEntity;
