@@ -145,7 +145,7 @@ fn comparable(c: &[Texel], [nx, nz]: [u32; 2]) -> Vec<bool> {
 fn compare(raster: &HeightmapRaster, spec: &HeightmapSpec, solids: &[Solid], layer: Layer) -> u32 {
     let [nx, nz] = spec.resolution;
     let g = raster.read_layer(layer).unwrap();
-    let c = cpu_heightmap(&spec, &solids, layer);
+    let c = cpu_heightmap(spec, solids, layer);
     let mut compared = 0;
     let mut worst: Vec<f32> = Vec::new();
     assert_eq!(g.len(), c.len(), "{layer:?}: slots in use differ");

@@ -280,8 +280,7 @@ struct WaterBindGroups {
 fn prepare_water(
     draws: Res<WaterDraws>,
     mut groups: ResMut<WaterBindGroups>,
-    device: Res<RenderDevice>,
-    queue: Res<RenderQueue>,
+    (device, queue): (Res<RenderDevice>, Res<RenderQueue>),
     cache: Res<PipelineCache>,
     pipeline: Option<Res<WaterPipeline>>,
     mut pipelines: ResMut<SpecializedRenderPipelines<WaterPipeline>>,
