@@ -68,6 +68,7 @@ fn mirrors() -> Vec<Mirror> {
                 omega,
                 pbf_reach,
                 pbf_substeps,
+                wall_friction,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),
@@ -352,6 +353,7 @@ fn shared_constants_agree() {
         ),
         ("COINCIDENT_DIR", vec![d.x as f64, d.y as f64, d.z as f64]),
         ("MIN_NY", vec![crate::coupling::support::MIN_NY as f64]),
+        ("MOVING_SLOTS", vec![crate::heightmap::MOVING_SLOTS as f64]),
         (
             "NO_SURFACE_BELOW",
             vec![0.1 * crate::heightmap::NO_SURFACE as f64],

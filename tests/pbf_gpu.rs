@@ -5,6 +5,7 @@ mod common;
 use cascata::fluid::Stage;
 use cascata::sph::grid::{GridSpec, NeighbourGrid};
 use cascata::sph::pbf2013::{self, PbfParams};
+use cascata::sph::walls;
 use cascata::{FluidParams, OpenSides, Solver};
 use glam::Vec3;
 use rand::Rng;
@@ -29,6 +30,7 @@ fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
         scorr_dq: r.random_range(0.1..0.3),
         xsph: r.random_range(0.0..0.05),
         over_relaxation: r.random_range(0.8..1.6),
+        wall_friction: r.random_range(0.0..400.0),
         ..Default::default()
     })
 }
@@ -143,7 +145,12 @@ fn check_chain(
     let v = pbf2013::velocities(&corrected, &start, dt);
     let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
     let smooth = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
-    let want = pbf2013::capped_velocities(&v, &predicted, &smooth, s.max_move * p.h / dt);
+    let want: Vec<Vec3> =
+        pbf2013::capped_velocities(&v, &predicted, &smooth, s.max_move * p.h / dt)
+            .iter()
+            .zip(&corrected)
+            .map(|(&v, &x)| walls::wall_friction(x, v, p, s.wall_friction, dt))
+            .collect();
     let vmax = want.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     for i in 0..x.len() {
         let escaped = d.pos[i][3] != 0.0;

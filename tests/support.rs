@@ -6,10 +6,11 @@ mod common;
 use cascata::coupling::contact::*;
 use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
 use cascata::coupling::support::{
-    SupportPass, support_acceleration, support_density, support_gradient,
+    SupportPass, body_terms, support_acceleration, support_density, support_gradient,
 };
 use cascata::fluid::Stage;
 use cascata::heightmap::{Layers, NO_SURFACE};
+use cascata::sph::pbf2013::ConstraintTerms;
 use cascata::{Domain, FluidParams, GpuFluid, Solver};
 use glam::Vec3;
 use rand::Rng;
@@ -88,7 +89,7 @@ fn support_terms_and_body_update_match_cpu() {
     let gpu_bodies =
         BodyBuffers::new(&f, &raster, &Default::default(), table.len() as u32).unwrap();
     let pass = ContactPass::new(&f, &raster, &gpu_bodies);
-    let support = SupportPass::new(&f, &raster);
+    let support = SupportPass::new(&f, &raster, &gpu_bodies);
     // Bodies that moved a little since the heightmap was drawn.
     let body_data: Vec<BodyGpu> = table
         .handles()
@@ -164,7 +165,9 @@ fn support_terms_and_body_update_match_cpu() {
     };
     let mut fp = GpuFluid::new(&gpu, pp).unwrap();
     fp.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
-    let support_pbf = SupportPass::new(&fp, &raster);
+    let bodies_pbf =
+        BodyBuffers::new(&fp, &raster, &Default::default(), table.len() as u32).unwrap();
+    let support_pbf = SupportPass::new(&fp, &raster, &bodies_pbf);
     fp.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
     let t0 = fp.debug_read().unwrap();
     common::once(&mut fp, dt, |f, frame| {
@@ -282,6 +285,184 @@ fn support_terms_and_body_update_match_cpu() {
             assert!(
                 (w - g).length() <= 1e-5 * (1.0 + w.length()),
                 "body {k}: GPU {g} vs CPU {w}"
+            );
+        }
+    }
+}
+
+#[test]
+fn body_support_matches_cpu() {
+    // Under PBF the moving bodies' faces as virtual fluid (`body_support.wgsl`): a tilted
+    // fixed slab as ground, a rotated box and above it a ball whose footprint overlaps the
+    // box's (so they take two slots and the water between them sees both), both moved a little
+    // since the heightmap was drawn, in jittered water a little denser than the rest lattice
+    // (so that many particles have C > 0 and push on the bodies).
+    let gpu = common::gpu();
+    let mut r = common::rng("body_support_matches_cpu");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.6));
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    colliders.insert(
+        ColliderBuilder::cuboid(0.3, 0.03, 0.3)
+            .translation(Vector::new(0.3, 0.0, 0.3))
+            .rotation(Vector::new(r.random_range(-0.2..0.2), 0.0, 0.1)),
+    );
+    let half = Vec3::new(
+        r.random_range(0.08..0.11),
+        r.random_range(0.03..0.05),
+        r.random_range(0.08..0.11),
+    );
+    let ball = r.random_range(0.07..0.09);
+    let (c, o) = (0.3, 0.05);
+    for (shape, at) in [
+        (
+            SharedShape::cuboid(half.x, half.y, half.z),
+            Vec3::new(c, 0.17, c),
+        ),
+        (
+            SharedShape::ball(ball),
+            Vec3::new(c + r.random_range(-o..o), 0.36, c + r.random_range(-o..o)),
+        ),
+    ] {
+        let b = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(at)
+                .rotation(Vector::new(
+                    r.random_range(-0.3..0.3),
+                    r.random_range(-1.0..1.0),
+                    0.0,
+                )),
+        );
+        colliders.insert_with_parent(ColliderBuilder::new(shape), b, &mut bodies);
+    }
+    let common::heightmap::Drawn {
+        raster,
+        spec,
+        table,
+    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [96, 96]);
+    let p = FluidParams {
+        domain,
+        capacity: 12000,
+        solver: Solver::Pbf(Default::default()),
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    let gpu_bodies =
+        BodyBuffers::new(&f, &raster, &Default::default(), table.len() as u32).unwrap();
+    let body_data: Vec<BodyGpu> = table
+        .handles()
+        .iter()
+        .map(|&h| {
+            let rb = &bodies[h];
+            let mut off = [0.0; 4];
+            for a in off.iter_mut().take(3) {
+                *a = r.random_range(-0.005..0.005);
+            }
+            BodyGpu {
+                linvel: [0.0; 4],
+                angvel: [0.0; 4],
+                com: rb.center_of_mass().extend(0.0).into(),
+                inv_mass: [1.0 / rb.mass(); 4],
+                inv_inertia_a: [1.0, 0.0, 0.0, 1.0],
+                inv_inertia_b: [0.0, 1.0, 0.0, 0.0],
+                gravity: [0.0, -9.81, 0.0, 0.0],
+                offset: off,
+            }
+        })
+        .collect();
+    gpu_bodies.upload(&gpu, &body_data);
+    let [ground, top, bottom] = common::heightmap::read(&raster);
+    let layers = Layers {
+        spec: &spec,
+        ground: &ground,
+        top: &top,
+        bottom: &bottom,
+        bodies: &body_data,
+        radius: gpu_bodies.params().radius,
+    };
+    // Water over the slab and around the bodies, outside them.
+    let s = p.spacing * r.random_range(0.88..0.95);
+    let pos: Vec<Vec3> =
+        common::jittered_block(&mut r, Vec3::new(0.12, 0.01, 0.12), [20, 24, 20], s, 0.3)
+            .into_iter()
+            .filter(|x| {
+                let g = layers.at(&ground, layers.texel_of(*x)).height;
+                domain.contains(*x) && x.y > g + 0.25 * p.spacing && layers.solid_at(*x) == 0
+            })
+            .take(p.capacity as usize)
+            .collect();
+    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    let support = SupportPass::new(&f, &raster, &gpu_bodies);
+    let dt = 2e-4;
+    f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        support.add_solid_density(frame, f, &raster)
+    });
+    let t0 = f.debug_read().unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        support.add_body_constraint(frame, f, &raster, &gpu_bodies)
+    });
+    let t1 = f.debug_read().unwrap();
+    let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    let n = t0.count as usize;
+    let mass = p.particle_mass();
+    let mut want = vec![[0.0f64; 6]; body_data.len()];
+    let mut scale = vec![0.0f64; body_data.len()];
+    let mut adds = vec![0u32; body_data.len()];
+    let mut largest = vec![0.0f64; body_data.len()];
+    let (mut touched, mut agree) = (0, 0);
+    for i in 0..n {
+        let x = v3(&t0.pos[i]);
+        let before = ConstraintTerms {
+            rho: t0.density[i],
+            grad: v3(&t0.accel[i]),
+            others: t0.accel[i][3],
+            neighbours: t0.neighbours[i],
+        };
+        let cpu = body_terms(&layers, &p, mass, dt, x, before);
+        touched += (cpu.terms.grad != before.grad) as usize;
+        for (owner, j, tq) in &cpu.impulses {
+            let k = *owner as usize - 1;
+            for a in 0..3 {
+                want[k][a] += j[a] as f64;
+                want[k][3 + a] += tq[a] as f64;
+            }
+            scale[k] += (j.length() + tq.length()) as f64;
+            largest[k] = largest[k].max((j.length() + tq.length()) as f64);
+            adds[k] += 1;
+        }
+        // f32 rounding, as for the ground's terms: 1e-3 of rho0 and of the gradient.
+        if (t1.density[i] - cpu.terms.rho).abs() <= 1e-3 * p.rest_density
+            && (v3(&t1.accel[i]) - cpu.terms.grad).length()
+                <= 1e-3 * (1.0 + cpu.terms.grad.length())
+            && t1.accel[i][3] == before.others
+        {
+            agree += 1;
+        }
+    }
+    eprintln!("{touched} of {n} particles near the bodies; pushes per body {adds:?}");
+    assert!(touched > 200, "only {touched} particles near the bodies");
+    // A texel lookup right at a texel edge may round the other way: 0.5 % may differ.
+    assert!(
+        agree as f64 >= 0.995 * n as f64,
+        "body terms: {agree} of {n} agree"
+    );
+    let got = gpu_bodies.read_impulses(&gpu).unwrap();
+    for k in 0..body_data.len() {
+        assert!(
+            adds[k] > 20,
+            "body {k}: only {} particles push on it",
+            adds[k]
+        );
+        // Each add rounds to 1 / FIXED_SCALE (1e-6 N s); a particle whose terms disagree (a
+        // texel edge) may add its whole share to one side only; f32 lambdas differ by ~1e-5.
+        let tol = (n - agree + 1) as f64 * largest[k] + 1e-4 * scale[k] + adds[k] as f64 * 1e-6;
+        for a in 0..6 {
+            assert!(
+                (got[k][a] - want[k][a]).abs() <= tol,
+                "body {k} sum {a}: GPU {} vs CPU {} (tolerance {tol})",
+                got[k][a],
+                want[k][a]
             );
         }
     }

@@ -11,18 +11,6 @@
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
 
-// Adds x (N s) to the 64-bit fixed-point sum at accum[slot], accum[slot + 1] (lo, hi).
-fn add64(slot: u32, x: f32) {
-    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
-    let u = bitcast<u32>(v);
-    let old = atomicAdd(&accum[slot], u);
-    let carry = select(0u, 1u, old + u < old);
-    let hi = select(0u, 0xffffffffu, v < 0) + carry;
-    if hi != 0u {
-        atomicAdd(&accum[slot + 1u], hi);
-    }
-}
-
 @compute @workgroup_size(256)
 fn contact_pass(
     @builtin(workgroup_id) wid: vec3<u32>,

@@ -15,29 +15,6 @@
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap (`heightmap/sample.wgsl`).
 
-const MIN_NY: f32 = 0.3;
-
-// The ground plane below x: unit normal into the water (xyz) and distance (w; BIG when none
-// counts).
-fn ground_plane(x: vec3<f32>) -> vec4<f32> {
-    let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
-    let g = textureLoad(ground_s, texel_of(x), 0);
-    let floor_closed = (P.open_mask & 4u) == 0u;
-    if g.w < NO_SURFACE_BELOW || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
-        return none;
-    }
-    let l = length(g.xyz);
-    if l == 0.0 || abs(g.y) < MIN_NY * l {
-        return none;
-    }
-    let n = g.xyz / l;
-    return vec4<f32>(n, (x.y - g.w) * abs(n.y));
-}
-
-fn alive(i: u32) -> bool {
-    return i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
-}
-
 @compute @workgroup_size(256)
 fn ground_density(
     @builtin(workgroup_id) wid: vec3<u32>,

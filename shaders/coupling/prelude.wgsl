@@ -81,3 +81,44 @@ fn solid_at(p: vec3<f32>) -> u32 {
     }
     return 0u;
 }
+
+// Texels whose normal has |n_y| below this (steeper than about 72 degrees) get no virtual
+// fluid (`coupling::support::MIN_NY`).
+const MIN_NY: f32 = 0.3;
+
+// The ground plane below x: unit normal into the water (xyz) and distance (w; BIG when none
+// counts).
+fn ground_plane(x: vec3<f32>) -> vec4<f32> {
+    let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
+    let g = textureLoad(ground_s, texel_of(x), 0);
+    let floor_closed = (P.open_mask & 4u) == 0u;
+    if g.w < NO_SURFACE_BELOW || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
+        return none;
+    }
+    let l = length(g.xyz);
+    if l == 0.0 || abs(g.y) < MIN_NY * l {
+        return none;
+    }
+    let n = g.xyz / l;
+    return vec4<f32>(n, (x.y - g.w) * abs(n.y));
+}
+
+fn alive(i: u32) -> bool {
+    return i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
+}
+
+
+// Array layers of the moving layers (`heightmap::MOVING_SLOTS`); H.slots of them are in use.
+const MOVING_SLOTS: u32 = 4u;
+
+// Adds x (N s) to the 64-bit fixed-point sum at accum[slot], accum[slot + 1] (lo, hi).
+fn add64(slot: u32, x: f32) {
+    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+    let u = bitcast<u32>(v);
+    let old = atomicAdd(&accum[slot], u);
+    let carry = select(0u, 1u, old + u < old);
+    let hi = select(0u, 0xffffffffu, v < 0) + carry;
+    if hi != 0u {
+        atomicAdd(&accum[slot + 1u], hi);
+    }
+}

@@ -6,8 +6,9 @@
 // correction that does not shrink with the substep (a contact pushing water into water) moves
 // the particle but does not turn into speed 1/dt times larger, which would shorten the next
 // substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
-// and non-finite ones; reduces the substep's max |v|. CPU twin: `sph::pbf2013::velocities`,
-// `xsph`.
+// and non-finite ones; reduces the substep's max |v|. Last, the closed walls' friction
+// (prelude `wall_friction`). CPU twin: `sph::pbf2013::velocities`, `xsph`,
+// `sph::walls::wall_friction`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read_write> state: SimState;
@@ -65,7 +66,7 @@ fn pbf_velocity(
         if ls > state.v_cap {
             sm *= state.v_cap / ls;
         }
-        let v = vp + vc + sm;
+        let v = wall_friction(xi, vp + vc + sm, P, state.dt);
         var escaped = false;
         for (var a = 0u; a < 3u; a++) {
             let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;

@@ -46,7 +46,7 @@ struct SimParams {
     omega: f32,             // PBF: over-relaxation of the correction
     pbf_reach: f32,         // PBF: most a particle may move in one substep (m)
     pbf_substeps: u32,      // PBF: substeps per frame asked for
-    _p4: f32,
+    wall_friction: f32,     // PBF: friction rate k of the closed walls (1/s)
 }
 
 // Per-step request (uniform, written by each step call).
@@ -208,6 +208,28 @@ fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
         }
     }
     return vec4<f32>(g, 1.0 - inside);
+}
+
+// PBF wall friction: v_t <- v_t max(0, 1 - k Phi(d) dt) along each closed wall within h
+// (`sph::walls::wall_friction`).
+fn wall_friction(x: vec3<f32>, v: vec3<f32>, sp: SimParams, dt: f32) -> vec3<f32> {
+    var out = v;
+    for (var a = 0u; a < 3u; a++) {
+        for (var side = 0u; side < 2u; side++) {
+            if (sp.open_mask & (1u << (2u * a + side))) != 0u {
+                continue;
+            }
+            var n = vec3<f32>(0.0);
+            n[a] = select(1.0, -1.0, side == 1u);
+            let d = select(x[a] - sp.domain_min[a], sp.domain_max[a] - x[a], side == 1u);
+            if d < sp.h {
+                let normal = dot(out, n) * n;
+                let keep = max(1.0 - sp.wall_friction * wall_density_fraction(d, sp.h) * dt, 0.0);
+                out = normal + (out - normal) * keep;
+            }
+        }
+    }
+    return out;
 }
 
 // PBF: grad W_spiky(x_i - x_j) (1/m^4) for r^2 = |d|^2 < h^2, along d / r, or along

@@ -20,9 +20,11 @@ pub struct ContactSettings {
     /// Most linear-march steps per particle and substep (a segment longer than this many
     /// texels is marched more coarsely).
     pub max_steps: u32,
-    /// Distance particle centres keep from a moving body's top and bottom (m); `None`: half
-    /// the fluid's spacing, the radius of the water a particle stands for. Without it water
-    /// touches a body with no gap, so a floating body sinks about s/2 deeper than Archimedes.
+    /// Distance particle centres keep from a moving body's top and bottom (m); `None`: under
+    /// WCSPH half the fluid's spacing, the radius of the water a particle stands for (without
+    /// it water touches a body with no gap, so a floating body sinks about s/2 deeper than
+    /// Archimedes); under PBF 0, as at the domain walls: the bodies' virtual fluid
+    /// ([`super::support::body_terms`]) keeps the water that far off by itself.
     pub radius: Option<f32>,
 }
 

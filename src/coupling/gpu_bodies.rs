@@ -9,6 +9,7 @@ use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::gpu::{ComputeKernel, Gpu, GpuArray, GroupLayout, Slot};
 use crate::heightmap::HeightmapRaster;
+use crate::params::{FluidParams, Solver};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 
@@ -34,16 +35,19 @@ pub struct ContactParams {
 }
 
 impl ContactParams {
-    /// Packs validated settings for a fluid of particle `mass` and `spacing`.
-    pub fn new(s: &ContactSettings, mass: f32, spacing: f32) -> Self {
+    /// Packs validated settings for fluid `p`.
+    pub fn new(s: &ContactSettings, p: &FluidParams) -> Self {
         Self {
             restitution: s.restitution,
             skin: s.skin,
-            mass,
+            mass: p.particle_mass(),
             scale: FIXED_SCALE,
             bisect: s.bisection,
             max_steps: s.max_steps,
-            radius: s.radius.unwrap_or(0.5 * spacing),
+            radius: s.radius.unwrap_or(match p.solver {
+                Solver::Wcsph => 0.5 * p.spacing,
+                Solver::Pbf(_) => 0.0,
+            }),
             _c0: 0.0,
         }
     }
@@ -131,7 +135,7 @@ impl BodyBuffers {
         s.validate()?;
         let gpu = fluid.gpu();
         let p = fluid.params();
-        let params = ContactParams::new(s, p.particle_mass(), p.spacing);
+        let params = ContactParams::new(s, p);
         let layout = GroupLayout::new(
             gpu,
             "coupling bodies",

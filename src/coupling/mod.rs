@@ -2,7 +2,7 @@
 //!
 //! - [`bodies`]: the rapier glue (visible colliders, body packing, quarantine, impulses back);
 //! - [`gpu_bodies`]: the bodies on the GPU (group 2) and the per-substep body update;
-//! - [`support`]: fixed solids as a virtual fluid (density and pressure terms);
+//! - [`support`]: fixed solids (and, under PBF, moving bodies) as a virtual fluid;
 //! - [`contact`]: the contact search against the heightmap;
 //! - [`world`]: [`WaterWorld`], the coupled frame.
 
@@ -49,6 +49,10 @@ pub fn shader_sources() -> Vec<(&'static str, String)> {
         (
             "ground_support",
             with(include_str!("../../shaders/coupling/ground_support.wgsl")),
+        ),
+        (
+            "body_support",
+            with(include_str!("../../shaders/coupling/body_support.wgsl")),
         ),
         (
             "body_update",

@@ -14,18 +14,26 @@
 //!   d C / d x = prod_walls (1 - Phi_w) dPhi/dd n (1/m), so that lambda and the correction
 //!   push particles off the ground as off a wall.
 //!
-//! Moving bodies get no such term: it turns the SPH density's small systematic errors
-//! (~0.1 %) into pressures of k rho0 x 0.1 %, several hundred Pa, which is the whole buoyancy
-//! of a light body; measured, a 500 kg/m^3 box floated at half its Archimedes draft and a
-//! 2000 kg/m^3 plate stalled above the floor. Bodies meet the water through the contact pass,
-//! with particles kept a particle radius away from them ([`super::contact::ContactSettings`]).
+//! Moving bodies get the same terms under PBF only ([`body_terms`],
+//! `shaders/coupling/body_support.wgsl`): their faces count as virtual fluid in the density
+//! constraint, and the part of the position correction a body causes returns to it as an
+//! impulse, J = -m dx_b / dt, so the water's pressure reaches a body every iteration as it
+//! reaches a wall. A constraint turns a small bias of the virtual fluid into a small shift of
+//! the particles, not into a force. Under WCSPH it would: p = k (rho - rho0) turns the SPH
+//! density's small systematic errors (~0.1 %) into pressures of several hundred Pa, the whole
+//! buoyancy of a light body (measured: a 500 kg/m^3 box floated at half its Archimedes draft
+//! and a 2000 kg/m^3 plate stalled above the floor), so under WCSPH bodies meet the water
+//! through the contact pass alone, with particles kept a particle radius away from them
+//! ([`super::contact::ContactSettings`]).
 
+use super::gpu_bodies::BodyBuffers;
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::gpu::ComputeKernel;
 use crate::heightmap::{HeightmapRaster, Layers, NO_SURFACE};
 use crate::params::{FluidParams, Solver};
 use crate::sph::muller2003::pressure;
+use crate::sph::pbf2013::{self, ConstraintTerms};
 use crate::sph::walls::{density_fraction, density_fraction_slope, wall_density};
 use glam::Vec3;
 
@@ -84,16 +92,127 @@ pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> V
     }
 }
 
+/// What the moving bodies add to one particle's PBF constraint (`body_support.wgsl`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyTerms {
+    /// The particle's constraint terms with the bodies' density and gradient added.
+    pub terms: ConstraintTerms,
+    /// Per body touched: (owner = body id + 1, impulse on it in N s, angular impulse about
+    /// its centre of mass in N m s).
+    pub impulses: Vec<(u32, Vec3, Vec3)>,
+}
+
+/// The share of `q` and the eight points h/2 from it (along x, z and the diagonals) whose
+/// texels in slot `k` hold body `owner` (`footprint_cover` in `body_support.wgsl`): the plane of a body's face
+/// counts near the rim of its footprint only by this much.
+pub fn footprint_cover(l: &Layers, p: &FluidParams, q: Vec3, k: usize, owner: u32) -> f32 {
+    let n = l.ground.len();
+    let tops = &l.top[k * n..][..n];
+    let r = 0.5 * p.h;
+    let e = r * std::f32::consts::FRAC_1_SQRT_2;
+    let around = [
+        Vec3::ZERO,
+        Vec3::new(r, 0.0, 0.0),
+        Vec3::new(-r, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, r),
+        Vec3::new(0.0, 0.0, -r),
+        Vec3::new(e, 0.0, e),
+        Vec3::new(-e, 0.0, e),
+        Vec3::new(e, 0.0, -e),
+        Vec3::new(-e, 0.0, -e),
+    ];
+    let hits = around
+        .iter()
+        .filter(|&&o| l.at(tops, l.texel_of(q + o)).owner == owner)
+        .count();
+    hits as f32 / around.len() as f32
+}
+
+/// CPU twin of `body_constraint`: the moving bodies' faces within h of `x` (above a top or
+/// below a bottom, in `x`'s column, slot by slot) as virtual fluid, weighted by their
+/// [`footprint_cover`], added to the particle's
+/// `terms` (density and ground already in), and each body's impulse
+/// J = -m omega lambda grad_b / dt at the face point, lambda from the completed terms.
+/// `mass` is the particle mass (kg), `dt` the substep (s).
+pub fn body_terms(
+    l: &Layers,
+    p: &FluidParams,
+    mass: f32,
+    dt: f32,
+    x: Vec3,
+    terms: ConstraintTerms,
+) -> BodyTerms {
+    let Solver::Pbf(s) = &p.solver else {
+        return BodyTerms {
+            terms,
+            impulses: Vec::new(),
+        };
+    };
+    let mut share = 1.0 - wall_density(x, p) / p.rest_density;
+    if let Some((_, d)) = ground_plane(l, p, x) {
+        share *= 1.0 - density_fraction(d, p.h);
+    }
+    let mut t = terms;
+    let mut near = Vec::new();
+    let slots = l.top.len() / l.ground.len().max(1);
+    for k in 0..slots {
+        let m = l.moving_in(x, k);
+        if m.top.owner == 0 {
+            continue;
+        }
+        let (top, bottom) = (m.top.height - l.radius, m.bottom.height + l.radius);
+        let (normal, gap) = if x.y >= top {
+            (m.top.normal, x.y - top)
+        } else if x.y <= bottom {
+            (m.bottom.normal, bottom - x.y)
+        } else {
+            continue;
+        };
+        let len = normal.length();
+        if len == 0.0 || normal.y.abs() < MIN_NY * len {
+            continue;
+        }
+        let n = normal / len;
+        let d = gap * n.y.abs();
+        if d >= p.h {
+            continue;
+        }
+        let cover = footprint_cover(l, p, x - m.offset, k, m.top.owner);
+        let phi = cover * density_fraction(d, p.h);
+        let gb = -share * cover * density_fraction_slope(d, p.h) * n;
+        t.rho += p.rest_density * share * phi;
+        t.grad += gb;
+        share *= 1.0 - phi;
+        near.push((m.top.owner, gb, x - d * n));
+    }
+    let lambda = t.lambda(p.rest_density, pbf2013::epsilon(p, s));
+    let mut impulses = Vec::new();
+    if lambda != 0.0 {
+        for (owner, gb, at) in near {
+            let j = -mass * s.over_relaxation * lambda * gb / dt;
+            if !j.is_finite() {
+                continue;
+            }
+            let com = l.bodies[owner as usize - 1].com;
+            let com = Vec3::new(com[0], com[1], com[2]);
+            impulses.push((owner, j, (at - com).cross(j)));
+        }
+    }
+    BodyTerms { terms: t, impulses }
+}
+
 /// The GPU kernels, over the fluid's read-write group and the heightmap's group.
 pub struct SupportPass {
     density: ComputeKernel,
     forces: ComputeKernel,
     constraint: ComputeKernel,
+    /// `body_support.wgsl`, also over the coupling's bodies.
+    bodies: ComputeKernel,
 }
 
 impl SupportPass {
-    /// Builds the kernels for `fluid` and `raster`'s layers.
-    pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster) -> Self {
+    /// Builds the kernels for `fluid`, `raster`'s layers and `bodies`' group.
+    pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster, bodies: &BodyBuffers) -> Self {
         let gpu = fluid.gpu();
         let m = super::shader(
             gpu,
@@ -101,10 +220,17 @@ impl SupportPass {
             include_str!("../../shaders/coupling/ground_support.wgsl"),
         );
         let groups = [Some(fluid.groups().access_layout()), Some(raster.layout())];
+        let b = super::shader(
+            gpu,
+            "body_support",
+            include_str!("../../shaders/coupling/body_support.wgsl"),
+        );
+        let with_bodies = [groups[0], groups[1], Some(bodies.layout())];
         Self {
             density: ComputeKernel::with_groups(gpu, &m, "ground_density", &groups),
             forces: ComputeKernel::with_groups(gpu, &m, "ground_forces", &groups),
             constraint: ComputeKernel::with_groups(gpu, &m, "ground_constraint", &groups),
+            bodies: ComputeKernel::with_groups(gpu, &b, "body_constraint", &with_bodies),
         }
     }
 
@@ -116,6 +242,31 @@ impl SupportPass {
             Solver::Pbf(_) => {
                 Self::run(&self.constraint, "ground_constraint", frame, fluid, raster)
             }
+        }
+    }
+
+    /// Stage (PBF; nothing under WCSPH), after the density and the fixed solids' share, last
+    /// before the correction: the moving bodies' share of each particle's density and
+    /// constraint gradient, and their impulses ([`body_terms`]).
+    pub fn add_body_constraint(
+        &self,
+        frame: &mut Frame,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        bodies: &BodyBuffers,
+    ) {
+        if let Solver::Pbf(_) = fluid.params().solver {
+            frame.recorder().stage("body_constraint", |p| {
+                self.bodies.dispatch_groups(
+                    p,
+                    &[
+                        Some(fluid.access_group()),
+                        Some(raster.group()),
+                        Some(bodies.group()),
+                    ],
+                    fluid.dispatch_bound(),
+                )
+            });
         }
     }
 

@@ -83,6 +83,8 @@ pub struct WaterWorld {
     quarantine: Quarantine,
     /// Whether the ground layer holds a collider this frame (else its support is skipped).
     ground: bool,
+    /// Whether any moving body is visible this frame (else the bodies' support is skipped).
+    moving: bool,
     /// Frames stepped so far.
     frame: u64,
     water_data: WaterData,
@@ -108,7 +110,7 @@ impl WaterWorld {
         )?;
         let bodies = BodyBuffers::new(&f, &raster, &params.contact, params.max_bodies)?;
         let world = Self {
-            support: SupportPass::new(&f, &raster),
+            support: SupportPass::new(&f, &raster, &bodies),
             contact: ContactPass::new(&f, &raster, &bodies),
             ring: ReadbackRing::new("cascata impulse ring", bodies.sums_bytes(), 3),
             fluid: f,
@@ -119,6 +121,7 @@ impl WaterWorld {
             impulses: ImpulseApplier::default(),
             quarantine: Quarantine::default(),
             ground: false,
+            moving: false,
             frame: 0,
             water_data: WaterData::default(),
         };
@@ -190,6 +193,9 @@ impl WaterWorld {
                         f.compute_density(&mut frame);
                         if self.ground {
                             self.support.add_solid_density(&mut frame, f, r);
+                        }
+                        if self.moving {
+                            self.support.add_body_constraint(&mut frame, f, r, b);
                         }
                         f.correct_positions(&mut frame);
                     }
@@ -361,6 +367,7 @@ impl WaterWorld {
         // Colliders of bodies past the buffers' capacity wait for the next growth.
         let visible: Vec<_> = visible.into_iter().filter(|v| v.owner <= n).collect();
         self.ground = visible.iter().any(|v| !v.moving);
+        self.moving = visible.iter().any(|v| v.moving);
         Ok(visible)
     }
 

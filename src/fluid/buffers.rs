@@ -45,7 +45,7 @@ pub struct SimParamsGpu {
     pub omega: f32,
     pub pbf_reach: f32,
     pub pbf_substeps: u32,
-    pub _p4: f32,
+    pub wall_friction: f32,
 }
 
 impl SimParamsGpu {
@@ -90,7 +90,7 @@ impl SimParamsGpu {
             omega: s.over_relaxation,
             pbf_reach: s.max_move * p.h,
             pbf_substeps: s.substeps.max(1),
-            _p4: 0.0,
+            wall_friction: s.wall_friction,
         }
     }
 }

@@ -54,7 +54,15 @@ pub struct PbfParams {
     /// Over-relaxation omega of the Jacobi correction: each iteration moves a particle by
     /// omega dx (1 is the paper's; up to about 1.5 converges faster and stays stable).
     pub over_relaxation: f32,
+    /// Friction rate k of the closed domain walls (1/s): within h of a wall the velocity along
+    /// it loses k Phi(d) dt a substep ([`crate::sph::walls::wall_friction`]). 0 is free slip;
+    /// the default is calibrated so that a dam break's surge front follows Koshizuka and Oka
+    /// (1996) and Martin and Moyce (1952) within 10 % (`tests/dam_break.rs`).
+    pub wall_friction: f32,
 }
+
+/// Default [`PbfParams::wall_friction`] (1/s).
+pub const WALL_FRICTION: f32 = 12.0;
 
 impl Default for PbfParams {
     fn default() -> Self {
@@ -68,6 +76,7 @@ impl Default for PbfParams {
             scorr_dq: 0.2,
             xsph: 0.01,
             over_relaxation: 1.0,
+            wall_friction: WALL_FRICTION,
         }
     }
 }
@@ -83,7 +92,8 @@ impl PbfParams {
         in_range("pbf.scorr_n", self.scorr_n as f32, 1.0, 8.0)?;
         in_range("pbf.scorr_dq", self.scorr_dq, 0.01, 0.9)?;
         in_range("pbf.xsph", self.xsph, 0.0, 1.0)?;
-        in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)
+        in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)?;
+        in_range("pbf.wall_friction", self.wall_friction, 0.0, 1.0e4)
     }
 }
 

@@ -74,3 +74,17 @@ pub fn wall_acceleration(x: Vec3, pi: f32, rhoi: f32, p: &FluidParams) -> Vec3 {
     closed_faces(x, p, |d, n| g += density_fraction_slope(d, p.h) * n);
     g * (pi * p.rest_density / (rhoi * rhoi))
 }
+
+/// Wall friction (PBF): the closed walls' virtual fluid is at rest, and drags the velocity
+/// along each wall within h, v_t <- v_t max(0, 1 - k Phi(d) dt), with `k` the friction rate
+/// (1/s) and dt the substep (s), one wall after another; the normal part is the constraint's.
+/// A rate, so the drag over a second does not depend on the substep count.
+pub fn wall_friction(x: Vec3, v: Vec3, p: &FluidParams, k: f32, dt: f32) -> Vec3 {
+    let mut out = v;
+    closed_faces(x, p, |d, n| {
+        let normal = out.dot(n) * n;
+        let keep = (1.0 - k * density_fraction(d, p.h) * dt).max(0.0);
+        out = normal + (out - normal) * keep;
+    });
+    out
+}

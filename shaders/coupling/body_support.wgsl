@@ -1,0 +1,136 @@
+// Moving bodies as a virtual fluid under PBF, as the ground is (ground_support.wgsl) and the
+// closed walls are (src/sph/walls.rs): a particle within h of a body's top (above it) or
+// bottom (below it) in its own texel column, in any slot, sees the body's face as the plane
+// through it with the texel's unit normal n (into the water), at distance d = gap |n_y| from
+// the face itself (C.radius, the gap the contact pass keeps, 0 by default under PBF, is not
+// part of the body). Texels steeper than MIN_NY are left to the contact pass. The plane stands
+// for the body only where the body covers the kernel's reach: near the rim of its footprint
+// (where air or free water lies beyond the face) it is weighted by the cover c, the share of
+// x and the eight points h/2 from it (along x, z and the diagonals) whose texels hold the
+// same body in the same slot (without it the rim of a flat box counted water where there is
+// none, and a 500 kg/m^3 box floated at 70 % of its draft). Run after each iteration's density
+// and ground terms, last before the correction:
+//   rho_i += rho0 s c Phi(d),    grad_i += -s c (-dPhi/dd) n                 (kg/m^3, 1/m)
+// with s = prod (1 - Phi) over the walls, the ground and the slots before it (a corner counts
+// the space behind each solid once). lambda_i then is what pbf_correct will use,
+//   lambda_i = -max(rho_i / rho0 - 1, 0) / (|grad_i|^2 + others_i + epsilon),
+// and the part of the correction this body causes, dx_b = omega lambda_i grad_b (along n, off
+// the body), moves the particle's momentum by m dx_b / dt over the substep. The body receives
+// the opposite, J = -m dx_b / dt (N s), at the face point x - d n, summed as the contact pass
+// sums (64-bit fixed point, its contact count untouched): the water's pressure on a body
+// arrives every iteration as it does on a wall, including its part along a tilted face, which
+// the contact pass alone (stopping only the velocity into the face) loses: a ball of
+// 800 kg/m^3 sank to the floor without this. CPU twin: `coupling::support::body_terms`.
+
+// Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
+
+// The cover c at q (a point in the frame the heightmap was drawn in) of body `owner` in slot k.
+fn footprint_cover(q: vec3<f32>, k: u32, owner: u32) -> f32 {
+    let r = 0.5 * P.h;
+    let e = r * 0.70710678;
+    let around = array<vec3<f32>, 9>(
+        vec3<f32>(0.0),
+        vec3<f32>(r, 0.0, 0.0),
+        vec3<f32>(-r, 0.0, 0.0),
+        vec3<f32>(0.0, 0.0, r),
+        vec3<f32>(0.0, 0.0, -r),
+        vec3<f32>(e, 0.0, e),
+        vec3<f32>(-e, 0.0, e),
+        vec3<f32>(e, 0.0, -e),
+        vec3<f32>(-e, 0.0, -e),
+    );
+    var n = 0u;
+    for (var a = 0u; a < 9u; a++) {
+        n += select(0u, 1u, textureLoad(top_o, texel_of(q + around[a]), k, 0).x == owner);
+    }
+    return f32(n) / 9.0;
+}
+
+@compute @workgroup_size(256)
+fn body_constraint(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if !alive(i) {
+        return;
+    }
+    let x = pos[i].xyz;
+    var share = 1.0 - wall_terms(x, P).w;
+    let g = ground_plane(x);
+    if g.w < P.h {
+        share *= 1.0 - wall_density_fraction(g.w, P.h);
+    }
+    var rho = density[i];
+    var t = accel[i];
+    var grads: array<vec4<f32>, MOVING_SLOTS>;   // per slot: the body's gradient, d
+    var owners: array<u32, MOVING_SLOTS>;
+    var normals: array<vec3<f32>, MOVING_SLOTS>;
+    var near = false;
+    for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
+        owners[k] = 0u;
+        let m = moving_in(x, k);
+        if m.owner == 0u {
+            continue;
+        }
+        let top = m.top.w - C.radius;
+        let bot = m.bot.w + C.radius;
+        var f = vec4<f32>(0.0);
+        if x.y >= top {
+            f = vec4<f32>(m.top.xyz, x.y - top);
+        } else if x.y <= bot {
+            f = vec4<f32>(m.bot.xyz, bot - x.y);
+        } else {
+            continue;
+        }
+        let l = length(f.xyz);
+        if l == 0.0 || abs(f.y) < MIN_NY * l {
+            continue;
+        }
+        let n = f.xyz / l;
+        let d = f.w * abs(n.y);
+        if d >= P.h {
+            continue;
+        }
+        let cover = footprint_cover(x - m.off, k, m.owner);
+        let phi = cover * wall_density_fraction(d, P.h);
+        let gb = -share * cover * wall_density_slope(d, P.h) * n;
+        rho += P.rest_density * share * phi;
+        t = vec4<f32>(t.xyz + gb, t.w);
+        share *= 1.0 - phi;
+        owners[k] = m.owner;
+        grads[k] = vec4<f32>(gb, d);
+        normals[k] = n;
+        near = true;
+    }
+    if !near {
+        return;
+    }
+    density[i] = rho;
+    accel[i] = t;
+    let c = max(rho / P.rest_density - 1.0, 0.0);
+    let lambda = -c / (dot(t.xyz, t.xyz) + t.w + P.pbf_eps);
+    if lambda == 0.0 {
+        return;
+    }
+    for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
+        let owner = owners[k];
+        if owner == 0u {
+            continue;
+        }
+        let j = -C.mass * P.omega * lambda * grads[k].xyz / state.dt; // on the body (N s)
+        if !finite3(j) {
+            continue;
+        }
+        let cpt = x - grads[k].w * normals[k];
+        let tq = cross(cpt - bodies[owner - 1u].com.xyz, j);
+        let base = (owner - 1u) * WORDS_PER_BODY;
+        add64(base + 0u, j.x);
+        add64(base + 2u, j.y);
+        add64(base + 4u, j.z);
+        add64(base + 6u, tq.x);
+        add64(base + 8u, tq.y);
+        add64(base + 10u, tq.z);
+    }
+}
