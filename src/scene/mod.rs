@@ -104,6 +104,8 @@ pub struct PbfSpec {
     pub substeps: Option<u32>,
     pub iterations: Option<u32>,
     pub xsph: Option<f32>,
+    /// The closed walls' friction rate (1/s; 0: free slip).
+    pub wall_friction: Option<f32>,
 }
 
 /// Fluid parameters that differ from [`FluidParams::default`].
@@ -305,6 +307,7 @@ impl Scene {
                     substeps: s.substeps.unwrap_or(base.substeps),
                     iterations: s.iterations.unwrap_or(base.iterations),
                     xsph: s.xsph.unwrap_or(base.xsph),
+                    wall_friction: s.wall_friction.unwrap_or(base.wall_friction),
                     ..base
                 })
             }
