@@ -57,13 +57,11 @@ fn body_constraint(
         return;
     }
     let x = pos[i].xyz;
-    var share = 1.0 - wall_terms(x, P).w;
-    let g = ground_plane(x);
-    if g.w < P.h {
-        share *= 1.0 - wall_density_fraction(g.w, P.h);
-    }
-    var rho = density[i];
-    var t = accel[i];
+    // The walls' and the ground's share, the density and the terms: read at the first body
+    // face within h (most particles have none, and leave after one texel read a slot).
+    var share = -1.0;
+    var rho = 0.0;
+    var t = vec4<f32>(0.0);
     var grads: array<vec4<f32>, MOVING_SLOTS>;   // per slot: the body's gradient, d
     var owners: array<u32, MOVING_SLOTS>;
     var normals: array<vec3<f32>, MOVING_SLOTS>;
@@ -92,6 +90,15 @@ fn body_constraint(
         let d = f.w * abs(n.y);
         if d >= P.h {
             continue;
+        }
+        if share < 0.0 {
+            share = 1.0 - wall_terms(x, P).w;
+            let g = ground_plane(x);
+            if g.w < P.h {
+                share *= 1.0 - wall_density_fraction(g.w, P.h);
+            }
+            rho = density[i];
+            t = accel[i];
         }
         let cover = footprint_cover(x - m.off, k, m.owner);
         let phi = cover * wall_density_fraction(d, P.h);
@@ -124,13 +131,6 @@ fn body_constraint(
             continue;
         }
         let cpt = x - grads[k].w * normals[k];
-        let tq = cross(cpt - bodies[owner - 1u].com.xyz, j);
-        let base = (owner - 1u) * WORDS_PER_BODY;
-        add64(base + 0u, j.x);
-        add64(base + 2u, j.y);
-        add64(base + 4u, j.z);
-        add64(base + 6u, tq.x);
-        add64(base + 8u, tq.y);
-        add64(base + 10u, tq.z);
+        add_impulse(owner, j, cross(cpt - bodies[owner - 1u].com.xyz, j));
     }
 }

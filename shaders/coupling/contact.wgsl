@@ -138,14 +138,7 @@ fn contact_pass(
     vel[i] = vec4<f32>(v1, 0.0);
     if owner != 0u {
         let j = -C.mass * (v1 - v0); // impulse on the body (N s)
-        let tq = cross(cpt - com, j);
-        let base = (owner - 1u) * WORDS_PER_BODY;
-        add64(base + 0u, j.x);
-        add64(base + 2u, j.y);
-        add64(base + 4u, j.z);
-        add64(base + 6u, tq.x);
-        add64(base + 8u, tq.y);
-        add64(base + 10u, tq.z);
-        atomicAdd(&accum[base + 12u], 1u);
+        add_impulse(owner, j, cross(cpt - com, j));
+        atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + 12u], 1u);
     }
 }

@@ -122,3 +122,12 @@ fn add64(slot: u32, x: f32) {
         atomicAdd(&accum[slot + 1u], hi);
     }
 }
+
+// Adds impulse j (N s) and angular impulse tq (N m s) to body `owner`'s sums (owner = id + 1).
+fn add_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
+    let base = (owner - 1u) * WORDS_PER_BODY;
+    for (var a = 0u; a < 3u; a++) {
+        add64(base + 2u * a, j[a]);
+        add64(base + 6u + 2u * a, tq[a]);
+    }
+}
