@@ -211,7 +211,8 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     let a = mean(&late.vy);
     // Measured: mean 0.011 (PBF, with the bodies' virtual fluid) and 0.0001 (WCSPH) m/s, but
     // single frames still read up to 0.30 and 0.19 m/s: at rest on average, not yet frame by
-    // frame.
+    // frame (PBF: +-0.05 m/s of bobbing, and a sideways drift that ends on the basin's wall,
+    // where the squeezed water throws the box up: README, coupling tests).
     let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
     eprintln!(
         "{solver:?}: vertical velocity over the last second: mean {a:.4} m/s, largest |v| {worst:.4} m/s"

@@ -140,3 +140,166 @@ fn every_example_runs() {
         assert!(!err.contains("rror"), "{name} logged an error: {err}");
     }
 }
+
+/// Where a dropped body appears: on the drop plane (80 % of the domain's height), inside the
+/// domain at least 4 spacings from the side walls, on the ray wherever the ray crosses the
+/// plane inside that margin; `None` only for rays parallel to the plane or pointing away.
+#[test]
+fn drop_points_lie_on_the_ray_inside_the_domain() {
+    use cascata::scene::drop_point;
+    use glam::Vec3;
+    use rand::Rng;
+    let mut r = common::rng("drop_points_lie_on_the_ray_inside_the_domain");
+    let p = Scene::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/faucet.ron"))
+        .unwrap()
+        .fluid_params()
+        .unwrap();
+    let d = p.domain;
+    let top = d.min.y + 0.8 * (d.max.y - d.min.y);
+    let m = 4.0 * p.spacing;
+    let (mut hits, mut on_ray) = (0, 0);
+    for k in 0..500 {
+        // Origins never within 1 cm of the plane's height (a ray from there grazes it).
+        let origin = loop {
+            let o = Vec3::new(
+                r.random_range(-1.0..1.5),
+                r.random_range(-0.5..1.5),
+                r.random_range(-1.0..1.5),
+            );
+            if (o.y - top).abs() > 0.01 {
+                break o;
+            }
+        };
+        // Every other ray aims at a point of the plane inside the margin (it must give that
+        // point); the others point anywhere (a random point of a sphere shell).
+        let aim = (k % 2 == 1).then(|| {
+            Vec3::new(
+                r.random_range(d.min.x + m + 1e-3..d.max.x - m - 1e-3),
+                top,
+                r.random_range(d.min.z + m + 1e-3..d.max.z - m - 1e-3),
+            )
+        });
+        let dir = match aim {
+            Some(a) => (a - origin).normalize(),
+            None => loop {
+                let v = Vec3::new(
+                    r.random_range(-1.0..1.0),
+                    r.random_range(-1.0..1.0),
+                    r.random_range(-1.0..1.0),
+                );
+                if v.length() > 0.1 {
+                    break v.normalize();
+                }
+            },
+        };
+        if let Some(a) = aim {
+            let x = drop_point(origin, dir, &p).expect("a ray aimed inside the margin");
+            assert!((x - a).length() < 1e-4, "aimed at {a}, got {x}");
+        }
+        let t = (top - origin.y) / dir.y;
+        match drop_point(origin, dir, &p) {
+            Some(x) => {
+                hits += 1;
+                assert!(t >= 0.0, "a point for a ray pointing away: {origin} {dir}");
+                assert!((x.y - top).abs() < 1e-5, "off the drop plane: {x}");
+                assert!(
+                    x.x >= d.min.x + m - 1e-5
+                        && x.x <= d.max.x - m + 1e-5
+                        && x.z >= d.min.z + m - 1e-5
+                        && x.z <= d.max.z - m + 1e-5,
+                    "outside the margin: {x}"
+                );
+                let cross = origin + t * dir;
+                if cross.x > d.min.x + m
+                    && cross.x < d.max.x - m
+                    && cross.z > d.min.z + m
+                    && cross.z < d.max.z - m
+                {
+                    on_ray += 1;
+                    assert!(
+                        (cross - x).length() < 1e-4,
+                        "not on the ray: {x} vs {cross}"
+                    );
+                }
+            }
+            None => assert!(
+                t < 0.0 || t.is_nan() || dir.y.abs() < 1e-6,
+                "no point for a ray crossing the plane: {origin} {dir}"
+            ),
+        }
+    }
+    // Straight down from above the domain always gives a point, on the ray.
+    let above = Vec3::new(
+        0.5 * (d.min.x + d.max.x),
+        d.max.y + 1.0,
+        0.5 * (d.min.z + d.max.z),
+    );
+    assert_eq!(
+        drop_point(above, Vec3::NEG_Y, &p),
+        Some(Vec3::new(above.x, top, above.z))
+    );
+    assert!(
+        hits >= 250 && on_ray >= 250,
+        "{hits} hits, {on_ray} on the ray"
+    );
+    assert_eq!(
+        drop_point(above, Vec3::X, &p),
+        None,
+        "a ray parallel to the plane"
+    );
+}
+
+/// Dropped bodies: every shape builds a collider with volume, light and heavy in turn; dropped
+/// under the faucet of the faucet scene, a heavy one sinks below the water's top and a light
+/// one stays above the floor (headless, the `--drop-every` path).
+#[test]
+fn dropped_bodies_build_and_fall_into_the_water() {
+    use cascata::scene::BodySpec;
+    use glam::Vec3;
+    for n in 0..10 {
+        let b = BodySpec::dropped(n, Vec3::new(0.2, 0.3, 0.2), 0.02);
+        let c = b
+            .collider()
+            .unwrap_or_else(|e| panic!("body {n}: {e}"))
+            .build();
+        let v = c.shape().mass_properties(1.0).mass();
+        assert!(v > 1e-6, "body {n}: volume {v}");
+        let light = b.density.0 < 1000.0;
+        assert_eq!(
+            light,
+            matches!(n % 5, 0 | 2 | 3),
+            "body {n}: {}",
+            b.density.0
+        );
+    }
+    let g = common::gpu();
+    let mut scene =
+        Scene::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/faucet.ron")).unwrap();
+    // Only the two dropped bodies: none of the scene's own to land on.
+    scene.bodies.clear();
+    let mut run = SceneRun::new(&g, &scene).unwrap();
+    let at = run
+        .faucet_drop_point()
+        .expect("the faucet scene's drop point");
+    let s = run.water().fluid.params().spacing;
+    let heavy = run.add_body(BodySpec::dropped(1, at, s)).unwrap();
+    let light = run
+        .add_body(BodySpec::dropped(0, at + Vec3::new(0.2, 0.0, 0.0), s))
+        .unwrap();
+    for _ in 0..45 {
+        run.step().unwrap();
+    }
+    let (y_heavy, y_light) = (
+        run.body(heavy).unwrap().translation().y,
+        run.body(light).unwrap().translation().y,
+    );
+    eprintln!(
+        "after 0.75 s: heavy ball at {y_heavy:.3} m, light box at {y_light:.3} m (water top 0.08 m)"
+    );
+    assert!(
+        y_heavy < 0.08,
+        "the heavy ball did not reach the water: {y_heavy}"
+    );
+    assert!(y_light > 0.0 && y_light < at.y, "the light box: {y_light}");
+    assert_eq!(run.metrics().unwrap().non_finite, 0);
+}

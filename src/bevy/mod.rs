@@ -35,6 +35,8 @@
 //! [`required_limits`] for the `WgpuSettings` a game should pass when bevy's are too low.
 
 pub mod render;
+#[cfg(feature = "window")]
+pub mod viewer;
 
 use crate::coupling::{BodyWater, CouplingParams, WaterEvent, WaterWorld};
 use crate::error::Result;

@@ -2,7 +2,7 @@
 //! [--metrics FILE.json] [--export-ply DIR] [--size WxH]`. Headless: it writes PNG frames,
 //! per-frame metrics (JSON) and the last frame's surface and particles (PLY).
 
-use cascata::scene::{FrameMetrics, Scene, SceneRun};
+use cascata::scene::{BodySpec, FrameMetrics, Scene, SceneRun};
 use cascata::surface::export;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -12,7 +12,7 @@ use std::path::PathBuf;
 #[command(
     name = "cascata",
     version,
-    about = "Runs cascata water scenes headless"
+    about = "Runs cascata water scenes: headless (run), or in a window (view, feature `window`)"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -43,6 +43,29 @@ enum Command {
         /// Writes the last frame's surface and particles (PLY) into this directory.
         #[arg(long)]
         export_ply: Option<PathBuf>,
+        /// Drops a body under the first faucet every this many simulated seconds (as the
+        /// viewer's Space key does).
+        #[arg(long)]
+        drop_every: Option<f32>,
+    },
+    /// Plays a scene in a window: orbit camera, on-screen figures, drops on Space and right
+    /// click (needs the `window` feature: `cargo run --release --features window --bin cascata
+    /// -- view FILE`).
+    View {
+        /// The scene file.
+        scene: PathBuf,
+        /// Quits after this many frames (default: when the window closes).
+        #[arg(long)]
+        frames: Option<u64>,
+        /// Saves the window to this PNG before quitting after --frames.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Drops a body under the first faucet every this many simulated seconds.
+        #[arg(long)]
+        drop_every: Option<f32>,
+        /// Window size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1280x800")]
+        size: String,
     },
     /// Checks a scene file and prints it back as read.
     Check {
@@ -52,8 +75,12 @@ enum Command {
 }
 
 fn main() {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    if let Err(e) = run(Cli::parse()) {
+    let cli = Cli::parse();
+    if !matches!(cli.command, Command::View { .. }) {
+        // The viewer logs through bevy's own logger.
+        env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    }
+    if let Err(e) = run(cli) {
         eprintln!("cascata: {e}");
         std::process::exit(1);
     }
@@ -73,6 +100,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             print!("{}", Scene::load(&scene)?.to_ron());
             Ok(())
         }
+        Command::View {
+            scene,
+            frames,
+            screenshot,
+            drop_every,
+            size: s,
+        } => view(scene, frames, screenshot, drop_every, size(&s)?),
         Command::Run {
             scene,
             frames,
@@ -81,6 +115,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             size: s,
             metrics,
             export_ply,
+            drop_every,
         } => {
             let (w, h) = size(&s)?;
             let spec = Scene::load(&scene)?;
@@ -98,7 +133,22 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 "{bar:40} {pos}/{len} frames {elapsed_precise} ({eta} left) {msg}",
             )?);
             let mut log: Vec<FrameMetrics> = Vec::new();
+            let mut next_drop = 0.0;
+            let mut dropped = 0;
             for f in 0..frames {
+                if let Some(every) = drop_every
+                    && run.clock().1 >= next_drop
+                {
+                    next_drop = run.clock().1 + every as f64;
+                    if let Some(at) = run.faucet_drop_point() {
+                        run.add_body(BodySpec::dropped(
+                            dropped,
+                            at,
+                            run.water().fluid.params().spacing,
+                        ))?;
+                        dropped += 1;
+                    }
+                }
                 run.step()?;
                 if metrics.is_some() {
                     let m = run.metrics()?;
@@ -147,4 +197,46 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             Ok(())
         }
     }
+}
+
+#[cfg(feature = "window")]
+fn view(
+    scene: PathBuf,
+    frames: Option<u64>,
+    screenshot: Option<PathBuf>,
+    drop_every: Option<f32>,
+    size: (u32, u32),
+) -> Result<(), Box<dyn std::error::Error>> {
+    use cascata::bevy::viewer::{ViewerOptions, run};
+    let spec = Scene::load(&scene)?;
+    spec.fluid_params()?;
+    let options = ViewerOptions {
+        frames,
+        screenshot: screenshot.clone(),
+        drop_every,
+        size: Some(size),
+        title: Some(format!("cascata: {}", scene.display())),
+    };
+    match run(spec, options) {
+        bevy::app::AppExit::Success => {
+            if let Some(p) = screenshot {
+                println!("screenshot: {}", p.display());
+            }
+            Ok(())
+        }
+        bevy::app::AppExit::Error(code) => Err(format!("the viewer exited with {code}").into()),
+    }
+}
+
+#[cfg(not(feature = "window"))]
+fn view(
+    _: PathBuf,
+    _: Option<u64>,
+    _: Option<PathBuf>,
+    _: Option<f32>,
+    _: (u32, u32),
+) -> Result<(), Box<dyn std::error::Error>> {
+    Err("this cascata was built without the window feature: \
+         cargo run --release --features window --bin cascata -- view FILE"
+        .into())
 }

@@ -9,10 +9,12 @@
 //! (a faucet outside the domain, more flow than its nozzle carries) is refused when the scene
 //! is built, naming its place (`faucets[1].flow`).
 
+mod bodies;
 mod rapier;
 mod run;
 mod values;
 
+pub use bodies::{Slab, drop_point};
 pub use rapier::RapierWorld;
 pub use run::{BodyMetrics, FrameMetrics, SceneRun};
 pub use values::{Positive, V3};

@@ -1,14 +1,13 @@
 //! Runs a [`Scene`]: a rapier world and the water coupled to it, frame by frame, with the
 //! surface, rendered frames and per-frame metrics.
 
-use super::{BodyKind, BodySpec, RapierWorld, Scene, ShapeSpec};
+use super::{BodyKind, BodySpec, RapierWorld, Scene};
 use crate::coupling::{CouplingParams, WaterWorld};
-use crate::error::{CascataError, Result};
+use crate::error::Result;
 use crate::gpu::Gpu;
 use crate::render::{Camera, Renderer, SolidMesh};
 use crate::surface::{GpuSurface, SurfaceParams};
-use glam::{EulerRot, Quat, Vec3};
-use rapier3d::parry::utils::Array2;
+use glam::Vec3;
 use rapier3d::prelude::*;
 use serde::Serialize;
 
@@ -81,12 +80,10 @@ impl SceneRun {
         };
         let mut water =
             WaterWorld::new(gpu, p, coupling).map_err(|e| super::at("resolution", e))?;
-        for (i, b) in scene.blocks.iter().enumerate() {
-            let (lo, hi) = (Vec3::from(b.min), Vec3::from(b.max));
-            let counts = ((hi - lo) / p.spacing).floor().max(Vec3::ZERO).as_uvec3();
+        for (i, (lo, counts)) in scene.block_counts(&p).into_iter().enumerate() {
             water
                 .fluid
-                .spawn_block(lo, counts.to_array())
+                .spawn_block(lo, counts)
                 .map_err(|e| super::at(&format!("blocks[{i}]"), e))?;
         }
         for f in faucets {
@@ -129,56 +126,24 @@ impl SceneRun {
         };
         run.basin();
         for (i, b) in scene.bodies.iter().enumerate() {
-            let _ = body_collider(b).map_err(|e| super::at(&format!("bodies[{i}]"), e))?;
+            let _ = b
+                .collider()
+                .map_err(|e| super::at(&format!("bodies[{i}]"), e))?;
         }
         run.spawn_due();
         Ok(run)
     }
 
-    /// Fixed slabs on the domain's closed faces except the top (a floor under it, walls
-    /// around it), outside the domain. They render as the basin.
+    /// The basin's slabs ([`Scene::basin`]), rendered as the basin.
     fn basin(&mut self) {
-        let p = *self.water.fluid.params();
-        let (lo, hi) = (p.domain.min, p.domain.max);
-        let (c, e) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
-        let t = 0.05f32.max(2.0 * p.h);
-        let o = p.open;
-        let walls = [
-            (
-                !o.neg_y,
-                Vec3::new(c.x, lo.y - t, c.z),
-                Vec3::new(e.x + 2.0 * t, t, e.z + 2.0 * t),
-            ),
-            (
-                !o.neg_x,
-                Vec3::new(lo.x - t, c.y, c.z),
-                Vec3::new(t, e.y, e.z + 2.0 * t),
-            ),
-            (
-                !o.pos_x,
-                Vec3::new(hi.x + t, c.y, c.z),
-                Vec3::new(t, e.y, e.z + 2.0 * t),
-            ),
-            (
-                !o.neg_z,
-                Vec3::new(c.x, c.y, lo.z - t),
-                Vec3::new(e.x, e.y, t),
-            ),
-            (
-                !o.pos_z,
-                Vec3::new(c.x, c.y, hi.z + t),
-                Vec3::new(e.x, e.y, t),
-            ),
-        ];
-        for (closed, centre, half) in walls {
-            if closed {
-                let h = self
-                    .rapier
-                    .colliders
-                    .insert(ColliderBuilder::cuboid(half.x, half.y, half.z).translation(centre));
-                self.colors.push((h, [0.62, 0.6, 0.56, 1.0]));
-                self.basin.push(h);
-            }
+        for slab in Scene::basin(self.water.fluid.params()) {
+            let (c, e) = (slab.centre, slab.half);
+            let h = self
+                .rapier
+                .colliders
+                .insert(ColliderBuilder::cuboid(e.x, e.y, e.z).translation(c));
+            self.colors.push((h, [0.62, 0.6, 0.56, 1.0]));
+            self.basin.push(h);
         }
     }
 
@@ -193,7 +158,7 @@ impl SceneRun {
     }
 
     fn insert(&mut self, b: &BodySpec) -> RigidBodyHandle {
-        let rot = rotation(b);
+        let rot = b.rotation_quat();
         let rb = match b.kind {
             BodyKind::Dynamic => RigidBodyBuilder::dynamic().linvel(Vec3::from(b.velocity)),
             BodyKind::Fixed => RigidBodyBuilder::fixed(),
@@ -203,23 +168,24 @@ impl SceneRun {
         .rotation(rot.to_scaled_axis())
         .build();
         let h = self.rapier.bodies.insert(rb);
-        let collider = body_collider(b)
+        let collider = b
+            .collider()
             .expect("checked in SceneRun::new")
             .density(b.density.0);
         let r = &mut self.rapier;
         let c = r.colliders.insert_with_parent(collider, h, &mut r.bodies);
-        let color = b.color.unwrap_or(if b.density.0 < 1000.0 {
-            [0.75, 0.55, 0.3, 1.0]
-        } else {
-            [0.35, 0.35, 0.4, 1.0]
-        });
-        self.colors.push((c, color));
+        self.colors.push((c, b.display_color()));
         h
+    }
+
+    /// Where a body dropped under the first faucet appears ([`Scene::drop_under_faucet`]).
+    pub fn faucet_drop_point(&self) -> Option<Vec3> {
+        self.scene.drop_under_faucet(self.water.fluid.params())
     }
 
     /// Adds a body now (a game drops one on a key press); returns its index.
     pub fn add_body(&mut self, mut spec: BodySpec) -> Result<usize> {
-        let _ = body_collider(&spec)?;
+        let _ = spec.collider()?;
         spec.at = self.time as f32;
         self.scene.bodies.push(spec.clone());
         let h = self.insert(&spec);
@@ -234,9 +200,7 @@ impl SceneRun {
         self.spawn_due();
         let next = self.time + self.rapier.ip.dt as f64;
         for (i, spec) in self.scene.bodies.iter().enumerate() {
-            if let (BodyKind::Kinematic { path, repeat }, Some(h)) = (&spec.kind, self.handles[i])
-                && let Some(x) = along(path, *repeat, next as f32)
-            {
+            if let (Some(x), Some(h)) = (spec.kind.position_at(next as f32), self.handles[i]) {
                 self.rapier.bodies[h].set_next_kinematic_translation(x);
             }
         }
@@ -373,80 +337,4 @@ impl SceneRun {
         let r = self.renderer.as_mut().expect("made above");
         r.render(&self.camera, &solids, self.surface.as_ref())
     }
-}
-
-fn rotation(b: &BodySpec) -> Quat {
-    let [x, y, z] = b.rotation.0.map(f32::to_radians);
-    Quat::from_euler(EulerRot::XYZ, x, y, z)
-}
-
-/// The body's collider, or why it cannot be built.
-fn body_collider(b: &BodySpec) -> Result<ColliderBuilder> {
-    let bad = |what: &'static str| CascataError::Unsupported {
-        what,
-        by: "scene bodies",
-    };
-    let c = match &b.shape {
-        ShapeSpec::Cuboid { half } => {
-            let h = Vec3::from(*half);
-            if h.min_element() <= 0.0 {
-                return Err(bad("a cuboid with a half extent <= 0"));
-            }
-            ColliderBuilder::cuboid(h.x, h.y, h.z)
-        }
-        ShapeSpec::Ball { radius } => ColliderBuilder::ball(radius.0),
-        ShapeSpec::Capsule {
-            half_height,
-            radius,
-        } => ColliderBuilder::capsule_y(half_height.0, radius.0),
-        ShapeSpec::Cylinder {
-            half_height,
-            radius,
-        } => ColliderBuilder::cylinder(half_height.0, radius.0),
-        ShapeSpec::ConvexHull { points } => {
-            let pts: Vec<Vec3> = points.iter().map(|&p| p.into()).collect();
-            ColliderBuilder::convex_hull(&pts).ok_or(bad("a convex hull of flat or < 4 points"))?
-        }
-        ShapeSpec::Heightfield { heights, size } => {
-            let rows = heights.len();
-            let cols = heights.first().map_or(0, Vec::len);
-            if rows < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
-                return Err(bad("a heightfield that is not a grid of at least 2 x 2"));
-            }
-            if heights.iter().flatten().any(|h| !h.is_finite()) {
-                return Err(bad("a heightfield with a non-finite height"));
-            }
-            // Column-major: row i (along z) varies fastest.
-            let data: Vec<f32> = (0..cols)
-                .flat_map(|j| heights.iter().map(move |r| r[j]))
-                .collect();
-            ColliderBuilder::heightfield(Array2::new(rows, cols, data), Vec3::from(*size))
-        }
-    };
-    if let BodyKind::Kinematic { path, .. } = &b.kind
-        && (path.is_empty() || path.windows(2).any(|w| w[1].t <= w[0].t))
-    {
-        return Err(bad(
-            "a kinematic path that is empty or not increasing in time",
-        ));
-    }
-    Ok(c)
-}
-
-/// The path's position at time `t` (linear between waypoints; held past the ends, or looped).
-fn along(path: &[super::Waypoint], repeat: bool, t: f32) -> Option<Vec3> {
-    let (first, last) = (path.first()?, path.last()?);
-    let span = last.t - first.t;
-    let t = if repeat && span > 0.0 {
-        first.t + (t - first.t).rem_euclid(span)
-    } else {
-        t.clamp(first.t, last.t)
-    };
-    let k = path.iter().position(|w| w.t >= t).unwrap_or(path.len() - 1);
-    if k == 0 {
-        return Some(first.position.into());
-    }
-    let (a, b) = (path[k - 1], path[k]);
-    let f = (t - a.t) / (b.t - a.t);
-    Some(Vec3::from(a.position).lerp(b.position.into(), f))
 }
