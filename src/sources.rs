@@ -227,6 +227,43 @@ impl FaucetClock {
     }
 }
 
+/// Which faucets pour this frame: the outcome of `emit_reserve.wgsl`.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Reservation {
+    /// Per faucet, the first slot of its particles, or `None` when it pauses this frame.
+    pub slots: Vec<Option<u32>>,
+    /// The particle count after the frame's emission.
+    pub count: u32,
+    /// Particles emitted this frame.
+    pub emitted: u32,
+    /// Faucets that wanted to pour but did not fit.
+    pub paused: u32,
+}
+
+/// CPU twin of `emit_reserve.wgsl`: from `count` live particles in a `capacity`, the faucets'
+/// requests `needs` (particles, in faucet order) are granted whole, in order, while they fit;
+/// one that does not fit pauses (later, smaller ones may still pour). A faucet with nothing to
+/// emit this frame is neither granted a slot nor paused.
+pub fn reserve(count: u32, capacity: u32, needs: &[u32]) -> Reservation {
+    let mut r = Reservation {
+        count,
+        ..Default::default()
+    };
+    for &need in needs {
+        if need == 0 {
+            r.slots.push(None);
+        } else if need <= capacity.saturating_sub(r.count) {
+            r.slots.push(Some(r.count));
+            r.count += need;
+            r.emitted += need;
+        } else {
+            r.slots.push(None);
+            r.paused += 1;
+        }
+    }
+    r
+}
+
 /// CPU twin of `emit.wgsl`: the particles of `layers` layers of nozzle `lattice` (offsets, m),
 /// as (position m, velocity m/s), layer by layer, lattice point by point.
 pub fn emitted(

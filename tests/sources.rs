@@ -5,7 +5,7 @@
 mod common;
 
 use cascata::fluid::Stage;
-use cascata::sources::{Faucet, FaucetClock, Sink, emitted};
+use cascata::sources::{Faucet, FaucetClock, Sink, emitted, reserve};
 use cascata::{CascataError, FluidParams, GpuFluid, PbfParams, Solver};
 use common::{box_params, gpu, rng};
 use glam::Vec3;
@@ -84,6 +84,96 @@ fn emission_matches_cpu_twin() {
         );
     }
     assert_eq!(fluid.stats_sync().unwrap().emitted, want.len() as u64);
+}
+
+/// The slot reservation (`emit_reserve.wgsl`) against `sources::reserve`, exactly: two to six
+/// random faucets whose requests do not all fit in the free slots left by a random pre-filled
+/// count, but the smallest does (so both granting and pausing are exercised on every seed). The
+/// granted faucets' particles sit in their reserved slots with their ids; the paused ones
+/// emit nothing; the counts and the stats agree.
+#[test]
+fn reservation_matches_cpu_twin() {
+    let mut r = rng("reservation_matches_cpu_twin");
+    let g = gpu();
+    let template = box_params(Vec3::splat(1.0), 1);
+    let s = template.spacing;
+    let faucets: Vec<Faucet> = (0..r.random_range(2..=6))
+        .map(|_| random_faucet(&mut r, &template))
+        .collect();
+    // The first frame's dt is longer than every faucet's layer period: each has layers to
+    // emit on the second frame.
+    let longest = faucets.iter().map(|f| f.period(s)).fold(0.0, f64::max);
+    let dt0 = (1.2 * longest + r.random_range(0.0..0.02)) as f32;
+    let needs: Vec<u32> = faucets
+        .iter()
+        .map(|f| {
+            let period = f.period(s);
+            let mut clock = FaucetClock::default();
+            clock.advance(0.0, period);
+            clock.advance(dt0 as f64, period).count * f.lattice(s).len() as u32
+        })
+        .collect();
+    let total: u32 = needs.iter().sum();
+    let smallest = *needs.iter().min().unwrap();
+    assert!(smallest > 0, "needs {needs:?}");
+    let free = r.random_range(smallest..total);
+    let cap = total + r.random_range(1..1000);
+    let prefill = cap - free;
+    let p = box_params(Vec3::splat(1.0), cap);
+    let mut fluid = GpuFluid::new(&g, p).unwrap();
+    let points =
+        common::random_points(&mut r, prefill as usize, Vec3::splat(0.1), Vec3::splat(0.9));
+    fluid
+        .spawn(&points, &vec![Vec3::ZERO; points.len()])
+        .unwrap();
+    for f in &faucets {
+        fluid.add_faucet(*f).unwrap();
+    }
+    fluid.debug_stages(dt0, &[Stage::Sources]).unwrap();
+    fluid
+        .debug_stages(r.random_range(0.01..0.05), &[Stage::Sources])
+        .unwrap();
+    let want = reserve(prefill, cap, &needs);
+    assert!(want.paused > 0 && want.emitted > 0, "{want:?}");
+    let st = fluid.stats_sync().unwrap();
+    assert_eq!(st.alive, want.count, "count; needs {needs:?}, free {free}");
+    assert_eq!(st.emitted, want.emitted as u64);
+    assert_eq!(
+        st.faucets_paused, want.paused,
+        "needs {needs:?}, free {free}"
+    );
+    let got = fluid.particles().unwrap();
+    assert_eq!(got.len(), want.count as usize);
+    for (i, x) in points.iter().enumerate() {
+        assert_eq!(got.ids[i], i as u32);
+        assert!(
+            (got.positions[i] - *x).length() < 1e-6,
+            "pre-filled particle {i} moved"
+        );
+    }
+    // Ids are handed out for every request in faucet order, granted or not.
+    let mut request = prefill;
+    for (k, f) in faucets.iter().enumerate() {
+        if let Some(slot) = want.slots[k] {
+            let period = f.period(s);
+            let mut clock = FaucetClock::default();
+            clock.advance(0.0, period);
+            let layers = clock.advance(dt0 as f64, period);
+            let lattice = f.lattice(s);
+            for (j, (x, _)) in emitted(f, &lattice, layers, period, p.gravity)
+                .iter()
+                .enumerate()
+            {
+                let at = slot as usize + j;
+                assert_eq!(got.ids[at], request + j as u32, "faucet {k} particle {j}");
+                assert!(
+                    (got.positions[at] - *x).length() < 1e-5,
+                    "faucet {k} particle {j}"
+                );
+            }
+        }
+        request += needs[k];
+    }
 }
 
 fn random_sink(r: &mut StdRng) -> Sink {

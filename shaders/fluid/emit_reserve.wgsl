@@ -1,7 +1,7 @@
 // One invocation: reserves the slots of this frame's emission after the current count, whole
 // faucets in order, while they fit in the capacity (a faucet that does not fit pauses this
 // frame and is counted); then folds this frame's counts into the 64-bit totals.
-// CPU twin: `GpuFluid::run_sources`' bookkeeping and `sources::FaucetClock`.
+// CPU twin: `sources::reserve` (the requests come from `sources::FaucetClock`).
 
 @group(0) @binding(0) var<uniform> E: EmitFrame;
 @group(0) @binding(1) var<storage, read_write> state: SimState;
