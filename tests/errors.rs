@@ -189,3 +189,30 @@ fn device_limits_and_gpu_errors_surface_as_err() {
         })
     ));
 }
+
+/// A scope abandoned by an early error return (dropped, not finished) pops cleanly, inside
+/// another scope too: the outer scope still catches its own errors afterwards, and nothing
+/// panics (wgpu requires scopes popped in the reverse of their push order).
+#[test]
+fn an_abandoned_error_scope_unwinds_cleanly() {
+    let gpu = common::gpu();
+    let outer = gpu.scope();
+    for _ in 0..3 {
+        let inner = gpu.scope();
+        drop(inner);
+    }
+    let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: 16,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    assert!(matches!(
+        outer.finish("outer"),
+        Err(CascataError::Gpu {
+            context: "outer",
+            ..
+        })
+    ));
+    assert!(gpu.scope().finish("after").is_ok());
+}

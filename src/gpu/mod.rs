@@ -260,6 +260,16 @@ pub struct ErrorScope {
     lost: Arc<Mutex<Option<String>>>,
 }
 
+impl Drop for ErrorScope {
+    /// A scope dropped unfinished (an early `?` return) pops its two scopes in the reverse of
+    /// their push order, as wgpu requires, dropping what they caught: the error being returned
+    /// is the one the caller sees.
+    fn drop(&mut self) {
+        drop(self.validation.take());
+        drop(self.oom.take());
+    }
+}
+
 impl ErrorScope {
     /// Pops the scopes; the first captured error (or a lost device) becomes an `Err`.
     pub fn finish(mut self, context: &'static str) -> Result<()> {
