@@ -150,7 +150,16 @@ fn mirrors() -> Vec<Mirror> {
         mirror!(
             ContactParams,
             "ContactParams",
-            [restitution, skin, mass, scale, bisect, max_steps, radius,]
+            [
+                restitution,
+                skin,
+                mass,
+                scale,
+                bisect,
+                max_steps,
+                radius,
+                friction,
+            ]
         ),
         mirror!(
             BodyGpu,

@@ -25,6 +25,9 @@ struct Drop {
     vy: Vec<f32>,
     /// The body's bottom height (m) in each of the last `average` frames.
     bottoms: Vec<f32>,
+    /// The largest |angvel| (rad/s) and horizontal |linvel| (m/s) over those frames.
+    worst_spin: f32,
+    worst_drift: f32,
 }
 
 /// `drop_box` with the read-back mode and the release height above the water (m).
@@ -116,6 +119,7 @@ fn drop_body(
     let mut entered = false;
     let mut vy = Vec::new();
     let mut bottoms = Vec::new();
+    let (mut worst_spin, mut worst_drift) = (0.0f32, 0.0f32);
     for f in 0..frames {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
@@ -129,7 +133,10 @@ fn drop_body(
         }
         if f >= frames - last {
             sum += y;
-            vy.push(w.bodies[body].linvel().y);
+            let rb = &w.bodies[body];
+            vy.push(rb.linvel().y);
+            worst_spin = worst_spin.max(rb.angvel().length());
+            worst_drift = worst_drift.max(Vec3::new(rb.linvel().x, 0.0, rb.linvel().z).length());
             bottoms.push(y);
         }
     }
@@ -142,6 +149,8 @@ fn drop_body(
         params: p,
         vy,
         bottoms,
+        worst_spin,
+        worst_drift,
     }
 }
 
@@ -203,21 +212,35 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     // In Async the frame-late sums are predicted and applied as a force over rapier's step, as
     // gravity is (coupling::bodies::ImpulseApplier). Without the prediction a body at rest read
     // -g dt every frame; an impulse at the start of the step reads -3/8 g dt after rapier's
-    // four substeps, as Sync (true sums as impulses) does. What is left is the float's own
-    // bobbing: the SPH water's impulses vary by about 40 % from frame to frame. Mean vertical
-    // velocity over the last second, against g dt = 0.16 m/s.
+    // four substeps, as Sync (true sums as impulses) does. Mean vertical velocity over the
+    // last second, against g dt = 0.16 m/s.
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, 0.0);
     let a = mean(&late.vy);
-    // Measured: mean 0.011 (PBF, with the bodies' virtual fluid) and 0.0001 (WCSPH) m/s, but
-    // single frames still read up to 0.30 and 0.19 m/s: at rest on average, not yet frame by
-    // frame (PBF: +-0.05 m/s of bobbing, and a sideways drift that ends on the basin's wall,
-    // where the squeezed water throws the box up: README, coupling tests).
     let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+    let typical = mean(&late.vy.iter().map(|v| v.abs()).collect::<Vec<_>>());
     eprintln!(
-        "{solver:?}: vertical velocity over the last second: mean {a:.4} m/s, largest |v| {worst:.4} m/s"
+        "{solver:?}: vertical velocity over the last second: mean {a:.4} m/s, mean |v| \
+         {typical:.4} m/s, largest |v| {worst:.4} m/s; largest sideways {:.4} m/s, spin {:.3} rad/s",
+        late.worst_drift, late.worst_spin
     );
     assert!(a.abs() < 0.02, "Async: a box at rest reads {a:.4} m/s");
+    // Frame by frame what is left is the water's own noise: on a box held still at its draft
+    // the water's force varies by 11 % (std) from frame to frame under PBF, 0.018 m/s of this
+    // 8 kg box's velocity. Under PBF the bodies' friction (coupling::friction) keeps the box
+    // from drifting into the basin's wall and rocking: measured largest |v_y| 0.061 m/s (0.30
+    // without it: the box hit the wall, whose squeezed water threw it up), mean |v_y| 0.016
+    // (0.041), sideways 0.078 m/s (0.138), spin 0.63 rad/s (1.49). WCSPH, with no friction by
+    // default: 0.155 m/s largest, mean |v_y| 0.044.
+    if let Solver::Pbf(_) = solver {
+        assert!(worst < 0.1, "single frames read up to {worst:.4} m/s");
+        assert!(typical < 0.03, "mean |v_y| {typical:.4} m/s");
+        assert!(
+            late.worst_spin < 1.0,
+            "spins at {:.3} rad/s",
+            late.worst_spin
+        );
+    }
 }
 
 /// A ball of radius r and density `ratio` x rho0 floats with the cap of height u r under the
@@ -239,8 +262,11 @@ fn ball_draft(r: f32, ratio: f32) -> f32 {
 #[test]
 fn a_ball_holds_its_draft_for_five_seconds() {
     // Three spacings' radius, 800 kg/m^3: Archimedes' cap is 1.43 r deep. Released at rest on
-    // the water; from 1 s after release on, for 5 s, the depth of its bottom under the risen
-    // level stays within 10 % of its size (its diameter) of that draft. Under PBF, whose
+    // the water; from 1.5 s after release on, for 5 s, the depth of its bottom under the risen
+    // level stays within 10 % of its size (its diameter) of that draft. (Released one spacing
+    // above the water it first plunges to the floor, README, limits of the coupling; the
+    // bodies' friction slows its way back up: 1 s after release it was still 0.019 m too deep,
+    // from 1.3 s on within 0.010 m.) Under PBF, whose
     // bodies' virtual fluid carries the water's pressure on tilted faces; under WCSPH the
     // contact pass alone carries it and a ball sinks (README, limits of the coupling).
     let solver = Solver::Pbf(Default::default());
@@ -251,7 +277,7 @@ fn a_ball_holds_its_draft_for_five_seconds() {
         SharedShape::ball(r),
         r,
         ratio * 1000.0,
-        6.0,
+        6.5,
         5.0,
         Readback::Sync,
         0.0,

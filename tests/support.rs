@@ -292,106 +292,14 @@ fn support_terms_and_body_update_match_cpu() {
 
 #[test]
 fn body_support_matches_cpu() {
-    // Under PBF the moving bodies' faces as virtual fluid (`body_support.wgsl`): a tilted
-    // fixed slab as ground, a rotated box and above it a ball whose footprint overlaps the
-    // box's (so they take two slots and the water between them sees both), both moved a little
-    // since the heightmap was drawn, in jittered water a little denser than the rest lattice
-    // (so that many particles have C > 0 and push on the bodies).
+    // Under PBF the moving bodies' faces as virtual fluid (`body_support.wgsl`), in the scene
+    // of `common::bodies::slab_box_and_ball` (bodies at rest).
     let gpu = common::gpu();
     let mut r = common::rng("body_support_matches_cpu");
-    let domain = Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.6));
-    let mut bodies = RigidBodySet::new();
-    let mut colliders = ColliderSet::new();
-    colliders.insert(
-        ColliderBuilder::cuboid(0.3, 0.03, 0.3)
-            .translation(Vector::new(0.3, 0.0, 0.3))
-            .rotation(Vector::new(r.random_range(-0.2..0.2), 0.0, 0.1)),
-    );
-    let half = Vec3::new(
-        r.random_range(0.08..0.11),
-        r.random_range(0.03..0.05),
-        r.random_range(0.08..0.11),
-    );
-    let ball = r.random_range(0.07..0.09);
-    let (c, o) = (0.3, 0.05);
-    for (shape, at) in [
-        (
-            SharedShape::cuboid(half.x, half.y, half.z),
-            Vec3::new(c, 0.17, c),
-        ),
-        (
-            SharedShape::ball(ball),
-            Vec3::new(c + r.random_range(-o..o), 0.36, c + r.random_range(-o..o)),
-        ),
-    ] {
-        let b = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(at)
-                .rotation(Vector::new(
-                    r.random_range(-0.3..0.3),
-                    r.random_range(-1.0..1.0),
-                    0.0,
-                )),
-        );
-        colliders.insert_with_parent(ColliderBuilder::new(shape), b, &mut bodies);
-    }
-    let common::heightmap::Drawn {
-        raster,
-        spec,
-        table,
-    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [96, 96]);
-    let p = FluidParams {
-        domain,
-        capacity: 12000,
-        solver: Solver::Pbf(Default::default()),
-        ..Default::default()
-    };
-    let mut f = GpuFluid::new(&gpu, p).unwrap();
-    let gpu_bodies =
-        BodyBuffers::new(&f, &raster, &Default::default(), table.len() as u32).unwrap();
-    let body_data: Vec<BodyGpu> = table
-        .handles()
-        .iter()
-        .map(|&h| {
-            let rb = &bodies[h];
-            let mut off = [0.0; 4];
-            for a in off.iter_mut().take(3) {
-                *a = r.random_range(-0.005..0.005);
-            }
-            BodyGpu {
-                linvel: [0.0; 4],
-                angvel: [0.0; 4],
-                com: rb.center_of_mass().extend(0.0).into(),
-                inv_mass: [1.0 / rb.mass(); 4],
-                inv_inertia_a: [1.0, 0.0, 0.0, 1.0],
-                inv_inertia_b: [0.0, 1.0, 0.0, 0.0],
-                gravity: [0.0, -9.81, 0.0, 0.0],
-                offset: off,
-            }
-        })
-        .collect();
-    gpu_bodies.upload(&gpu, &body_data);
-    let [ground, top, bottom] = common::heightmap::read(&raster);
-    let layers = Layers {
-        spec: &spec,
-        ground: &ground,
-        top: &top,
-        bottom: &bottom,
-        bodies: &body_data,
-        radius: gpu_bodies.params().radius,
-    };
-    // Water over the slab and around the bodies, outside them.
-    let s = p.spacing * r.random_range(0.88..0.95);
-    let pos: Vec<Vec3> =
-        common::jittered_block(&mut r, Vec3::new(0.12, 0.01, 0.12), [20, 24, 20], s, 0.3)
-            .into_iter()
-            .filter(|x| {
-                let g = layers.at(&ground, layers.texel_of(*x)).height;
-                domain.contains(*x) && x.y > g + 0.25 * p.spacing && layers.solid_at(*x) == 0
-            })
-            .take(p.capacity as usize)
-            .collect();
-    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    let (scene, mut f) =
+        common::bodies::slab_box_and_ball(&gpu, &mut r, false, &Default::default());
+    let (p, layers) = (scene.params, scene.layers());
+    let (raster, gpu_bodies, body_data) = (&scene.raster, &scene.bodies, &scene.body_data);
     let support = SupportPass::new(&f, &raster, &gpu_bodies);
     let dt = 2e-4;
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();

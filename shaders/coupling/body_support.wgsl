@@ -2,14 +2,13 @@
 // closed walls are (src/sph/walls.rs): a particle within h of a body's top (above it) or
 // bottom (below it) in its own texel column, in any slot, sees the body's face as the plane
 // through it with the texel's unit normal n (into the water), at distance d = gap |n_y| from
-// the face itself (C.radius, the gap the contact pass keeps, 0 by default under PBF, is not
-// part of the body). Texels steeper than MIN_NY are left to the contact pass. The plane stands
-// for the body only where the body covers the kernel's reach: near the rim of its footprint
-// (where air or free water lies beyond the face) it is weighted by the cover c, the share of
-// x and the eight points h/2 from it (along x, z and the diagonals) whose texels hold the
-// same body in the same slot (without it the rim of a flat box counted water where there is
-// none, and a 500 kg/m^3 box floated at 70 % of its draft). Run after each iteration's density
-// and ground terms, last before the correction:
+// the face itself (prelude `body_face`; C.radius, the gap the contact pass keeps, 0 by
+// default under PBF, is not part of the body). Texels steeper than MIN_NY are left to the
+// contact pass. The plane stands for the body only where the body covers the kernel's reach:
+// near the rim of its footprint (where air or free water lies beyond the face) it is weighted
+// by the cover c (prelude `footprint_cover`; without it the rim of a flat box counted water
+// where there is none, and a 500 kg/m^3 box floated at 70 % of its draft). Run after each
+// iteration's density and ground terms, last before the correction:
 //   rho_i += rho0 s c Phi(d),    grad_i += -s c (-dPhi/dd) n                 (kg/m^3, 1/m)
 // with s = prod (1 - Phi) over the walls, the ground and the slots before it (a corner counts
 // the space behind each solid once). lambda_i then is what pbf_correct will use,
@@ -23,28 +22,6 @@
 // 800 kg/m^3 sank to the floor without this. CPU twin: `coupling::support::body_terms`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
-
-// The cover c at q (a point in the frame the heightmap was drawn in) of body `owner` in slot k.
-fn footprint_cover(q: vec3<f32>, k: u32, owner: u32) -> f32 {
-    let r = 0.5 * P.h;
-    let e = r * 0.70710678;
-    let around = array<vec3<f32>, 9>(
-        vec3<f32>(0.0),
-        vec3<f32>(r, 0.0, 0.0),
-        vec3<f32>(-r, 0.0, 0.0),
-        vec3<f32>(0.0, 0.0, r),
-        vec3<f32>(0.0, 0.0, -r),
-        vec3<f32>(e, 0.0, e),
-        vec3<f32>(-e, 0.0, e),
-        vec3<f32>(e, 0.0, -e),
-        vec3<f32>(-e, 0.0, -e),
-    );
-    var n = 0u;
-    for (var a = 0u; a < 9u; a++) {
-        n += select(0u, 1u, textureLoad(top_o, texel_of(q + around[a]), k, 0).x == owner);
-    }
-    return f32(n) / 9.0;
-}
 
 @compute @workgroup_size(256)
 fn body_constraint(
@@ -69,28 +46,12 @@ fn body_constraint(
     for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
         owners[k] = 0u;
         let m = moving_in(x, k);
-        if m.owner == 0u {
+        let face = body_face(x, m);
+        if face.w >= P.h {
             continue;
         }
-        let top = m.top.w - C.radius;
-        let bot = m.bot.w + C.radius;
-        var f = vec4<f32>(0.0);
-        if x.y >= top {
-            f = vec4<f32>(m.top.xyz, x.y - top);
-        } else if x.y <= bot {
-            f = vec4<f32>(m.bot.xyz, bot - x.y);
-        } else {
-            continue;
-        }
-        let l = length(f.xyz);
-        if l == 0.0 || abs(f.y) < MIN_NY * l {
-            continue;
-        }
-        let n = f.xyz / l;
-        let d = f.w * abs(n.y);
-        if d >= P.h {
-            continue;
-        }
+        let n = face.xyz;
+        let d = face.w;
         if share < 0.0 {
             share = 1.0 - wall_terms(x, P).w;
             let g = ground_plane(x);

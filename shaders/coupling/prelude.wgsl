@@ -10,7 +10,7 @@ struct ContactParams {
     bisect: u32,
     max_steps: u32,
     radius: f32,         // particle radius kept off moving bodies (m)
-    _c0: f32,
+    friction: f32,       // friction rate k of the water on moving bodies (1/s)
 }
 
 struct Body {
@@ -130,4 +130,62 @@ fn add_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
         add64(base + 2u * a, j[a]);
         add64(base + 6u + 2u * a, tq[a]);
     }
+}
+
+// The face of slot k's body (its layers m at x, from `moving_in`) that x sees as a virtual
+// fluid (body_support.wgsl, body_friction.wgsl): above its top or below its bottom in x's
+// column, its unit normal n into the water not steeper than MIN_NY, at distance d = gap |n_y|
+// < h (C.radius, the gap the contact pass keeps, is not part of the body). xyz: n; w: d, or
+// BIG when no face counts. CPU twin: `coupling::support::body_face`.
+fn body_face(x: vec3<f32>, m: Moving) -> vec4<f32> {
+    let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
+    if m.owner == 0u {
+        return none;
+    }
+    let top = m.top.w - C.radius;
+    let bot = m.bot.w + C.radius;
+    var f = vec4<f32>(0.0);
+    if x.y >= top {
+        f = vec4<f32>(m.top.xyz, x.y - top);
+    } else if x.y <= bot {
+        f = vec4<f32>(m.bot.xyz, bot - x.y);
+    } else {
+        return none;
+    }
+    let l = length(f.xyz);
+    if l == 0.0 || abs(f.y) < MIN_NY * l {
+        return none;
+    }
+    let n = f.xyz / l;
+    let d = f.w * abs(n.y);
+    if d >= P.h {
+        return none;
+    }
+    return vec4<f32>(n, d);
+}
+
+// The cover c at q (a point in the frame the heightmap was drawn in) of body `owner` in slot
+// k: the share of q and the eight points h/2 from it (along x, z and the diagonals) whose
+// texels hold the same body in the same slot. A body's face counts near the rim of its
+// footprint (where air or free water lies beyond it) only by this much. CPU twin:
+// `coupling::support::footprint_cover`.
+fn footprint_cover(q: vec3<f32>, k: u32, owner: u32) -> f32 {
+    let r = 0.5 * P.h;
+    let e = r * 0.70710678;
+    let around = array<vec3<f32>, 9>(
+        vec3<f32>(0.0),
+        vec3<f32>(r, 0.0, 0.0),
+        vec3<f32>(-r, 0.0, 0.0),
+        vec3<f32>(0.0, 0.0, r),
+        vec3<f32>(0.0, 0.0, -r),
+        vec3<f32>(e, 0.0, e),
+        vec3<f32>(-e, 0.0, e),
+        vec3<f32>(e, 0.0, -e),
+        vec3<f32>(-e, 0.0, -e),
+    );
+    var n = 0u;
+    for (var a = 0u; a < 9u; a++) {
+        n += select(0u, 1u, textureLoad(top_o, texel_of(q + around[a]), k, 0).x == owner);
+    }
+    return f32(n) / 9.0;
 }

@@ -26,6 +26,13 @@ pub struct ContactSettings {
     /// Archimedes); under PBF 0, as at the domain walls: the bodies' virtual fluid
     /// ([`super::support::body_terms`]) keeps the water that far off by itself.
     pub radius: Option<f32>,
+    /// Friction rate k of the water on moving bodies (1/s; [`super::friction::body_friction`]):
+    /// within h of a body's face the water's velocity relative to the body, along the face,
+    /// loses k c Phi(d) dt a substep, and the body the opposite. `None`: under PBF the walls'
+    /// rate (`PbfParams::wall_friction`, 12 /s), under WCSPH 0 (its model as the paper has
+    /// it; 12 /s did not quiet a floating WCSPH box). 0 lets bodies slide through the water on
+    /// pressure alone.
+    pub friction: Option<f32>,
 }
 
 impl Default for ContactSettings {
@@ -36,6 +43,7 @@ impl Default for ContactSettings {
             bisection: 12,
             max_steps: 64,
             radius: None,
+            friction: None,
         }
     }
 }
@@ -67,6 +75,16 @@ impl ContactSettings {
                 value: r,
                 min: 0.0,
                 max: 0.1,
+            });
+        }
+        if let Some(k) = self.friction
+            && !(k.is_finite() && (0.0..=1.0e4).contains(&k))
+        {
+            return Err(CascataError::OutOfRange {
+                field: "friction",
+                value: k,
+                min: 0.0,
+                max: 1.0e4,
             });
         }
         if self.max_steps == 0 || self.max_steps > 4096 || self.bisection > 64 {

@@ -31,7 +31,8 @@ pub struct ContactParams {
     pub max_steps: u32,
     /// Particle radius kept off moving bodies (m).
     pub radius: f32,
-    pub _c0: f32,
+    /// Friction rate k of the water on moving bodies (1/s; `body_friction.wgsl`).
+    pub friction: f32,
 }
 
 impl ContactParams {
@@ -48,7 +49,10 @@ impl ContactParams {
                 Solver::Wcsph => 0.5 * p.spacing,
                 Solver::Pbf(_) => 0.0,
             }),
-            _c0: 0.0,
+            friction: s.friction.unwrap_or(match p.solver {
+                Solver::Wcsph => 0.0,
+                Solver::Pbf(pbf) => pbf.wall_friction,
+            }),
         }
     }
 }

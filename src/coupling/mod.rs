@@ -4,10 +4,12 @@
 //! - [`gpu_bodies`]: the bodies on the GPU (group 2) and the per-substep body update;
 //! - [`support`]: fixed solids (and, under PBF, moving bodies) as a virtual fluid;
 //! - [`contact`]: the contact search against the heightmap;
+//! - [`friction`]: the water's friction on moving bodies;
 //! - [`world`]: [`WaterWorld`], the coupled frame.
 
 pub mod bodies;
 pub mod contact;
+pub mod friction;
 pub mod gpu_bodies;
 pub mod support;
 pub mod water_data;
@@ -53,6 +55,10 @@ pub fn shader_sources() -> Vec<(&'static str, String)> {
         (
             "body_support",
             with(include_str!("../../shaders/coupling/body_support.wgsl")),
+        ),
+        (
+            "body_friction",
+            with(include_str!("../../shaders/coupling/body_friction.wgsl")),
         ),
         (
             "body_update",

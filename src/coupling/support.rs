@@ -30,7 +30,7 @@ use super::gpu_bodies::BodyBuffers;
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::gpu::ComputeKernel;
-use crate::heightmap::{HeightmapRaster, Layers, NO_SURFACE};
+use crate::heightmap::{HeightmapRaster, Layers, Moving, NO_SURFACE};
 use crate::params::{FluidParams, Solver};
 use crate::sph::muller2003::pressure;
 use crate::sph::pbf2013::{self, ConstraintTerms};
@@ -128,6 +128,32 @@ pub fn footprint_cover(l: &Layers, p: &FluidParams, q: Vec3, k: usize, owner: u3
     hits as f32 / around.len() as f32
 }
 
+/// The face of a body's layers `m` (from [`Layers::moving_in`]) that `x` sees as a virtual
+/// fluid (`body_face` in `shaders/coupling/prelude.wgsl`): above its top or below its bottom
+/// in `x`'s column, its unit normal into the water not steeper than [`MIN_NY`], at distance
+/// d = gap |n_y| < h from the face (the contact pass's radius is not part of the body).
+/// Returns (n, d), or `None` when no face counts.
+pub fn body_face(l: &Layers, p: &FluidParams, x: Vec3, m: &Moving) -> Option<(Vec3, f32)> {
+    if m.top.owner == 0 {
+        return None;
+    }
+    let (top, bottom) = (m.top.height - l.radius, m.bottom.height + l.radius);
+    let (normal, gap) = if x.y >= top {
+        (m.top.normal, x.y - top)
+    } else if x.y <= bottom {
+        (m.bottom.normal, bottom - x.y)
+    } else {
+        return None;
+    };
+    let len = normal.length();
+    if len == 0.0 || normal.y.abs() < MIN_NY * len {
+        return None;
+    }
+    let n = normal / len;
+    let d = gap * n.y.abs();
+    (d < p.h).then_some((n, d))
+}
+
 /// CPU twin of `body_constraint`: the moving bodies' faces within h of `x` (above a top or
 /// below a bottom, in `x`'s column, slot by slot) as virtual fluid, weighted by their
 /// [`footprint_cover`], added to the particle's
@@ -157,26 +183,9 @@ pub fn body_terms(
     let slots = l.top.len() / l.ground.len().max(1);
     for k in 0..slots {
         let m = l.moving_in(x, k);
-        if m.top.owner == 0 {
-            continue;
-        }
-        let (top, bottom) = (m.top.height - l.radius, m.bottom.height + l.radius);
-        let (normal, gap) = if x.y >= top {
-            (m.top.normal, x.y - top)
-        } else if x.y <= bottom {
-            (m.bottom.normal, bottom - x.y)
-        } else {
+        let Some((n, d)) = body_face(l, p, x, &m) else {
             continue;
         };
-        let len = normal.length();
-        if len == 0.0 || normal.y.abs() < MIN_NY * len {
-            continue;
-        }
-        let n = normal / len;
-        let d = gap * n.y.abs();
-        if d >= p.h {
-            continue;
-        }
         let cover = footprint_cover(l, p, x - m.offset, k, m.top.owner);
         let phi = cover * density_fraction(d, p.h);
         let gb = -share * cover * density_fraction_slope(d, p.h) * n;

@@ -5,6 +5,7 @@ use super::bodies::{
     Batch, BodyTable, ImpulseApplier, Quarantine, Visible, pack_body, solids, visible_colliders,
 };
 use super::contact::{ContactPass, ContactSettings};
+use super::friction::FrictionPass;
 use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
 use super::water_data::{BodyWater, WaterData, WaterEvent};
@@ -75,6 +76,7 @@ pub struct WaterWorld {
     raster: HeightmapRaster,
     support: SupportPass,
     contact: ContactPass,
+    friction: FrictionPass,
     bodies: BodyBuffers,
     table: BodyTable,
     params: CouplingParams,
@@ -112,6 +114,7 @@ impl WaterWorld {
         let world = Self {
             support: SupportPass::new(&f, &raster, &bodies),
             contact: ContactPass::new(&f, &raster, &bodies),
+            friction: FrictionPass::new(&f, &raster, &bodies),
             ring: ReadbackRing::new("cascata impulse ring", bodies.sums_bytes(), 3),
             fluid: f,
             raster,
@@ -183,6 +186,7 @@ impl WaterWorld {
         self.raster.encode(frame.recorder().encoder(), &solids);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
         let solver = f.params().solver;
+        let drag = self.moving && b.params().friction > 0.0;
         for _ in 0..frame.substeps() {
             match solver {
                 Solver::Pbf(_) => {
@@ -202,6 +206,9 @@ impl WaterWorld {
                     f.update_velocities(&mut frame);
                     b.update_bodies(&mut frame, f, r);
                     self.contact.resolve_contacts(&mut frame, f, r, b);
+                    if drag {
+                        self.friction.drag_bodies(&mut frame, f, r, b);
+                    }
                 }
                 Solver::Wcsph => {
                     f.plan_substep(&mut frame);
@@ -217,6 +224,9 @@ impl WaterWorld {
                     f.integrate(&mut frame);
                     b.update_bodies(&mut frame, f, r);
                     self.contact.resolve_contacts(&mut frame, f, r, b);
+                    if drag {
+                        self.friction.drag_bodies(&mut frame, f, r, b);
+                    }
                 }
             }
         }

@@ -1,6 +1,7 @@
 //! Shared test helpers: one GPU per test binary, seeded random inputs (seeds are printed).
 #![allow(dead_code)]
 
+pub mod bodies;
 pub mod heightmap;
 pub mod world;
 
