@@ -300,15 +300,15 @@ fn body_support_matches_cpu() {
         common::bodies::slab_box_and_ball(&gpu, &mut r, false, &Default::default());
     let (p, layers) = (scene.params, scene.layers());
     let (raster, gpu_bodies, body_data) = (&scene.raster, &scene.bodies, &scene.body_data);
-    let support = SupportPass::new(&f, &raster, &gpu_bodies);
+    let support = SupportPass::new(&f, raster, gpu_bodies);
     let dt = 2e-4;
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
     common::once(&mut f, dt, |f, frame| {
-        support.add_solid_density(frame, f, &raster)
+        support.add_solid_density(frame, f, raster)
     });
     let t0 = f.debug_read().unwrap();
     common::once(&mut f, dt, |f, frame| {
-        support.add_body_constraint(frame, f, &raster, &gpu_bodies)
+        support.add_body_constraint(frame, f, raster, gpu_bodies)
     });
     let t1 = f.debug_read().unwrap();
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
