@@ -39,23 +39,28 @@ fn water_pixels_appear_where_the_water_is() {
         ..Default::default()
     };
     let limits = required_limits(&fluid);
+    let plugins = DefaultPlugins
+        .set(WindowPlugin {
+            primary_window: None,
+            exit_condition: bevy::window::ExitCondition::DontExit,
+            ..Default::default()
+        })
+        .set(RenderPlugin {
+            render_creation: WgpuSettings {
+                limits,
+                ..Default::default()
+            }
+            .into(),
+            synchronous_pipeline_compilation: true,
+            ..Default::default()
+        });
+    // With the `window` feature bevy's defaults hold winit, whose event loop refuses a test
+    // thread; this test renders headless, into an image.
+    #[cfg(feature = "window")]
+    let plugins = plugins.disable::<bevy::winit::WinitPlugin>();
     let mut app = App::new();
     app.add_plugins((
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: bevy::window::ExitCondition::DontExit,
-                ..Default::default()
-            })
-            .set(RenderPlugin {
-                render_creation: WgpuSettings {
-                    limits,
-                    ..Default::default()
-                }
-                .into(),
-                synchronous_pipeline_compilation: true,
-                ..Default::default()
-            }),
+        plugins,
         RapierPhysicsPlugin::<NoUserData>::default(),
         CascataPlugin::default(),
     ))
