@@ -173,14 +173,9 @@ fn device_limits_and_gpu_errors_surface_as_err() {
             ..
         })
     ));
-    // A wgpu validation error (MAP_READ may only pair with COPY_DST) becomes an Err.
+    // A wgpu validation error becomes an Err.
     let scope = gpu.scope();
-    let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: 16,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
-        mapped_at_creation: false,
-    });
+    invalid_buffer(&gpu);
     assert!(matches!(
         scope.finish("test"),
         Err(CascataError::Gpu {
@@ -201,12 +196,7 @@ fn an_abandoned_error_scope_unwinds_cleanly() {
         let inner = gpu.scope();
         drop(inner);
     }
-    let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: 16,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
-        mapped_at_creation: false,
-    });
+    invalid_buffer(&gpu);
     assert!(matches!(
         outer.finish("outer"),
         Err(CascataError::Gpu {
@@ -215,4 +205,14 @@ fn an_abandoned_error_scope_unwinds_cleanly() {
         })
     ));
     assert!(gpu.scope().finish("after").is_ok());
+}
+
+/// Makes a wgpu validation error: MAP_READ may only pair with COPY_DST.
+fn invalid_buffer(gpu: &cascata::Gpu) {
+    let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: 16,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
 }

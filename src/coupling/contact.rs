@@ -4,7 +4,6 @@ use super::gpu_bodies::{BodyBuffers, BodyGpu, FIXED_SCALE};
 use crate::error::{CascataError, Result};
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
-use crate::gpu::ComputeKernel;
 use crate::heightmap::{HeightmapRaster, Layers};
 use glam::Vec3;
 
@@ -102,28 +101,16 @@ impl ContactSettings {
 /// The GPU contact pass (`shaders/coupling/contact.wgsl`) over the fluid's read-write group,
 /// the heightmap's group and the coupling's bodies.
 pub struct ContactPass {
-    kernel: ComputeKernel,
+    kernel: super::BodyKernel,
 }
 
 impl ContactPass {
     /// Builds the pass for `fluid`, `raster`'s layers and `bodies`' group.
     pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster, bodies: &BodyBuffers) -> Self {
-        let m = super::shader(
-            fluid.gpu(),
-            "contact",
-            include_str!("../../shaders/coupling/contact.wgsl"),
-        );
-        let kernel = ComputeKernel::with_groups(
-            fluid.gpu(),
-            &m,
-            "contact_pass",
-            &[
-                Some(fluid.groups().access_layout()),
-                Some(raster.layout()),
-                Some(bodies.layout()),
-            ],
-        );
-        Self { kernel }
+        let src = include_str!("../../shaders/coupling/contact.wgsl");
+        Self {
+            kernel: super::BodyKernel::new(fluid, raster, bodies, src, "contact_pass"),
+        }
     }
 
     /// Stage: the contact search after integrate; moves particles out of solids and sums their
@@ -135,17 +122,7 @@ impl ContactPass {
         raster: &HeightmapRaster,
         bodies: &BodyBuffers,
     ) {
-        frame.recorder().stage("contact", |p| {
-            self.kernel.dispatch_groups(
-                p,
-                &[
-                    Some(fluid.access_group()),
-                    Some(raster.group()),
-                    Some(bodies.group()),
-                ],
-                fluid.dispatch_bound(),
-            )
-        });
+        self.kernel.record(frame, "contact", fluid, raster, bodies);
     }
 }
 

@@ -6,7 +6,6 @@ use super::gpu_bodies::BodyBuffers;
 use super::support::{body_face, footprint_cover};
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
-use crate::gpu::ComputeKernel;
 use crate::heightmap::{HeightmapRaster, Layers};
 use crate::params::FluidParams;
 use crate::sph::walls::density_fraction;
@@ -15,28 +14,16 @@ use glam::Vec3;
 /// The GPU pass over the fluid's read-write group, the heightmap's group and the coupling's
 /// bodies.
 pub struct FrictionPass {
-    kernel: ComputeKernel,
+    kernel: super::BodyKernel,
 }
 
 impl FrictionPass {
     /// Builds the pass for `fluid`, `raster`'s layers and `bodies`' group.
     pub fn new(fluid: &GpuFluid, raster: &HeightmapRaster, bodies: &BodyBuffers) -> Self {
-        let m = super::shader(
-            fluid.gpu(),
-            "body_friction",
-            include_str!("../../shaders/coupling/body_friction.wgsl"),
-        );
-        let kernel = ComputeKernel::with_groups(
-            fluid.gpu(),
-            &m,
-            "body_friction",
-            &[
-                Some(fluid.groups().access_layout()),
-                Some(raster.layout()),
-                Some(bodies.layout()),
-            ],
-        );
-        Self { kernel }
+        let src = include_str!("../../shaders/coupling/body_friction.wgsl");
+        Self {
+            kernel: super::BodyKernel::new(fluid, raster, bodies, src, "body_friction"),
+        }
     }
 
     /// Stage, after the contact pass: the water's friction on the moving bodies ([`body_friction`]).
@@ -47,17 +34,8 @@ impl FrictionPass {
         raster: &HeightmapRaster,
         bodies: &BodyBuffers,
     ) {
-        frame.recorder().stage("body_friction", |p| {
-            self.kernel.dispatch_groups(
-                p,
-                &[
-                    Some(fluid.access_group()),
-                    Some(raster.group()),
-                    Some(bodies.group()),
-                ],
-                fluid.dispatch_bound(),
-            )
-        });
+        self.kernel
+            .record(frame, "body_friction", fluid, raster, bodies);
     }
 }
 

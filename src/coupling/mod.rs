@@ -35,6 +35,57 @@ fn shader(gpu: &crate::gpu::Gpu, label: &str, src: &str) -> wgpu::ShaderModule {
     crate::gpu::shader_module(gpu, label, &parts)
 }
 
+/// A coupling kernel over the three groups every per-particle pass that reaches the bodies
+/// binds: the fluid's read-write group (0), the heightmap's (1) and the bodies' (2), one
+/// thread per particle.
+pub(crate) struct BodyKernel {
+    kernel: crate::gpu::ComputeKernel,
+}
+
+impl BodyKernel {
+    /// Compiles `src` (after the preludes) and builds entry point `entry` for `fluid`,
+    /// `raster`'s layers and `bodies`' group.
+    pub(crate) fn new(
+        fluid: &crate::fluid::GpuFluid,
+        raster: &crate::heightmap::HeightmapRaster,
+        bodies: &gpu_bodies::BodyBuffers,
+        src: &str,
+        entry: &'static str,
+    ) -> Self {
+        let m = shader(fluid.gpu(), entry, src);
+        let layouts = [
+            Some(fluid.groups().access_layout()),
+            Some(raster.layout()),
+            Some(bodies.layout()),
+        ];
+        Self {
+            kernel: crate::gpu::ComputeKernel::with_groups(fluid.gpu(), &m, entry, &layouts),
+        }
+    }
+
+    /// Records the kernel as stage `name` of `frame`, over every live particle.
+    pub(crate) fn record(
+        &self,
+        frame: &mut crate::fluid::frame::Frame,
+        name: &'static str,
+        fluid: &crate::fluid::GpuFluid,
+        raster: &crate::heightmap::HeightmapRaster,
+        bodies: &gpu_bodies::BodyBuffers,
+    ) {
+        frame.recorder().stage(name, |p| {
+            self.kernel.dispatch_groups(
+                p,
+                &[
+                    Some(fluid.access_group()),
+                    Some(raster.group()),
+                    Some(bodies.group()),
+                ],
+                fluid.dispatch_bound(),
+            )
+        });
+    }
+}
+
 /// Every coupling shader's full source (shader contract tests).
 #[doc(hidden)]
 pub fn shader_sources() -> Vec<(&'static str, String)> {

@@ -216,7 +216,7 @@ pub struct SupportPass {
     forces: ComputeKernel,
     constraint: ComputeKernel,
     /// `body_support.wgsl`, also over the coupling's bodies.
-    bodies: ComputeKernel,
+    bodies: super::BodyKernel,
 }
 
 impl SupportPass {
@@ -229,17 +229,12 @@ impl SupportPass {
             include_str!("../../shaders/coupling/ground_support.wgsl"),
         );
         let groups = [Some(fluid.groups().access_layout()), Some(raster.layout())];
-        let b = super::shader(
-            gpu,
-            "body_support",
-            include_str!("../../shaders/coupling/body_support.wgsl"),
-        );
-        let with_bodies = [groups[0], groups[1], Some(bodies.layout())];
+        let b = include_str!("../../shaders/coupling/body_support.wgsl");
         Self {
             density: ComputeKernel::with_groups(gpu, &m, "ground_density", &groups),
             forces: ComputeKernel::with_groups(gpu, &m, "ground_forces", &groups),
             constraint: ComputeKernel::with_groups(gpu, &m, "ground_constraint", &groups),
-            bodies: ComputeKernel::with_groups(gpu, &b, "body_constraint", &with_bodies),
+            bodies: super::BodyKernel::new(fluid, raster, bodies, b, "body_constraint"),
         }
     }
 
@@ -265,17 +260,8 @@ impl SupportPass {
         bodies: &BodyBuffers,
     ) {
         if let Solver::Pbf(_) = fluid.params().solver {
-            frame.recorder().stage("body_constraint", |p| {
-                self.bodies.dispatch_groups(
-                    p,
-                    &[
-                        Some(fluid.access_group()),
-                        Some(raster.group()),
-                        Some(bodies.group()),
-                    ],
-                    fluid.dispatch_bound(),
-                )
-            });
+            self.bodies
+                .record(frame, "body_constraint", fluid, raster, bodies);
         }
     }
 
