@@ -17,7 +17,8 @@
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SETUPS=fluid,coupled,surface` and
-//! `CASCATA_BODIES=n` narrow it. Prints the table last, then one JSON line per row.
+//! `CASCATA_BODIES=n` narrow it. Prints each row's per-pass GPU table as it goes, the table last,
+//! then one JSON line per row.
 
 mod common;
 
@@ -111,7 +112,8 @@ impl Scene for Coupled {
 }
 
 /// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on.
-/// Returns (substeps per frame, wall ms, CPU us, GPU ms).
+/// Returns (substeps per frame, wall ms, CPU us, GPU ms) and prints the profiled frames'
+/// per-pass table.
 fn measure(s: &mut dyn Scene) -> cascata::Result<(f64, f64, f64, f64)> {
     for _ in 0..WARM {
         s.frame()?;
@@ -133,7 +135,9 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<(f64, f64, f64, f64)> {
         for _ in 0..PROFILED {
             s.frame()?;
         }
-        gpu = s.fluid().timings().total_ms() / PROFILED as f64;
+        let t = s.fluid().timings();
+        gpu = t.total_ms() / PROFILED as f64;
+        println!("passes of {PROFILED} profiled frames:\n{t}");
         s.fluid().set_profiling(false);
     }
     Ok((sub, wall, cpu * 1e6 / FRAMES as f64, gpu))
@@ -220,6 +224,7 @@ fn run(
             Box::new(Fluid { f, surface })
         }
     };
+    println!("== {name} {setup} N={} bodies={bodies_n}", row.n);
     (row.substeps, row.wall_ms, row.cpu_us, row.gpu_ms) = measure(scene.as_mut())?;
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
