@@ -264,7 +264,8 @@ fn a_ball_holds_its_draft_for_five_seconds() {
     // Three spacings' radius, 800 kg/m^3: Archimedes' cap is 1.43 r deep. Released at rest on
     // the water; from 1.5 s after release on, for 5 s, the depth of its bottom under the risen
     // level stays within 10 % of its size (its diameter) of that draft. (Released one spacing
-    // above the water it first plunges to the floor, README, limits of the coupling; the
+    // above the water, 0.13 m above its equilibrium, it first plunges to the floor 0.07 m
+    // below that equilibrium, as an undamped heave would; README, limits of the coupling; the
     // bodies' friction slows its way back up: 1 s after release it was still 0.019 m too deep,
     // from 1.3 s on within 0.010 m.) Under PBF, whose
     // bodies' virtual fluid carries the water's pressure on tilted faces; under WCSPH the
