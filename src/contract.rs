@@ -364,6 +364,10 @@ fn shared_constants_agree() {
         ("MIN_NY", vec![crate::coupling::support::MIN_NY as f64]),
         ("MOVING_SLOTS", vec![crate::heightmap::MOVING_SLOTS as f64]),
         (
+            "SQUEEZE_TEXELS",
+            vec![crate::coupling::contact::SQUEEZE_TEXELS as f64],
+        ),
+        (
             "NO_SURFACE_BELOW",
             vec![0.1 * crate::heightmap::NO_SURFACE as f64],
         ),

@@ -83,18 +83,56 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         restitution: r.random_range(0.0..1.0),
         ..Default::default()
     };
-    let gpu_bodies = BodyBuffers::new(&f, &raster, &settings, table.len() as u32).unwrap();
-    let pass = ContactPass::new(&f, &raster, &gpu_bodies);
+    let body_vel = |rb: &RigidBody| {
+        if rb.is_fixed() {
+            (Vec3::ZERO, Vec3::ZERO)
+        } else {
+            (Vec3::new(0.5, 1.0, -0.3), Vec3::new(0.0, 2.0, 1.0))
+        }
+    };
+    let run = contact_once(
+        &gpu,
+        &mut f,
+        &bodies,
+        &raster,
+        &spec,
+        &table,
+        &settings,
+        body_vel,
+        &[Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate],
+    );
+    assert!(
+        run.hits > 100,
+        "only {} particles reached a solid",
+        run.hits
+    );
+}
+
+/// One contact pass over the fluid `f` (its particles spawned, bodies moving at `body_vel`),
+/// against the CPU twin: every particle ends outside the solids, 99.5 % agree with the twin
+/// (f32 rounding can flip a bisection step right at the surface), and the impulse sums agree
+/// within 2 %.
+#[allow(clippy::too_many_arguments)]
+fn contact_once(
+    gpu: &cascata::Gpu,
+    f: &mut GpuFluid,
+    bodies: &RigidBodySet,
+    raster: &cascata::heightmap::HeightmapRaster,
+    spec: &cascata::heightmap::HeightmapSpec,
+    table: &cascata::coupling::bodies::BodyTable,
+    settings: &ContactSettings,
+    body_vel: impl Fn(&RigidBody) -> (Vec3, Vec3),
+    stages: &[Stage],
+) -> ContactRun {
+    let p = *f.params();
+    let gpu_bodies = BodyBuffers::new(f, raster, settings, table.len() as u32).unwrap();
+    let pass = ContactPass::new(f, raster, &gpu_bodies);
     let body_data: Vec<BodyGpu> = table
         .handles()
         .iter()
         .map(|&h| {
             let rb = &bodies[h];
-            let (lv, av) = if rb.is_fixed() {
-                (Vec3::ZERO, Vec3::ZERO)
-            } else {
-                (Vec3::new(0.5, 1.0, -0.3), Vec3::new(0.0, 2.0, 1.0))
-            };
+            let (lv, av) = body_vel(rb);
             BodyGpu {
                 linvel: lv.extend(0.0).into(),
                 angvel: av.extend(0.0).into(),
@@ -103,21 +141,17 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
             }
         })
         .collect();
-    gpu_bodies.upload(&gpu, &body_data);
+    gpu_bodies.upload(gpu, &body_data);
     let dt = 4e-3;
-    f.debug_stages(
-        dt,
-        &[Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate],
-    )
-    .unwrap();
+    f.debug_stages(dt, stages).unwrap();
     let before = f.debug_read().unwrap();
-    common::once(&mut f, dt, |f, frame| {
-        pass.resolve_contacts(frame, f, &raster, &gpu_bodies)
+    common::once(f, dt, |f, frame| {
+        pass.resolve_contacts(frame, f, raster, &gpu_bodies)
     });
     let after = f.debug_read().unwrap();
-    let [ground, top, bottom] = common::heightmap::read(&raster);
+    let [ground, top, bottom] = common::heightmap::read(raster);
     let layers = Layers {
-        spec: &spec,
+        spec,
         ground: &ground,
         top: &top,
         bottom: &bottom,
@@ -127,11 +161,12 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
     let mut imp = vec![[0.0f64; 6]; table.len()];
     // Both solvers' substeps end with the same contact (the PBF one after its velocity update).
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
-    let (mut hits, mut close) = (0, 0);
+    let mut run = ContactRun::default();
+    let mut close = 0;
     for i in 0..before.count as usize {
         let (b, v) = (v3(&before.pos[i]), v3(&before.vel[i]));
         if layers.solid_at(b) != 0 {
-            hits += 1;
+            run.hits += 1;
         }
         let moved = Moved {
             prev: v3(&before.prev[i]),
@@ -140,7 +175,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         };
         let (d, v1) = contact_cpu(
             &layers,
-            &settings,
+            settings,
             p.particle_mass(),
             &body_data,
             moved,
@@ -152,18 +187,21 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
             0,
             "particle {i} left inside a solid at {gd}"
         );
+        assert!(
+            p.domain.contains(gd),
+            "particle {i} pushed out of the domain to {gd}"
+        );
         if (gd - d).length() < 1e-5 && (gv - v1).length() < 1e-4 * (1.0 + v1.length()) {
             close += 1;
         }
+        run.moves.push((moved.prev, b, d));
     }
-    assert!(hits > 100, "only {hits} particles reached a solid");
-    // f32 rounding can flip a bisection step right at the surface: allow 0.5 % of particles.
     assert!(
         close as f64 >= 0.995 * before.count as f64,
         "{close} of {} particles agree",
         before.count
     );
-    let gpu_imp = gpu_bodies.read_impulses(&gpu).unwrap();
+    let gpu_imp = gpu_bodies.read_impulses(gpu).unwrap();
     let scale: f64 = imp.iter().flatten().map(|x| x.abs()).sum();
     let diff: f64 = imp
         .iter()
@@ -175,6 +213,94 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         scale > 0.0 && diff <= 0.02 * scale,
         "impulse sums differ by {diff} of {scale}"
     );
+    run
 }
 
-common::both_solvers!(contact_matches_cpu_and_leaves_no_particle_inside);
+/// What a contact pass did: particles inside a solid before it, and per particle (A, B, the
+/// CPU twin's new position).
+#[derive(Default)]
+struct ContactRun {
+    hits: usize,
+    moves: Vec<(Vec3, Vec3, Vec3)>,
+}
+
+fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
+    // A moving box sunk 5 mm into the domain's floor and one sunk 2 mm into a fixed slab (the
+    // ground), each turned at random about y, with particles inside their lowest 30 %: the
+    // bottom is the nearer face, but under it is the floor or the ground, so each particle
+    // goes sideways, level, to the nearest free column (within 0.085 m here, under the
+    // search's 32 texels = 0.25 m).
+    let gpu = common::gpu();
+    let mut r = common::rng("water_caught_under_a_resting_body_is_squeezed_out_sideways");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.6, 1.0));
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let (hx, hy, hz) = (0.06, 0.05, 0.05);
+    colliders
+        .insert(ColliderBuilder::cuboid(0.15, 0.05, 0.15).translation(Vector::new(0.7, 0.05, 0.7)));
+    let mut lows = Vec::new();
+    for (c, bottom) in [
+        (Vec3::new(0.3, 0.0, 0.3), -0.005),
+        (Vec3::new(0.7, 0.1, 0.7), 0.098),
+    ] {
+        let rot = Quat::from_rotation_y(r.random_range(-3.1..3.1));
+        let b = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(Pose::from_parts(Vector::new(c.x, bottom + hy, c.z), rot)),
+        );
+        colliders.insert_with_parent(ColliderBuilder::cuboid(hx, hy, hz), b, &mut bodies);
+        lows.push((c, rot, bottom, c.y.max(0.0) + 0.001));
+    }
+    let common::heightmap::Drawn {
+        raster,
+        spec,
+        table,
+    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let mut pos = Vec::new();
+    for &(c, rot, bottom, above) in &lows {
+        for _ in 0..400 {
+            // Inside the box, 1 cm from its sides (clear of the texels its edge cuts).
+            let q = Vec3::new(
+                r.random_range(-hx + 0.01..hx - 0.01),
+                0.0,
+                r.random_range(-hz + 0.01..hz - 0.01),
+            );
+            let y = r.random_range(above..bottom + 0.6 * hy);
+            pos.push(Vec3::new(c.x, y, c.z) + rot * q);
+        }
+    }
+    let p = FluidParams {
+        solver,
+        domain,
+        capacity: pos.len() as u32,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    let settings = ContactSettings::default();
+    let run = contact_once(
+        &gpu,
+        &mut f,
+        &bodies,
+        &raster,
+        &spec,
+        &table,
+        &settings,
+        |_| (Vec3::new(0.3, -0.2, 0.1), Vec3::ZERO),
+        // Packed far denser than water: integrated under gravity alone, so that A and B both
+        // stay inside.
+        &[Stage::Grid, Stage::Integrate],
+    );
+    assert_eq!(run.hits, 800, "particles inside a box");
+    for (_, b, d) in &run.moves {
+        assert!(
+            (d.y - b.y).abs() < 1e-6 && (d - *b).length() > 1e-4,
+            "particle at {b} went to {d}, not sideways"
+        );
+    }
+}
+
+common::both_solvers!(
+    contact_matches_cpu_and_leaves_no_particle_inside,
+    water_caught_under_a_resting_body_is_squeezed_out_sideways,
+);

@@ -5,11 +5,46 @@
 // relative to the body at C loses -(1 + e) of its normal part when it points into the surface.
 // Height jumps between texels are side faces with horizontal normals. A particle already inside
 // at A (the body moved into it) is pushed out through the nearer of the body's top and bottom
-// and takes the body's velocity along the normal. The momentum the particle gains goes, with
+// and takes the body's velocity along the normal; where the point under the bottom is below
+// the domain's floor or in another solid (a body resting on the floor), the particle is
+// squeezed out sideways to the nearest free point at its height (through the top where none
+// is within SQUEEZE_TEXELS texels). The momentum the particle gains goes, with
 // the opposite sign, to the body as impulse and angular impulse about its centre of mass,
 // summed in 64-bit fixed point (order-independent). CPU twin: `coupling::contact::contact_cpu`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
+
+// Texels searched sideways for free water at the particle's height (`coupling::contact`'s
+// SQUEEZE_TEXELS).
+const SQUEEZE_TEXELS: u32 = 32u;
+
+// The nearest free point level with b, inside the domain: along x, z and the diagonals, one
+// texel further each round, up to SQUEEZE_TEXELS texels. w: 1 when found, else 0.
+fn squeezed_out(b: vec3<f32>) -> vec4<f32> {
+    let e = 0.70710678;
+    let dirs = array<vec2<f32>, 8>(
+        vec2<f32>(1.0, 0.0),
+        vec2<f32>(-1.0, 0.0),
+        vec2<f32>(0.0, 1.0),
+        vec2<f32>(0.0, -1.0),
+        vec2<f32>(e, e),
+        vec2<f32>(-e, e),
+        vec2<f32>(e, -e),
+        vec2<f32>(-e, -e),
+    );
+    let step = min(H.texel.x, H.texel.y);
+    for (var r = 1u; r <= SQUEEZE_TEXELS; r++) {
+        for (var k = 0u; k < 8u; k++) {
+            let q = b + vec3<f32>(dirs[k].x, 0.0, dirs[k].y) * (f32(r) * step);
+            let inside = q.x > P.domain_min.x && q.x < P.domain_max.x && q.z > P.domain_min.z
+                && q.z < P.domain_max.z;
+            if inside && solid_at(q) == 0u {
+                return vec4<f32>(q, 1.0);
+            }
+        }
+    }
+    return vec4<f32>(b, 0.0);
+}
 
 @compute @workgroup_size(256)
 fn contact_pass(
@@ -109,12 +144,21 @@ fn contact_pass(
             let top = m.top;
             let bot = m.bot;
             owner = m.owner;
-            if top.w - b.y <= b.y - bot.w {
+            // Out through the bottom only where that is free water inside the domain; water
+            // caught under a body resting on the floor or the ground is squeezed out sideways
+            // (through the top where no free column is near).
+            let down = vec3<f32>(b.x, bot.w - C.skin, b.z);
+            let down_free = down.y > P.domain_min.y && solid_at(down) == 0u;
+            let side = squeezed_out(b);
+            if top.w - b.y <= b.y - bot.w || (!down_free && side.w == 0.0) {
                 n = top.xyz;
                 d = vec3<f32>(b.x, top.w + C.skin, b.z);
-            } else {
+            } else if down_free {
                 n = bot.xyz;
-                d = vec3<f32>(b.x, bot.w - C.skin, b.z);
+                d = down;
+            } else {
+                d = side.xyz;
+                n = vec3<f32>(d.x - b.x, 0.0, d.z - b.z);
             }
             n = normalize(n);
         }

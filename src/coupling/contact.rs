@@ -137,6 +137,36 @@ pub struct Moved {
     pub vel: Vec3,
 }
 
+/// Texels searched sideways for free water at a caught particle's height (contact.wgsl's
+/// `SQUEEZE_TEXELS`).
+pub const SQUEEZE_TEXELS: u32 = 32;
+
+/// Where water caught under a body resting on the floor or the ground goes: the nearest free
+/// point level with `b` inside the domain, along x, z and the diagonals, one texel further each
+/// round, up to [`SQUEEZE_TEXELS`] texels. CPU twin of contact.wgsl's `squeezed_out`.
+pub fn squeezed_out(l: &Layers, b: Vec3) -> Option<Vec3> {
+    let e = std::f32::consts::FRAC_1_SQRT_2;
+    let dirs = [
+        (1.0, 0.0),
+        (-1.0, 0.0),
+        (0.0, 1.0),
+        (0.0, -1.0),
+        (e, e),
+        (-e, e),
+        (e, -e),
+        (-e, -e),
+    ];
+    let step = l.spec.texel().x.min(l.spec.texel().y);
+    let (lo, hi) = (l.spec.domain.min, l.spec.domain.max);
+    (1..=SQUEEZE_TEXELS).find_map(|r| {
+        dirs.iter().find_map(|&(x, z)| {
+            let q = b + Vec3::new(x, 0.0, z) * (r as f32 * step);
+            let inside = q.x > lo.x && q.x < hi.x && q.z > lo.z && q.z < hi.z;
+            (inside && l.solid_at(q) == 0).then_some(q)
+        })
+    })
+}
+
 /// CPU twin of `shaders/coupling/contact.wgsl` for one particle: returns the new (position, velocity) and adds
 /// the body's impulse and angular impulse (N s, N m s) to `impulses[owner - 1]`.
 pub fn contact_cpu(
@@ -234,12 +264,18 @@ pub fn contact_cpu(
             let m = l.moving_at(b);
             let (top, bot) = (m.top, m.bottom);
             owner = top.owner;
-            if top.height - b.y <= b.y - bot.height {
+            let down = Vec3::new(b.x, bot.height - s.skin, b.z);
+            let down_free = down.y > l.spec.domain.min.y && l.solid_at(down) == 0;
+            let side = squeezed_out(l, b);
+            if top.height - b.y <= b.y - bot.height || (!down_free && side.is_none()) {
                 n = top.normal.normalize();
                 d = Vec3::new(b.x, top.height + s.skin, b.z);
-            } else {
+            } else if down_free {
                 n = bot.normal.normalize();
-                d = Vec3::new(b.x, bot.height - s.skin, b.z);
+                d = down;
+            } else {
+                d = side.unwrap_or(b);
+                n = Vec3::new(d.x - b.x, 0.0, d.z - b.z).normalize();
             }
         }
         cpt = d;
