@@ -60,19 +60,7 @@ fn drop_body(
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     let (side, height) = (0.6, 0.5);
-    // The basin for rapier: a floor with its top at y = 0 and walls just outside the domain.
-    w.colliders.insert(
-        ColliderBuilder::cuboid(side, 0.05, side).translation(Vector::new(0.3, -0.05, 0.3)),
-    );
-    for (x, z, hx, hz) in [
-        (-0.05, 0.3, 0.05, 0.4),
-        (side + 0.05, 0.3, 0.05, 0.4),
-        (0.3, -0.05, 0.4, 0.05),
-        (0.3, side + 0.05, 0.4, 0.05),
-    ] {
-        w.colliders
-            .insert(ColliderBuilder::cuboid(hx, 0.5, hz).translation(Vector::new(x, 0.5, z)));
-    }
+    common::world::basin(&mut w, side, 0.5);
     let s = 0.025;
     let layers = 7;
     let level = layers as f32 * s;

@@ -64,19 +64,7 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
     let layers = 6;
     let level = layers as f32 * s;
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
-    // The basin for rapier: a floor with its top at y = 0 and walls just outside the domain.
-    w.colliders.insert(
-        ColliderBuilder::cuboid(side, 0.05, side).translation(Vector::new(0.3, -0.05, 0.3)),
-    );
-    for (x, z, hx, hz) in [
-        (-0.05, 0.3, 0.05, 0.4),
-        (side + 0.05, 0.3, 0.05, 0.4),
-        (0.3, -0.05, 0.4, 0.05),
-        (0.3, side + 0.05, 0.4, 0.05),
-    ] {
-        w.colliders
-            .insert(ColliderBuilder::cuboid(hx, 0.6, hz).translation(Vector::new(x, 0.6, z)));
-    }
+    common::world::basin(&mut w, side, 0.6);
     let p = FluidParams {
         spacing: s,
         h: 2.0 * s,

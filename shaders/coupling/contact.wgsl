@@ -149,16 +149,19 @@ fn contact_pass(
             // (through the top where no free column is near).
             let down = vec3<f32>(b.x, bot.w - C.skin, b.z);
             let down_free = down.y > P.domain_min.y && solid_at(down) == 0u;
-            let side = squeezed_out(b);
-            if top.w - b.y <= b.y - bot.w || (!down_free && side.w == 0.0) {
-                n = top.xyz;
-                d = vec3<f32>(b.x, top.w + C.skin, b.z);
-            } else if down_free {
-                n = bot.xyz;
-                d = down;
-            } else {
-                d = side.xyz;
-                n = vec3<f32>(d.x - b.x, 0.0, d.z - b.z);
+            n = top.xyz;
+            d = vec3<f32>(b.x, top.w + C.skin, b.z);
+            if top.w - b.y > b.y - bot.w {
+                if down_free {
+                    n = bot.xyz;
+                    d = down;
+                } else {
+                    let side = squeezed_out(b);
+                    if side.w != 0.0 {
+                        d = side.xyz;
+                        n = vec3<f32>(d.x - b.x, 0.0, d.z - b.z);
+                    }
+                }
             }
             n = normalize(n);
         }

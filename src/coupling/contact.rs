@@ -266,17 +266,19 @@ pub fn contact_cpu(
             owner = top.owner;
             let down = Vec3::new(b.x, bot.height - s.skin, b.z);
             let down_free = down.y > l.spec.domain.min.y && l.solid_at(down) == 0;
-            let side = squeezed_out(l, b);
-            if top.height - b.y <= b.y - bot.height || (!down_free && side.is_none()) {
-                n = top.normal.normalize();
-                d = Vec3::new(b.x, top.height + s.skin, b.z);
+            let top_exit = (
+                top.normal.normalize(),
+                Vec3::new(b.x, top.height + s.skin, b.z),
+            );
+            (n, d) = if top.height - b.y <= b.y - bot.height {
+                top_exit
             } else if down_free {
-                n = bot.normal.normalize();
-                d = down;
+                (bot.normal.normalize(), down)
+            } else if let Some(q) = squeezed_out(l, b) {
+                (Vec3::new(q.x - b.x, 0.0, q.z - b.z).normalize(), q)
             } else {
-                d = side.unwrap_or(b);
-                n = Vec3::new(d.x - b.x, 0.0, d.z - b.z).normalize();
-            }
+                top_exit
+            };
         }
         cpt = d;
     }
