@@ -176,7 +176,7 @@ fn contact_once(
         let (d, v1) = contact_cpu(
             &layers,
             settings,
-            p.particle_mass(),
+            &p,
             &body_data,
             moved,
             &mut imp,
@@ -300,7 +300,73 @@ fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
     }
 }
 
+fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
+    // Water in the gap between a closed wall (x = 0) and a body's side, thrown into the body
+    // deeper than the gap is wide: its reflection (restitution 0.8-1) would cross the wall, so
+    // the pass leaves it at the wall plane (the walls' rule ran before it).
+    let gpu = common::gpu();
+    let mut r = common::rng("water_reflected_off_a_body_beside_a_wall_stays_inside");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.6, 1.0));
+    let texel = 1.0 / 128.0;
+    let gap = r.random_range(3.0..5.0) * texel;
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let b = bodies
+        .insert(RigidBodyBuilder::dynamic().translation(Vector::new(gap + 0.1, 0.3, 0.5)));
+    colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.2, 0.15), b, &mut bodies);
+    let common::heightmap::Drawn {
+        raster,
+        spec,
+        table,
+    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let dt = 4e-3;
+    let (mut pos, mut vel) = (Vec::new(), Vec::new());
+    for _ in 0..400 {
+        // A in the free texels of the gap, B inside the body, 1.3-2 gaps behind its face, at
+        // mid-height (its top and bottom farther than the move).
+        let a = Vec3::new(
+            r.random_range(0.3 * texel..gap - 1.5 * texel),
+            r.random_range(0.25..0.35),
+            r.random_range(0.4..0.6),
+        );
+        let bx = gap + r.random_range(1.3..2.0) * gap;
+        pos.push(a);
+        vel.push(Vec3::new((bx - a.x) / dt, 0.0, 0.0));
+    }
+    let p = FluidParams {
+        solver,
+        domain,
+        capacity: pos.len() as u32,
+        gravity: Vec3::ZERO,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vel).unwrap();
+    let settings = ContactSettings {
+        restitution: r.random_range(0.8..1.0),
+        ..Default::default()
+    };
+    let run = contact_once(
+        &gpu,
+        &mut f,
+        &bodies,
+        &raster,
+        &spec,
+        &table,
+        &settings,
+        |_| (Vec3::ZERO, Vec3::ZERO),
+        &[Stage::Grid, Stage::Integrate],
+    );
+    assert_eq!(run.hits, 400, "particles thrown into the body");
+    let at_wall = run.moves.iter().filter(|(_, _, d)| d.x == 0.0).count();
+    assert!(
+        at_wall >= 360,
+        "{at_wall} of 400 reflections held at the wall plane"
+    );
+}
+
 common::both_solvers!(
     contact_matches_cpu_and_leaves_no_particle_inside,
     water_caught_under_a_resting_body_is_squeezed_out_sideways,
+    water_reflected_off_a_body_beside_a_wall_stays_inside,
 );

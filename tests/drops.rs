@@ -83,13 +83,8 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
         .spawn_block(Vec3::ZERO, [24, layers, 24])
         .unwrap();
     let n = water.fluid.stats_sync().unwrap().alive;
-    // Inside the domain within 1 mm: the contact pass runs after the walls, so a particle a
-    // body's face reflects beside a wall can stand a fraction of a millimetre past it until the
-    // next substep's walls (measured once in 25 seeds: 0.18 mm).
-    let inside = |x: Vec3| {
-        let e = Vec3::splat(1e-3);
-        x.cmpge(p.domain.min - e).all() && x.cmple(p.domain.max + e).all()
-    };
+    // Inside the domain: the contact pass keeps what it reflects inside the closed walls.
+    let inside = |x: Vec3| p.domain.contains(x);
     let g = 9.81f32;
     let m = p.particle_mass();
     // Kinetic plus potential energy (J, potential from y = 0) of the water and of the bodies.

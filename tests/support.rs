@@ -242,7 +242,7 @@ fn support_terms_and_body_update_match_cpu() {
         let (d, v) = contact_cpu(
             &layers,
             &Default::default(),
-            p.particle_mass(),
+            &p,
             &body_data,
             m,
             &mut imp,

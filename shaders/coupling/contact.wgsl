@@ -181,8 +181,19 @@ fn contact_pass(
         vr -= (1.0 + C.restitution) * vn * n;
     }
     let v1 = vb + vr;
-    pos[i] = vec4<f32>(d, FLAG_ALIVE);
-    vel[i] = vec4<f32>(v1, 0.0);
+    // Kept inside the closed walls (whose rule ran before this pass): a reflection off a body
+    // beside a wall can cross it. The body's impulse is what the body did, before this.
+    let dw = clamp_to_walls(d, P);
+    var vw = v1;
+    for (var a = 0u; a < 3u; a++) {
+        if dw[a] > d[a] {
+            vw[a] = max(vw[a], 0.0);
+        } else if dw[a] < d[a] {
+            vw[a] = min(vw[a], 0.0);
+        }
+    }
+    pos[i] = vec4<f32>(dw, FLAG_ALIVE);
+    vel[i] = vec4<f32>(vw, 0.0);
     if owner != 0u {
         let j = -C.mass * (v1 - v0); // impulse on the body (N s)
         add_impulse(owner, j, cross(cpt - com, j));

@@ -5,6 +5,8 @@ use crate::error::{CascataError, Result};
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::heightmap::{HeightmapRaster, Layers};
+use crate::params::FluidParams;
+use crate::sph::pbf2013::clamp_to_walls;
 use glam::Vec3;
 
 /// Contact settings.
@@ -172,7 +174,7 @@ pub fn squeezed_out(l: &Layers, b: Vec3) -> Option<Vec3> {
 pub fn contact_cpu(
     l: &Layers,
     s: &ContactSettings,
-    mass: f32,
+    p: &FluidParams,
     bodies: &[BodyGpu],
     m: Moved,
     impulses: &mut [[f64; 6]],
@@ -295,12 +297,28 @@ pub fn contact_cpu(
     }
     let v1 = vb + vr;
     if owner != 0 {
-        let j = -mass * (v1 - v0);
+        let j = -p.particle_mass() * (v1 - v0);
         let tq = (cpt - com).cross(j);
         let acc = &mut impulses[owner as usize - 1];
         for (k, x) in [j.x, j.y, j.z, tq.x, tq.y, tq.z].into_iter().enumerate() {
             acc[k] += (x * FIXED_SCALE).round() as f64 / FIXED_SCALE as f64;
         }
     }
-    (d, v1)
+    inside_walls(d, v1, p)
+}
+
+/// A contact result kept inside the closed walls: the position clamped to them and the
+/// velocity into a wall it was clamped at dropped (the walls' own rule, which the contact pass
+/// runs after; the body's impulse is what the body did, before this).
+pub fn inside_walls(d: Vec3, v: Vec3, p: &FluidParams) -> (Vec3, Vec3) {
+    let c = clamp_to_walls(d, p);
+    let mut w = v;
+    for a in 0..3 {
+        if c[a] > d[a] {
+            w[a] = w[a].max(0.0);
+        } else if c[a] < d[a] {
+            w[a] = w[a].min(0.0);
+        }
+    }
+    (c, w)
 }
