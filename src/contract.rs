@@ -69,6 +69,7 @@ fn mirrors() -> Vec<Mirror> {
                 pbf_reach,
                 pbf_substeps,
                 wall_friction,
+                boundary_shift,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),

@@ -177,6 +177,16 @@ pub(crate) fn in_range(field: &'static str, v: f32, min: f32, max: f32) -> Resul
 }
 
 impl FluidParams {
+    /// Distance in front of a fixed boundary's face (walls, ground) where its virtual fluid
+    /// begins (m):
+    /// [`PbfParams::boundary_shift`] spacings under PBF, 0 under WCSPH (the paper's walls).
+    pub fn boundary_shift(&self) -> f32 {
+        match self.solver {
+            Solver::Pbf(s) => s.boundary_shift * self.spacing,
+            Solver::Wcsph => 0.0,
+        }
+    }
+
     /// Particle mass m (kg).
     pub fn particle_mass(&self) -> f32 {
         self.mass

@@ -173,14 +173,7 @@ fn contact_once(
             pos: b,
             vel: v,
         };
-        let (d, v1) = contact_cpu(
-            &layers,
-            settings,
-            &p,
-            &body_data,
-            moved,
-            &mut imp,
-        );
+        let (d, v1) = contact_cpu(&layers, settings, &p, &body_data, moved, &mut imp);
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));
         assert_eq!(
             layers.solid_at(gd),
@@ -311,8 +304,8 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
     let gap = r.random_range(3.0..5.0) * texel;
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();
-    let b = bodies
-        .insert(RigidBodyBuilder::dynamic().translation(Vector::new(gap + 0.1, 0.3, 0.5)));
+    let b =
+        bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(gap + 0.1, 0.3, 0.5)));
     colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.2, 0.15), b, &mut bodies);
     let common::heightmap::Drawn {
         raster,

@@ -1,7 +1,10 @@
 //! Kernel properties: normalisation, derivative constants, compact support, wall integrals.
 
+mod common;
 use cascata::sph::kernels::SmoothingKernels;
 use cascata::sph::walls;
+use cascata::{FluidParams, PbfParams, Solver};
+use rand::Rng;
 use std::f64::consts::PI;
 
 const H: f32 = 0.04;
@@ -115,5 +118,48 @@ fn wall_density_fraction_is_the_half_space_integral() {
             (slope - an).abs() < 2e-2 / H,
             "d {d}: slope fd {slope}, analytic {an}"
         );
+        // Behind the plane the share is the rest of the kernel; the slope is even.
+        assert!((walls::density_fraction(-d, H) - (1.0 - phi as f32)).abs() < 1e-6);
+        assert_eq!(
+            walls::density_fraction_slope(-d, H),
+            walls::density_fraction_slope(d, H)
+        );
     }
+}
+
+#[test]
+fn boundary_terms_begin_the_shift_in_front_of_the_face() {
+    // Under PBF the boundary's virtual fluid begins boundary_shift spacings in front of the
+    // face (continuous through it); under WCSPH at the face.
+    let mut r = common::rng("boundary_terms_begin_the_shift_in_front_of_the_face");
+    let shift = r.random_range(0.0..0.5);
+    let p = FluidParams {
+        solver: Solver::Pbf(PbfParams {
+            boundary_shift: shift,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let w = FluidParams {
+        solver: Solver::Wcsph,
+        ..p
+    };
+    assert_eq!(p.boundary_shift(), shift * p.spacing);
+    assert_eq!(w.boundary_shift(), 0.0);
+    for _ in 0..100 {
+        let d = r.random_range(-0.5 * p.h..1.2 * p.h);
+        let want = walls::density_fraction(d - shift * p.spacing, p.h);
+        assert_eq!(walls::boundary_fraction(d, &p), want);
+        assert_eq!(
+            walls::boundary_fraction(d, &w),
+            walls::density_fraction(d, p.h)
+        );
+        assert_eq!(
+            walls::boundary_slope(d, &p),
+            walls::density_fraction_slope(d - shift * p.spacing, p.h)
+        );
+    }
+    // Half the kernel at the shifted plane, more of it between the plane and the face.
+    assert!((walls::boundary_fraction(shift * p.spacing, &p) - 0.5).abs() < 1e-5);
+    assert!(shift < 1e-3 || walls::boundary_fraction(0.0, &p) > 0.5);
 }

@@ -74,11 +74,12 @@ fn a_settled_column_thirty_deep_is_incompressible() {
     );
     assert!((mean - 1.0).abs() <= 0.01, "mean density {mean} rho0");
     assert!(p95 <= 1.03, "95th percentile density {p95} rho0");
-    // The height: measured 3.2 % short of the particles' volume at rho0. A settled, disordered
-    // packing reads about 3 % less in the kernel sum than a lattice of the same number density,
-    // so at rho = rho0 by the kernel it is about 3 % denser in particles per volume.
+    // The height: with the boundaries' virtual fluid at the faces the first layer of this
+    // disordered packing sank about 0.05 s into each wall and the column stood 3.1 % short;
+    // begun 0.035 s in front of them (`PbfParams::boundary_shift`) it stands 0.2 % tall
+    // (8 columns wide: 0.3 % short).
     assert!(
-        (height / want - 1.0).abs() <= 0.045,
+        (height / want - 1.0).abs() <= 0.01,
         "height {height} m against {want} m"
     );
     // At rest: mean v^2 below (0.05 m/s)^2.

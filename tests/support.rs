@@ -239,14 +239,7 @@ fn support_terms_and_body_update_match_cpu() {
             pos: v3(&moved.pos[i]),
             vel: v3(&moved.vel[i]),
         };
-        let (d, v) = contact_cpu(
-            &layers,
-            &Default::default(),
-            &p,
-            &body_data,
-            m,
-            &mut imp,
-        );
+        let (d, v) = contact_cpu(&layers, &Default::default(), &p, &body_data, m, &mut imp);
         assert_eq!(
             layers.solid_at(v3(&after.pos[i])),
             0,

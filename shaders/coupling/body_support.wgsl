@@ -56,7 +56,7 @@ fn body_constraint(
             share = 1.0 - wall_terms(x, P).w;
             let g = ground_plane(x);
             if g.w < P.h {
-                share *= 1.0 - wall_density_fraction(g.w, P.h);
+                share *= 1.0 - boundary_fraction(g.w, P);
             }
             rho = density[i];
             t = accel[i];

@@ -30,7 +30,7 @@ fn ground_density(
     if g.w >= P.h {
         return;
     }
-    density[i] += P.rest_density * (1.0 - wall_terms(x, P).w) * wall_density_fraction(g.w, P.h);
+    density[i] += P.rest_density * (1.0 - wall_terms(x, P).w) * boundary_fraction(g.w, P);
 }
 
 @compute @workgroup_size(256)
@@ -50,7 +50,7 @@ fn ground_forces(
     }
     let rho = density[i];
     let scale = pressure(rho, P) * P.rest_density / (rho * rho);
-    let a = accel[i].xyz + scale * wall_density_slope(g.w, P.h) * g.xyz;
+    let a = accel[i].xyz + scale * boundary_slope(g.w, P) * g.xyz;
     accel[i] = vec4<f32>(a, 0.0);
     if finite3(a) {
         atomicMax(&state.a_max, bitcast<u32>(length(a)));
@@ -73,7 +73,7 @@ fn ground_constraint(
         return;
     }
     let share = 1.0 - wall_terms(x, P).w;
-    density[i] += P.rest_density * share * wall_density_fraction(g.w, P.h);
+    density[i] += P.rest_density * share * boundary_fraction(g.w, P);
     let t = accel[i];
-    accel[i] = vec4<f32>(t.xyz - share * wall_density_slope(g.w, P.h) * g.xyz, t.w);
+    accel[i] = vec4<f32>(t.xyz - share * boundary_slope(g.w, P) * g.xyz, t.w);
 }

@@ -47,6 +47,10 @@ struct SimParams {
     pbf_reach: f32,         // PBF: most a particle may move in one substep (m)
     pbf_substeps: u32,      // PBF: substeps per frame asked for
     wall_friction: f32,     // PBF: friction rate k of the closed walls (1/s)
+    boundary_shift: f32,    // virtual fluid begins this far in front of every boundary face (m)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Per-step request (uniform, written by each step call).
@@ -163,26 +167,41 @@ fn pressure(rho: f32, sp: SimParams) -> f32 {
 
 // Closed walls as a virtual fluid at rest density (CPU twin and derivation: src/sph/walls.rs).
 // Phi(d): share of the poly6 kernel behind a wall at distance d.
-fn wall_density_fraction(d: f32, h: f32) -> f32 {
+// For d < 0 (behind the plane) 1 - Phi(-d).
+fn wall_density_fraction(sd: f32, h: f32) -> f32 {
+    let d = abs(sd);
     if d >= h {
-        return 0.0;
+        return select(0.0, 1.0, sd < 0.0);
     }
-    let t = max(d / h, 0.0);
+    let t = d / h;
     let t2 = t * t;
     let t3 = t2 * t;
     let f = t3 / 3.0 - 3.0 * t3 * t2 / 5.0 + 3.0 * t3 * t2 * t2 / 7.0 - t3 * t3 * t3 / 9.0;
     let w = 1.0 - t2;
-    return 315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0);
+    let phi = 315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0);
+    return select(phi, 1.0 - phi, sd < 0.0);
 }
 
-// -dPhi/dd = 315 / (256 h) (1 - t^2)^4 (1/m).
-fn wall_density_slope(d: f32, h: f32) -> f32 {
+// -dPhi/dd = 315 / (256 h) (1 - t^2)^4 (1/m), even in d.
+fn wall_density_slope(sd: f32, h: f32) -> f32 {
+    let d = abs(sd);
     if d >= h {
         return 0.0;
     }
-    let t = max(d / h, 0.0);
+    let t = d / h;
     let w = 1.0 - t * t;
     return 315.0 / (256.0 * h) * w * w * w * w;
+}
+
+// Phi(d - shift) and -dPhi/dd there: the terms of a fixed boundary's face at distance d (the
+// closed walls, the ground), their virtual fluid beginning sp.boundary_shift in front of the
+// face (`sph::walls::boundary_fraction`; moving bodies' faces take Phi(d)).
+fn boundary_fraction(d: f32, sp: SimParams) -> f32 {
+    return wall_density_fraction(d - sp.boundary_shift, sp.h);
+}
+
+fn boundary_slope(d: f32, sp: SimParams) -> f32 {
+    return wall_density_slope(d - sp.boundary_shift, sp.h);
 }
 
 // Over closed faces within h: (sum -dPhi/dd n, 1 - prod (1 - Phi)).
@@ -195,15 +214,15 @@ fn wall_terms(x: vec3<f32>, sp: SimParams) -> vec4<f32> {
         if (sp.open_mask & (1u << (2u * a))) == 0u {
             let d = x[a] - sp.domain_min[a];
             if d < sp.h {
-                inside *= 1.0 - wall_density_fraction(d, sp.h);
-                g += wall_density_slope(d, sp.h) * n;
+                inside *= 1.0 - boundary_fraction(d, sp);
+                g += boundary_slope(d, sp) * n;
             }
         }
         if (sp.open_mask & (1u << (2u * a + 1u))) == 0u {
             let d = sp.domain_max[a] - x[a];
             if d < sp.h {
-                inside *= 1.0 - wall_density_fraction(d, sp.h);
-                g -= wall_density_slope(d, sp.h) * n;
+                inside *= 1.0 - boundary_fraction(d, sp);
+                g -= boundary_slope(d, sp) * n;
             }
         }
     }
@@ -224,7 +243,7 @@ fn wall_friction(x: vec3<f32>, v: vec3<f32>, sp: SimParams, dt: f32) -> vec3<f32
             let d = select(x[a] - sp.domain_min[a], sp.domain_max[a] - x[a], side == 1u);
             if d < sp.h {
                 let normal = dot(out, n) * n;
-                let keep = max(1.0 - sp.wall_friction * wall_density_fraction(d, sp.h) * dt, 0.0);
+                let keep = max(1.0 - sp.wall_friction * boundary_fraction(d, sp) * dt, 0.0);
                 out = normal + (out - normal) * keep;
             }
         }

@@ -29,12 +29,15 @@ pub struct ContactSettings {
     pub radius: Option<f32>,
     /// Friction rate k of the water on moving bodies (1/s; [`super::friction::body_friction`]):
     /// within h of a body's face the water's velocity relative to the body, along the face,
-    /// loses k c Phi(d) dt a substep, and the body the opposite. `None`: under PBF the walls'
-    /// rate (`PbfParams::wall_friction`, 12 /s), under WCSPH 0 (its model as the paper has
-    /// it; 12 /s did not quiet a floating WCSPH box). 0 lets bodies slide through the water on
-    /// pressure alone.
+    /// loses k c Phi(d) dt a substep, and the body the opposite. `None`: under PBF
+    /// [`BODY_FRICTION`], under WCSPH 0 (its model as the paper has it; 12 /s did not quiet a
+    /// floating WCSPH box). 0 lets bodies slide through the water on pressure alone.
     pub friction: Option<f32>,
 }
+
+/// Default friction rate of the water on moving bodies under PBF (1/s): with it a floating
+/// box stopped drifting into the basin's wall and rocking (README, tests of the coupling).
+pub const BODY_FRICTION: f32 = 12.0;
 
 impl Default for ContactSettings {
     fn default() -> Self {

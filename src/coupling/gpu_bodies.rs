@@ -51,7 +51,7 @@ impl ContactParams {
             }),
             friction: s.friction.unwrap_or(match p.solver {
                 Solver::Wcsph => 0.0,
-                Solver::Pbf(pbf) => pbf.wall_friction,
+                Solver::Pbf(_) => super::contact::BODY_FRICTION,
             }),
         }
     }

@@ -34,7 +34,9 @@ use crate::heightmap::{HeightmapRaster, Layers, Moving, NO_SURFACE};
 use crate::params::{FluidParams, Solver};
 use crate::sph::muller2003::pressure;
 use crate::sph::pbf2013::{self, ConstraintTerms};
-use crate::sph::walls::{density_fraction, density_fraction_slope, wall_density};
+use crate::sph::walls::{
+    boundary_fraction, boundary_slope, density_fraction, density_fraction_slope, wall_density,
+};
 use glam::Vec3;
 
 /// Texels whose normal has |n_y| below this (steeper than about 72 degrees) get no term.
@@ -65,7 +67,7 @@ pub fn support_density(l: &Layers, p: &FluidParams, x: Vec3) -> f32 {
     match ground_plane(l, p, x) {
         Some((_, d)) => {
             let walls_inside = 1.0 - wall_density(x, p) / p.rest_density;
-            p.rest_density * walls_inside * density_fraction(d, p.h)
+            p.rest_density * walls_inside * boundary_fraction(d, p)
         }
         None => 0.0,
     }
@@ -76,7 +78,7 @@ pub fn support_gradient(l: &Layers, p: &FluidParams, x: Vec3) -> Vec3 {
     match ground_plane(l, p, x) {
         Some((n, d)) => {
             let walls_inside = 1.0 - wall_density(x, p) / p.rest_density;
-            -walls_inside * density_fraction_slope(d, p.h) * n
+            -walls_inside * boundary_slope(d, p) * n
         }
         None => Vec3::ZERO,
     }
@@ -85,9 +87,7 @@ pub fn support_gradient(l: &Layers, p: &FluidParams, x: Vec3) -> Vec3 {
 /// Acceleration the ground near `x` adds for a particle of density `rho` (m/s^2).
 pub fn support_acceleration(l: &Layers, p: &FluidParams, x: Vec3, rho: f32) -> Vec3 {
     match ground_plane(l, p, x) {
-        Some((n, d)) => {
-            pressure(rho, p) * p.rest_density / (rho * rho) * density_fraction_slope(d, p.h) * n
-        }
+        Some((n, d)) => pressure(rho, p) * p.rest_density / (rho * rho) * boundary_slope(d, p) * n,
         None => Vec3::ZERO,
     }
 }
@@ -176,7 +176,7 @@ pub fn body_terms(
     };
     let mut share = 1.0 - wall_density(x, p) / p.rest_density;
     if let Some((_, d)) = ground_plane(l, p, x) {
-        share *= 1.0 - density_fraction(d, p.h);
+        share *= 1.0 - boundary_fraction(d, p);
     }
     let mut t = terms;
     let mut near = Vec::new();

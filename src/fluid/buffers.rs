@@ -46,6 +46,9 @@ pub struct SimParamsGpu {
     pub pbf_reach: f32,
     pub pbf_substeps: u32,
     pub wall_friction: f32,
+    /// [`FluidParams::boundary_shift`] (m).
+    pub boundary_shift: f32,
+    pub _pad: [u32; 3],
 }
 
 impl SimParamsGpu {
@@ -91,6 +94,8 @@ impl SimParamsGpu {
             pbf_reach: s.max_move * p.h,
             pbf_substeps: s.substeps.max(1),
             wall_friction: s.wall_friction,
+            boundary_shift: p.boundary_shift(),
+            _pad: [0; 3],
         }
     }
 }

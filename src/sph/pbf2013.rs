@@ -25,7 +25,7 @@
 use super::grid::NeighbourGrid;
 use super::kernels::SmoothingKernels;
 use super::muller2003::{COINCIDENT, COINCIDENT_DIR};
-use super::walls::{density_fraction_slope, wall_density};
+use super::walls::{boundary_slope, wall_density};
 use crate::error::Result;
 use crate::params::{FluidParams, in_range};
 use glam::Vec3;
@@ -56,13 +56,23 @@ pub struct PbfParams {
     pub over_relaxation: f32,
     /// Friction rate k of the closed domain walls (1/s): within h of a wall the velocity along
     /// it loses k Phi(d) dt a substep ([`crate::sph::walls::wall_friction`]). 0 is free slip;
-    /// the default is calibrated so that a dam break's surge front follows Koshizuka and Oka
-    /// (1996) and Martin and Moyce (1952) within 10 % (`tests/dam_break.rs`).
+    /// the default (18 /s, with the default `boundary_shift`) is calibrated so that a dam
+    /// break's surge front follows Koshizuka and Oka (1996) and Martin and Moyce (1952) within
+    /// 10 % (`tests/dam_break.rs`; at 17 /s its early front runs 10.3 % ahead).
     pub wall_friction: f32,
+    /// How far in front of the fixed boundaries' faces (the closed walls, the ground) their
+    /// virtual fluid begins, as a fraction of the spacing: their terms are taken at d - shift
+    /// ([`crate::sph::walls::boundary_fraction`]). With 0 the first layer of a settled,
+    /// disordered packing sinks about 0.05 s into each face, and a column 4 spacings wide and
+    /// 30 deep stands 3.1 % short of its volume at rest density (8 wide: 2.2 %); with the
+    /// default 0.035 it stands 0.2 % tall (8 wide: 0.3 % short; `tests/pbf_column.rs`).
+    /// Moving bodies' faces keep their virtual fluid at the face: the shift would float them
+    /// higher by about its width, and PBF already floats a flat box 12-16 % shallow.
+    pub boundary_shift: f32,
 }
 
 /// Default [`PbfParams::wall_friction`] (1/s).
-pub const WALL_FRICTION: f32 = 12.0;
+pub const WALL_FRICTION: f32 = 18.0;
 
 impl Default for PbfParams {
     fn default() -> Self {
@@ -77,6 +87,7 @@ impl Default for PbfParams {
             xsph: 0.01,
             over_relaxation: 1.0,
             wall_friction: WALL_FRICTION,
+            boundary_shift: 0.035,
         }
     }
 }
@@ -93,6 +104,7 @@ impl PbfParams {
         in_range("pbf.scorr_dq", self.scorr_dq, 0.01, 0.9)?;
         in_range("pbf.xsph", self.xsph, 0.0, 1.0)?;
         in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)?;
+        in_range("pbf.boundary_shift", self.boundary_shift, 0.0, 0.5)?;
         in_range("pbf.wall_friction", self.wall_friction, 0.0, 1.0e4)
     }
 }
@@ -154,10 +166,10 @@ fn wall_gradient(x: Vec3, p: &FluidParams) -> Vec3 {
         let mut n = Vec3::ZERO;
         n[a] = 1.0;
         if open & (1 << (2 * a)) == 0 {
-            g -= density_fraction_slope(x[a] - p.domain.min[a], p.h) * n;
+            g -= boundary_slope(x[a] - p.domain.min[a], p) * n;
         }
         if open & (1 << (2 * a + 1)) == 0 {
-            g += density_fraction_slope(p.domain.max[a] - x[a], p.h) * n;
+            g += boundary_slope(p.domain.max[a] - x[a], p) * n;
         }
     }
     g

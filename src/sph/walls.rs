@@ -15,12 +15,16 @@
 use crate::params::FluidParams;
 use glam::Vec3;
 
-/// Phi(d): fraction of the poly6 kernel behind a wall at distance d >= 0 (dimensionless).
+/// Phi(d): fraction of the poly6 kernel behind a plane at signed distance d (dimensionless):
+/// for d < 0 (the particle behind the plane) 1 - Phi(-d).
 pub fn density_fraction(d: f32, h: f32) -> f32 {
+    if d < 0.0 {
+        return 1.0 - density_fraction(-d, h);
+    }
     if d >= h {
         return 0.0;
     }
-    let t = (d / h).max(0.0);
+    let t = d / h;
     let t2 = t * t;
     let t3 = t2 * t;
     let f = t3 / 3.0 - 3.0 * t3 * t2 / 5.0 + 3.0 * t3 * t2 * t2 / 7.0 - t3 * t3 * t3 / 9.0;
@@ -28,14 +32,28 @@ pub fn density_fraction(d: f32, h: f32) -> f32 {
     315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0)
 }
 
-/// -dPhi/dd = 2 pi int_d^h W_poly6(r) r dr = 315 / (256 h) (1 - t^2)^4 (1/m).
+/// -dPhi/dd = 2 pi int_|d|^h W_poly6(r) r dr = 315 / (256 h) (1 - t^2)^4 (1/m), even in d.
 pub fn density_fraction_slope(d: f32, h: f32) -> f32 {
+    let d = d.abs();
     if d >= h {
         return 0.0;
     }
-    let t = (d / h).max(0.0);
+    let t = d / h;
     let w = 1.0 - t * t;
     315.0 / (256.0 * h) * w * w * w * w
+}
+
+/// Phi(d - shift): the share of the kernel a fixed boundary's face at distance `d` stands for,
+/// its virtual fluid beginning [`FluidParams::boundary_shift`] in front of the face. The
+/// closed walls and the ground take their terms from this and [`boundary_slope`]; moving
+/// bodies' faces take [`density_fraction`] at d.
+pub fn boundary_fraction(d: f32, p: &FluidParams) -> f32 {
+    density_fraction(d - p.boundary_shift(), p.h)
+}
+
+/// -dPhi/dd at d - shift (1/m), as [`boundary_fraction`].
+pub fn boundary_slope(d: f32, p: &FluidParams) -> f32 {
+    density_fraction_slope(d - p.boundary_shift(), p.h)
 }
 
 /// Iterates over the closed faces within h of `x`: (distance, inward normal).
@@ -64,14 +82,14 @@ fn closed_faces(x: Vec3, p: &FluidParams, mut f: impl FnMut(f32, Vec3)) {
 /// and exactly 3/4 and 7/8 at an edge or corner).
 pub fn wall_density(x: Vec3, p: &FluidParams) -> f32 {
     let mut inside = 1.0;
-    closed_faces(x, p, |d, _| inside *= 1.0 - density_fraction(d, p.h));
+    closed_faces(x, p, |d, _| inside *= 1.0 - boundary_fraction(d, p));
     p.rest_density * (1.0 - inside)
 }
 
 /// Acceleration the closed walls add to a particle of pressure `pi` (Pa) and density `rhoi`.
 pub fn wall_acceleration(x: Vec3, pi: f32, rhoi: f32, p: &FluidParams) -> Vec3 {
     let mut g = Vec3::ZERO;
-    closed_faces(x, p, |d, n| g += density_fraction_slope(d, p.h) * n);
+    closed_faces(x, p, |d, n| g += boundary_slope(d, p) * n);
     g * (pi * p.rest_density / (rhoi * rhoi))
 }
 
@@ -83,7 +101,7 @@ pub fn wall_friction(x: Vec3, v: Vec3, p: &FluidParams, k: f32, dt: f32) -> Vec3
     let mut out = v;
     closed_faces(x, p, |d, n| {
         let normal = out.dot(n) * n;
-        let keep = (1.0 - k * density_fraction(d, p.h) * dt).max(0.0);
+        let keep = (1.0 - k * boundary_fraction(d, p) * dt).max(0.0);
         out = normal + (out - normal) * keep;
     });
     out
