@@ -1,22 +1,32 @@
 //! The bevy plugin without a renderer (MinimalPlugins + bevy_rapier3d's plugin, fixed time
 //! steps): a light box floats and a heavy ball sinks through the plugin's systems; bodies the
-//! water touches get `InWater`, and `WaterContact` messages say they entered.
+//! water touches get `InWater`, and `WaterContact` messages say they entered and, lifted out,
+//! left; the water follows the context's gravity when the game changes it; the water's dt
+//! under each `TimestepMode`; the limits and `WgpuSettings` offered to a game.
 #![cfg(feature = "bevy")]
 
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::{
-    Collider, ColliderMassProperties, NoUserData, RapierPhysicsPlugin, RigidBody, TimestepMode,
+    Collider, ColliderMassProperties, NoUserData, RapierConfiguration, RapierPhysicsPlugin,
+    RigidBody, TimestepMode, Velocity,
 };
-use cascata::bevy::{CascataPlugin, InWater, Water, WaterContact, WaterStats, WaterVolume};
+use cascata::bevy::{
+    CascataPlugin, InWater, Water, WaterContact, WaterProbe, WaterProbeAnswer, WaterStats,
+    WaterVolume, required_limits, water_dt, wgpu_settings,
+};
+use cascata::queries::{WaterAnswer, WaterQuery};
 use cascata::{Domain, FluidParams, PbfParams, Solver};
 
+/// Bodies that entered and that left the water, in message order.
 #[derive(Resource, Default)]
-struct Entered(Vec<Entity>);
+struct Entered(Vec<Entity>, Vec<Entity>);
 
 fn collect(mut read: MessageReader<WaterContact>, mut seen: ResMut<Entered>) {
     for m in read.read() {
         if m.entered {
             seen.0.push(m.body);
+        } else {
+            seen.1.push(m.body);
         }
     }
 }
@@ -86,10 +96,45 @@ fn light_box_floats_heavy_ball_sinks() {
             Transform::from_xyz(0.29, 0.24, 0.2),
         ))
         .id();
+    // Probes away from the bodies: the column's surface, a point in the water, one above it.
+    let probes = [
+        WaterQuery::Column { x: 0.2, z: 0.33 },
+        WaterQuery::Point(Vec3::new(0.2, 0.05, 0.33)),
+        WaterQuery::Point(Vec3::new(0.2, 0.35, 0.33)),
+    ]
+    .map(|q| app.world_mut().spawn(WaterProbe(q)).id());
     for _ in 0..150 {
         app.update();
     }
     let world = app.world_mut();
+    let answer = |world: &World, e: Entity| {
+        world
+            .get::<WaterProbeAnswer>(e)
+            .expect("a probe without an answer")
+            .answer
+    };
+    match answer(world, probes[0]) {
+        WaterAnswer::Column { surface, .. } => {
+            assert!(
+                (surface - d).abs() < 0.03,
+                "column surface {surface}, pool {d}"
+            )
+        }
+        other => panic!("column probe: {other:?}"),
+    }
+    match answer(world, probes[1]) {
+        WaterAnswer::Point { fraction, velocity } => {
+            assert!(
+                fraction > 0.5 && velocity.length() < 0.5,
+                "{fraction} {velocity}"
+            )
+        }
+        other => panic!("point probe: {other:?}"),
+    }
+    match answer(world, probes[2]) {
+        WaterAnswer::Point { fraction, .. } => assert!(fraction < 0.05, "dry point: {fraction}"),
+        other => panic!("point probe: {other:?}"),
+    }
     let y = |world: &World, e: Entity| world.get::<Transform>(e).unwrap().translation.y;
     let (yl, yh) = (y(world, light), y(world, heavy));
     let stats = world.query::<&WaterStats>().single(world).unwrap().0;
@@ -110,4 +155,72 @@ fn light_box_floats_heavy_ball_sinks() {
         entered.contains(&light) && entered.contains(&heavy),
         "{entered:?}"
     );
+    // The game turns gravity off and lifts the box well clear of the water: the water falls
+    // no more, and the box is said to have left it.
+    world
+        .query::<&mut RapierConfiguration>()
+        .single_mut(world)
+        .unwrap()
+        .gravity = Vec3::ZERO;
+    world
+        .entity_mut(light)
+        .insert((Transform::from_xyz(0.12, 0.34, 0.2), Velocity::zero()));
+    for _ in 0..20 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let water = world.query::<&Water>().single(world).unwrap();
+    assert_eq!(water.0.fluid.params().gravity, Vec3::ZERO);
+    let left = &world.resource::<Entered>().1;
+    assert!(
+        left.contains(&light),
+        "no left message for the box: {left:?}"
+    );
+    assert!(
+        !left.contains(&heavy),
+        "the sunk ball left the water: {left:?}"
+    );
+}
+
+#[test]
+fn water_dt_follows_the_timestep_mode() {
+    let fixed = TimestepMode::Fixed {
+        dt: 0.01,
+        substeps: 2,
+    };
+    assert_eq!(water_dt(&fixed, 0.5), 0.01);
+    let variable = TimestepMode::Variable {
+        max_dt: 1.0 / 30.0,
+        time_scale: 0.5,
+        substeps: 1,
+    };
+    assert_eq!(water_dt(&variable, 0.02), 0.01);
+    assert_eq!(water_dt(&variable, 1.0), 1.0 / 30.0);
+    let interpolated = TimestepMode::Interpolated {
+        dt: 1.0 / 60.0,
+        time_scale: 2.0,
+        substeps: 1,
+    };
+    assert_eq!(water_dt(&interpolated, 0.004), 0.008);
+}
+
+#[test]
+fn the_limits_offered_hold_the_water() {
+    // For fluids up to 4M particles: what the water needs of the device fits the limits
+    // offered (a binding within its buffer), and nothing is asked below wgpu's defaults.
+    let base = wgpu::Limits::default();
+    for capacity in [1000, 1 << 20, 1 << 22] {
+        let fluid = FluidParams {
+            capacity,
+            ..Default::default()
+        };
+        let need = cascata::fluid::required_limits(&fluid);
+        let l = required_limits(&fluid);
+        assert!(l.max_storage_buffer_binding_size >= need.storage_binding);
+        assert!(l.max_buffer_size >= need.storage_binding);
+        assert!(l.max_storage_buffers_per_shader_stage >= need.storage_buffers_per_stage);
+        assert!(l.max_buffer_size >= base.max_buffer_size);
+        assert!(l.max_storage_buffer_binding_size >= base.max_storage_buffer_binding_size);
+        assert_eq!(wgpu_settings(&fluid).limits, l);
+    }
 }

@@ -303,3 +303,86 @@ fn dropped_bodies_build_and_fall_into_the_water() {
     assert!(y_light > 0.0 && y_light < at.y, "the light box: {y_light}");
     assert_eq!(run.metrics().unwrap().non_finite, 0);
 }
+
+/// A kinematic path: at each waypoint its position, half-way between two their mean, held
+/// before the first and after the last, or repeating with the path's span.
+#[test]
+fn kinematic_paths_pass_their_waypoints() {
+    use cascata::scene::{BodyKind, Waypoint};
+    use glam::Vec3;
+    use rand::Rng;
+    let mut r = common::rng("kinematic_paths_pass_their_waypoints");
+    let mut t = r.random_range(-1.0..1.0f32);
+    let path: Vec<Waypoint> = (0..r.random_range(2..6))
+        .map(|_| {
+            t += r.random_range(0.1..2.0);
+            let p = Vec3::new(
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+            );
+            Waypoint {
+                t,
+                position: p.into(),
+            }
+        })
+        .collect();
+    let close = |a: Vec3, b: Vec3| (a - b).length() < 1e-4;
+    let at = |repeat: bool, t: f32| {
+        BodyKind::Kinematic {
+            path: path.clone(),
+            repeat,
+        }
+        .position_at(t)
+        .unwrap()
+    };
+    let (first, last) = (path[0], *path.last().unwrap());
+    for w in path.windows(2) {
+        let (a, b) = (Vec3::from(w[0].position), Vec3::from(w[1].position));
+        assert!(close(at(false, w[0].t), a) && close(at(false, w[1].t), b));
+        assert!(close(at(false, 0.5 * (w[0].t + w[1].t)), 0.5 * (a + b)));
+    }
+    assert!(close(at(false, first.t - 5.0), first.position.into()));
+    assert!(close(at(false, last.t + 5.0), last.position.into()));
+    let span = last.t - first.t;
+    for _ in 0..20 {
+        let t = r.random_range(first.t..last.t);
+        assert!(close(at(true, t + span), at(false, t)), "t {t}");
+        assert!(close(at(true, t), at(false, t)));
+    }
+    assert_eq!(BodyKind::Dynamic.position_at(1.0), None);
+}
+
+/// The road scene: the kinematic box follows its path frame by frame, and the water spreads
+/// down the road from its block.
+#[test]
+fn the_road_scene_drives_its_box_and_spreads_its_water() {
+    let g = common::gpu();
+    let scene = Scene::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/road.ron")).unwrap();
+    let k = scene
+        .bodies
+        .iter()
+        .position(|b| b.kind.position_at(0.0).is_some())
+        .expect("a kinematic body in the road scene");
+    let front = |run: &mut SceneRun| {
+        let x = run.water_mut().fluid.particles().unwrap().positions;
+        x.iter().map(|p| p.x).fold(f32::MIN, f32::max)
+    };
+    let mut run = SceneRun::new(&g, &scene).unwrap();
+    let start = front(&mut run);
+    for _ in 0..20 {
+        run.step().unwrap();
+        let want = scene.bodies[k]
+            .kind
+            .position_at(run.clock().1 as f32)
+            .unwrap();
+        let at = run.body(k).expect("the box").translation();
+        assert!((at - want).length() < 1e-4, "box at {at}, path {want}");
+    }
+    let now = front(&mut run);
+    assert!(
+        now > start + 0.1,
+        "the water's front moved from {start} to {now} m"
+    );
+    assert_eq!(run.metrics().unwrap().non_finite, 0);
+}

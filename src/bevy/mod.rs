@@ -3,9 +3,10 @@
 //!
 //! ```text
 //! PhysicsSet::SyncBackend                 bevy_rapier: components -> rapier sets
-//! WaterSet::Setup                         new water volumes, faucets and sinks synced
+//! WaterSet::Setup                         new water volumes, faucets, sinks and probes synced
 //! WaterSet::Step                          WaterWorld::step on the context's rapier sets
-//! WaterSet::Writeback                     stats, body water data, enter/leave messages
+//! WaterSet::Writeback                     stats, body water data, enter/leave messages,
+//!                                         probe answers
 //! PhysicsSet::StepSimulation              bevy_rapier steps rapier
 //! ```
 //!
@@ -21,8 +22,11 @@
 //! two clocks agree over time but a body may be up to one `dt` ahead of or behind the water,
 //! and impulses are applied per tick.
 //!
-//! **Gravity** is the context's `RapierConfiguration::gravity` when the water is created
-//! (later changes are not followed).
+//! **Gravity** is the context's `RapierConfiguration::gravity`, followed every tick (a game
+//! that changes it changes the water's too).
+//!
+//! **Queries**: a [`WaterProbe`] on any entity is answered on the GPU each frame and the
+//! answer lands on the entity as [`WaterProbeAnswer`] about a frame later, never blocking.
 //!
 //! **Drawing**: with bevy's renderer in the app, each volume's surface is rebuilt on the GPU
 //! during bevy's extract and drawn in the transparent 3D phase from the crate's own buffers
@@ -42,6 +46,7 @@ use crate::coupling::{BodyWater, CouplingParams, WaterEvent, WaterWorld};
 use crate::error::Result;
 use crate::gpu::Gpu;
 use crate::params::FluidParams;
+use crate::queries::{MAX_QUERIES, WaterAnswer, WaterQuery};
 use crate::sources::{Faucet, Sink};
 use crate::surface::{GpuSurface, SurfaceParams};
 use crate::{FaucetId, FluidStats, SinkId};
@@ -97,7 +102,7 @@ impl Plugin for CascataPlugin {
             .add_systems(
                 self.schedule,
                 (
-                    (create_water, sync_faucets, sync_sinks)
+                    (create_water, sync_faucets, sync_sinks, sync_probes)
                         .chain()
                         .in_set(WaterSet::Setup),
                     step_water.in_set(WaterSet::Step),
@@ -146,6 +151,25 @@ pub struct WaterSink(pub Sink);
 #[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
 pub struct InWater(pub BodyWater);
 
+/// A question about the (first) water volume's water, on any entity: a column's surface and
+/// depth, or the water's volume fraction and velocity at a point ([`WaterQuery`]). Its answer
+/// arrives on the same entity as [`WaterProbeAnswer`] about a frame later. At most
+/// [`MAX_QUERIES`] probes are answered (by entity order).
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct WaterProbe(pub WaterQuery);
+
+/// The latest answer to the entity's [`WaterProbe`], and the serial of the water frame it
+/// describes.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct WaterProbeAnswer {
+    pub answer: WaterAnswer,
+    pub frame: u32,
+}
+
+/// The probes whose queries the water answers now: entities and their queries, in order.
+#[derive(Component, Default)]
+struct Probes(Vec<Entity>, Vec<WaterQuery>);
+
 /// A body entered (`entered`) or left the water.
 #[derive(Message, Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WaterContact {
@@ -161,9 +185,26 @@ pub struct WaterGpu(pub Option<Gpu>);
 /// `fluid` (storage buffers per stage and the largest storage binding).
 pub fn required_limits(fluid: &FluidParams) -> wgpu::Limits {
     let need = crate::fluid::required_limits(fluid);
+    let base = wgpu::Limits::default();
     wgpu::Limits {
-        max_storage_buffers_per_shader_stage: need.storage_buffers_per_stage,
-        max_storage_buffer_binding_size: need.storage_binding,
+        max_storage_buffers_per_shader_stage: need
+            .storage_buffers_per_stage
+            .max(base.max_storage_buffers_per_shader_stage),
+        max_storage_buffer_binding_size: need
+            .storage_binding
+            .max(base.max_storage_buffer_binding_size),
+        // A binding is at most its buffer: the largest buffer is as large.
+        max_buffer_size: need.storage_binding.max(base.max_buffer_size),
+        ..base
+    }
+}
+
+/// `WgpuSettings` for bevy's `RenderPlugin` whose device can run the water of `fluid`
+/// (bevy's defaults with [`required_limits`]):
+/// `RenderPlugin { render_creation: wgpu_settings(&fluid).into(), ..default() }`.
+pub fn wgpu_settings(fluid: &FluidParams) -> ::bevy::render::settings::WgpuSettings {
+    ::bevy::render::settings::WgpuSettings {
+        limits: required_limits(fluid),
         ..Default::default()
     }
 }
@@ -235,7 +276,12 @@ fn create_water(world: &mut World) {
         match made {
             Ok((w, surface)) => {
                 let mut ent = world.entity_mut(e);
-                ent.insert((Water(w), WaterStats::default(), Sources::default()));
+                ent.insert((
+                    Water(w),
+                    WaterStats::default(),
+                    Sources::default(),
+                    Probes::default(),
+                ));
                 if let Some(s) = surface {
                     ent.insert(WaterSurface(s));
                 }
@@ -326,6 +372,37 @@ fn sync_sinks(sinks: Query<(Entity, &WaterSink)>, mut volumes: Query<(&mut Water
     });
 }
 
+fn sync_probes(
+    probes: Query<(Entity, &WaterProbe)>,
+    mut volumes: Query<(&mut Water, &mut Probes)>,
+) {
+    let Some((mut water, mut known)) = volumes.iter_mut().next() else {
+        return;
+    };
+    let mut list: Vec<(Entity, WaterQuery)> = probes.iter().map(|(e, p)| (e, p.0)).collect();
+    list.sort_by_key(|(e, _)| *e);
+    if list.len() > MAX_QUERIES {
+        warn!(
+            "cascata: {} water probes, the first {MAX_QUERIES} answered",
+            list.len()
+        );
+        list.truncate(MAX_QUERIES);
+    }
+    let same = list.len() == known.0.len()
+        && list
+            .iter()
+            .zip(known.0.iter().zip(&known.1))
+            .all(|((e, q), (ke, kq))| e == ke && q == kq);
+    if same {
+        return;
+    }
+    let (entities, queries): (Vec<Entity>, Vec<WaterQuery>) = list.into_iter().unzip();
+    match water.0.set_queries(&queries) {
+        Ok(()) => *known = Probes(entities, queries),
+        Err(e) => warn!("cascata: water probes: {e}"),
+    }
+}
+
 /// The water's dt this tick under bevy_rapier's timestep mode (see the module docs).
 pub fn water_dt(mode: &TimestepMode, delta: f32) -> f32 {
     match *mode {
@@ -339,7 +416,11 @@ pub fn water_dt(mode: &TimestepMode, delta: f32) -> f32 {
 
 fn step_water(
     mut volumes: Query<&mut Water>,
-    mut context: Query<(&mut RapierRigidBodySet, &RapierContextColliders)>,
+    mut context: Query<(
+        &mut RapierRigidBodySet,
+        &RapierContextColliders,
+        Option<&RapierConfiguration>,
+    )>,
     mode: Res<TimestepMode>,
     time: Res<Time>,
 ) {
@@ -347,9 +428,17 @@ fn step_water(
     if dt <= 0.0 {
         return;
     }
-    let Some((mut set, colliders)) = context.iter_mut().next() else {
+    let Some((mut set, colliders, config)) = context.iter_mut().next() else {
         return;
     };
+    // The water falls as the context's bodies do, also after the game changes gravity.
+    if let Some(c) = config {
+        for mut water in &mut volumes {
+            if let Err(e) = water.0.fluid.set_gravity(c.gravity) {
+                error!("cascata: gravity {}: {e}", c.gravity);
+            }
+        }
+    }
     let ip = IntegrationParameters {
         dt,
         ..Default::default()
@@ -363,13 +452,30 @@ fn step_water(
 
 fn write_back(
     mut commands: Commands,
-    mut volumes: Query<(&mut Water, &mut WaterStats)>,
+    mut volumes: Query<(&mut Water, &mut WaterStats, &Probes)>,
     bodies: Query<(Entity, &RapierRigidBodyHandle)>,
     mut messages: MessageWriter<WaterContact>,
 ) {
-    for (mut water, mut stats) in &mut volumes {
+    for (mut water, mut stats, probes) in &mut volumes {
         if let Ok(s) = water.0.fluid.stats() {
             stats.0 = s;
+        }
+        if let Ok(Some(a)) = water.0.answers() {
+            // Answers to the queries as they were set a frame ago: by index while they are
+            // today's, else by the query itself.
+            for (k, (&e, q)) in probes.0.iter().zip(&probes.1).enumerate() {
+                let i = if a.queries.get(k) == Some(q) {
+                    Some(k)
+                } else {
+                    a.queries.iter().position(|x| x == q)
+                };
+                if let Some(&answer) = i.and_then(|i| a.answers.get(i)) {
+                    commands.entity(e).try_insert(WaterProbeAnswer {
+                        answer,
+                        frame: a.frame,
+                    });
+                }
+            }
         }
         let events = water.0.water_events();
         let by_handle: HashMap<_, _> = bodies.iter().map(|(e, h)| (h.0, e)).collect();

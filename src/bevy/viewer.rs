@@ -60,6 +60,11 @@ pub fn run(scene: Scene, options: ViewerOptions) -> AppExit {
     let (w, h) = options.size.unwrap_or((1280, 800));
     let title = options.title.clone().unwrap_or_else(|| "cascata".into());
     let dt = 1.0 / scene.fps.0;
+    // bevy's device with the limits the scene's water needs.
+    let limits = match scene.fluid_params() {
+        Ok(fluid) => super::wgpu_settings(&fluid),
+        Err(_) => WgpuSettings::default(),
+    };
     App::new()
         .add_plugins((
             DefaultPlugins
@@ -76,7 +81,7 @@ pub fn run(scene: Scene, options: ViewerOptions) -> AppExit {
                 .set(RenderPlugin {
                     render_creation: WgpuSettings {
                         backends: Some(Backends::from_env().unwrap_or(Backends::PRIMARY)),
-                        ..Default::default()
+                        ..limits
                     }
                     .into(),
                     ..Default::default()

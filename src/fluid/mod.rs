@@ -364,6 +364,24 @@ impl GpuFluid {
         }
     }
 
+    /// Sets the gravity g (m/s^2) the water falls under from the next step on, as a game that
+    /// changes its physics world's gravity does (a `WaterWorld` predicts its bodies' support
+    /// from it too). A non-finite component is a typed error naming it, and nothing changes.
+    pub fn set_gravity(&mut self, g: Vec3) -> Result<()> {
+        let p = FluidParams {
+            gravity: g,
+            ..self.params
+        };
+        p.validate()?;
+        if p.gravity != self.params.gravity {
+            self.params = p;
+            self.bufs
+                .params
+                .write(&self.gpu, 0, &[buffers::SimParamsGpu::new(&p)]);
+        }
+        Ok(())
+    }
+
     /// Drops the simulated time carried into the next frame ([`FluidStats::time_debt`]), as a
     /// game does after a pause or a loading screen.
     pub fn clear_time_debt(&mut self) {

@@ -108,6 +108,8 @@ pub(crate) struct Sources {
     groups: Option<[[wgpu::BindGroup; 3]; 2]>,
     /// Particles requested this frame.
     requested: u32,
+    /// This frame's faucet and sink records before upload (kept: no allocation a frame).
+    scratch: (Vec<FaucetGpu>, Vec<SinkGpu>),
 }
 
 impl Sources {
@@ -169,6 +171,7 @@ impl Sources {
             drain,
             groups: None,
             requested: 0,
+            scratch: (Vec::new(), Vec::new()),
         }
     }
 
@@ -252,7 +255,8 @@ impl Sources {
         }
         let last = std::mem::replace(&mut self.last_dt, dt as f64);
         let (mut start, mut lattice_start) = (0u32, 0u32);
-        let mut records = Vec::with_capacity(self.faucets.len());
+        let (records, sinks) = &mut self.scratch;
+        records.clear();
         for f in &mut self.faucets {
             let layers = f.clock.advance(last, f.period);
             let n = f.lattice.len() as u32;
@@ -274,11 +278,12 @@ impl Sources {
             lattice_start += n;
         }
         if !records.is_empty() {
-            self.records.write(gpu, 0, &records);
+            self.records.write(gpu, 0, records);
         }
-        let sinks: Vec<SinkGpu> = self.sinks.iter().map(|(_, s)| SinkGpu::new(s)).collect();
+        sinks.clear();
+        sinks.extend(self.sinks.iter().map(|(_, s)| SinkGpu::new(s)));
         if !sinks.is_empty() {
-            self.sink_records.write(gpu, 0, &sinks);
+            self.sink_records.write(gpu, 0, sinks);
         }
         self.frame.write(
             gpu,
