@@ -118,11 +118,14 @@ fn wall_density_fraction_is_the_half_space_integral() {
             (slope - an).abs() < 2e-2 / H,
             "d {d}: slope fd {slope}, analytic {an}"
         );
-        // Behind the plane the share is the rest of the kernel; the slope is even.
-        assert!((walls::density_fraction(-d, H) - (1.0 - phi as f32)).abs() < 1e-6);
+        // Behind the plane: held at the plane's values.
+        assert_eq!(
+            walls::density_fraction(-d, H),
+            walls::density_fraction(0.0, H)
+        );
         assert_eq!(
             walls::density_fraction_slope(-d, H),
-            walls::density_fraction_slope(d, H)
+            walls::density_fraction_slope(0.0, H)
         );
     }
 }
@@ -130,7 +133,7 @@ fn wall_density_fraction_is_the_half_space_integral() {
 #[test]
 fn boundary_terms_begin_the_shift_in_front_of_the_face() {
     // Under PBF the boundary's virtual fluid begins boundary_shift spacings in front of the
-    // face (continuous through it); under WCSPH at the face.
+    // face; under WCSPH at the face.
     let mut r = common::rng("boundary_terms_begin_the_shift_in_front_of_the_face");
     let shift = r.random_range(0.0..0.5);
     let p = FluidParams {
@@ -159,7 +162,8 @@ fn boundary_terms_begin_the_shift_in_front_of_the_face() {
             walls::density_fraction_slope(d - shift * p.spacing, p.h)
         );
     }
-    // Half the kernel at the shifted plane, more of it between the plane and the face.
+    // Half the kernel at the shifted plane and between it and the face; less beyond it.
     assert!((walls::boundary_fraction(shift * p.spacing, &p) - 0.5).abs() < 1e-5);
-    assert!(shift < 1e-3 || walls::boundary_fraction(0.0, &p) > 0.5);
+    assert!((walls::boundary_fraction(0.0, &p) - 0.5).abs() < 1e-5);
+    assert!(walls::boundary_fraction(shift * p.spacing + 0.1 * p.h, &p) < 0.5);
 }

@@ -60,10 +60,12 @@ fn a_settled_column_thirty_deep_is_incompressible() {
     // Jacobi PBF leaves a compression that grows with depth and shrinks with substeps^2 x
     // iterations (measured at 30 deep: mean +1.8 %, p95 +6 % at 3 x 3; +0.8 % / +3.7 % at
     // 4 x 4; -0.4 % / +1.6 % at 6 x 4): deep water needs more of them than the default.
+    // The height needs the walls' virtual fluid begun in front of them (see below).
     let s = PbfParams {
         substeps: 6,
         iterations: 4,
         xsph: 0.05,
+        boundary_shift: 0.035,
         ..Default::default()
     };
     let (rho, height, want, v2) = settle(4, 30, s, 4.0);
@@ -74,10 +76,10 @@ fn a_settled_column_thirty_deep_is_incompressible() {
     );
     assert!((mean - 1.0).abs() <= 0.01, "mean density {mean} rho0");
     assert!(p95 <= 1.03, "95th percentile density {p95} rho0");
-    // The height: with the boundaries' virtual fluid at the faces the first layer of this
-    // disordered packing sank about 0.05 s into each wall and the column stood 3.1 % short;
-    // begun 0.035 s in front of them (`PbfParams::boundary_shift`) it stands 0.2 % tall
-    // (8 columns wide: 0.3 % short).
+    // The height: with the boundaries' virtual fluid at the faces (the default) the first
+    // layer of this disordered packing sinks about 0.05 s into each wall and the column stands
+    // 3.1 % short; begun 0.035 s in front of them (`PbfParams::boundary_shift`) it stands
+    // 0.23 % short.
     assert!(
         (height / want - 1.0).abs() <= 0.01,
         "height {height} m against {want} m"

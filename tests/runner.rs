@@ -1,6 +1,7 @@
 //! The scene runner binary as a user calls it (the README's first command runs it):
 //! `cascata run` writes PNG frames, per-frame metrics and PLY files and logs no error;
-//! `cascata check` prints a scene that reads back the same; a bad file fails with its line.
+//! `cascata view --headless --out` writes PNG frames without a window; `cascata check` prints
+//! a scene that reads back the same; a bad file fails with its line.
 
 use cascata::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -98,6 +99,27 @@ fn run_writes_frames_metrics_and_ply() {
     for name in ["surface.ply", "particles.ply"] {
         let head = std::fs::read(ply.join(name)).unwrap();
         assert!(head.starts_with(b"ply\n"), "{name} is not a PLY file");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn view_headless_writes_png_frames() {
+    // No window (and no `window` feature needed): the scene runs and its frames go to --out.
+    let dir = fresh_dir("view");
+    let out = cascata(&[
+        "view",
+        "scenes/dam_break.ron",
+        "--headless",
+        "--frames",
+        "2",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for f in 0..2 {
+        let p = dir.join(format!("frame_{f:05}.png"));
+        assert!(image::open(&p).is_ok(), "{p:?}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

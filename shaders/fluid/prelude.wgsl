@@ -166,25 +166,24 @@ fn pressure(rho: f32, sp: SimParams) -> f32 {
 }
 
 // Closed walls as a virtual fluid at rest density (CPU twin and derivation: src/sph/walls.rs).
-// Phi(d): share of the poly6 kernel behind a wall at distance d.
-// For d < 0 (behind the plane) 1 - Phi(-d).
+// Phi(d): share of the poly6 kernel behind a wall at distance d (d < 0, a particle behind the
+// plane: Phi(0) = 1/2, the contact pass's to resolve).
 fn wall_density_fraction(sd: f32, h: f32) -> f32 {
-    let d = abs(sd);
+    let d = max(sd, 0.0);
     if d >= h {
-        return select(0.0, 1.0, sd < 0.0);
+        return 0.0;
     }
     let t = d / h;
     let t2 = t * t;
     let t3 = t2 * t;
     let f = t3 / 3.0 - 3.0 * t3 * t2 / 5.0 + 3.0 * t3 * t2 * t2 / 7.0 - t3 * t3 * t3 / 9.0;
     let w = 1.0 - t2;
-    let phi = 315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0);
-    return select(phi, 1.0 - phi, sd < 0.0);
+    return 315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0);
 }
 
-// -dPhi/dd = 315 / (256 h) (1 - t^2)^4 (1/m), even in d.
+// -dPhi/dd = 315 / (256 h) (1 - t^2)^4 (1/m), at d = 0 for d < 0.
 fn wall_density_slope(sd: f32, h: f32) -> f32 {
-    let d = abs(sd);
+    let d = max(sd, 0.0);
     if d >= h {
         return 0.0;
     }

@@ -1,6 +1,8 @@
 //! The scene runner: `cascata run scenes/faucet.ron --frames N [--png DIR] [--every K]
 //! [--metrics FILE.json] [--export-ply DIR] [--size WxH]`. Headless: it writes PNG frames,
-//! per-frame metrics (JSON) and the last frame's surface and particles (PLY).
+//! per-frame metrics (JSON) and the last frame's surface and particles (PLY). `cascata view
+//! FILE` plays it in a window (feature `window`); `cascata view FILE --headless --frames N
+//! --out DIR` runs it without one, writing PNG frames.
 
 use cascata::scene::{BodySpec, FrameMetrics, Scene, SceneRun};
 use cascata::surface::export;
@@ -29,7 +31,7 @@ enum Command {
         #[arg(long, default_value_t = 120)]
         frames: u64,
         /// Writes rendered frames (PNG) into this directory.
-        #[arg(long)]
+        #[arg(long, visible_alias = "out")]
         png: Option<PathBuf>,
         /// Renders every K-th frame (and the last).
         #[arg(long, default_value_t = 1)]
@@ -66,6 +68,13 @@ enum Command {
         /// Window size, WIDTHxHEIGHT.
         #[arg(long, default_value = "1280x800")]
         size: String,
+        /// No window: runs the scene as `run` does (its --frames, default 120), writing PNG
+        /// frames into --out.
+        #[arg(long)]
+        headless: bool,
+        /// With --headless: the directory for the PNG frames.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Checks a scene file and prints it back as read.
     Check {
@@ -103,9 +112,29 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::View {
             scene,
             frames,
+            drop_every,
+            headless: true,
+            out,
+            ..
+        } => run(Cli {
+            command: Command::Run {
+                scene,
+                frames: frames.unwrap_or(120),
+                png: out,
+                every: 1,
+                size: "640x400".into(),
+                metrics: None,
+                export_ply: None,
+                drop_every,
+            },
+        }),
+        Command::View {
+            scene,
+            frames,
             screenshot,
             drop_every,
             size: s,
+            ..
         } => view(scene, frames, screenshot, drop_every, size(&s)?),
         Command::Run {
             scene,

@@ -108,6 +108,9 @@ pub struct PbfSpec {
     pub xsph: Option<f32>,
     /// The closed walls' friction rate (1/s; 0: free slip).
     pub wall_friction: Option<f32>,
+    /// Where the fixed boundaries' virtual fluid begins, in spacings in front of their faces
+    /// ([`PbfParams::boundary_shift`]).
+    pub boundary_shift: Option<f32>,
 }
 
 /// Fluid parameters that differ from [`FluidParams::default`].
@@ -310,6 +313,7 @@ impl Scene {
                     iterations: s.iterations.unwrap_or(base.iterations),
                     xsph: s.xsph.unwrap_or(base.xsph),
                     wall_friction: s.wall_friction.unwrap_or(base.wall_friction),
+                    boundary_shift: s.boundary_shift.unwrap_or(base.boundary_shift),
                     ..base
                 })
             }

@@ -56,23 +56,24 @@ pub struct PbfParams {
     pub over_relaxation: f32,
     /// Friction rate k of the closed domain walls (1/s): within h of a wall the velocity along
     /// it loses k Phi(d) dt a substep ([`crate::sph::walls::wall_friction`]). 0 is free slip;
-    /// the default (18 /s, with the default `boundary_shift`) is calibrated so that a dam
-    /// break's surge front follows Koshizuka and Oka (1996) and Martin and Moyce (1952) within
-    /// 10 % (`tests/dam_break.rs`; at 17 /s its early front runs 10.3 % ahead).
+    /// the default is calibrated so that a dam break's surge front follows Koshizuka and Oka
+    /// (1996) and Martin and Moyce (1952) within 10 % (`tests/dam_break.rs`).
     pub wall_friction: f32,
     /// How far in front of the fixed boundaries' faces (the closed walls, the ground) their
     /// virtual fluid begins, as a fraction of the spacing: their terms are taken at d - shift
-    /// ([`crate::sph::walls::boundary_fraction`]). With 0 the first layer of a settled,
-    /// disordered packing sinks about 0.05 s into each face, and a column 4 spacings wide and
-    /// 30 deep stands 3.1 % short of its volume at rest density (8 wide: 2.2 %); with the
-    /// default 0.035 it stands 0.2 % tall (8 wide: 0.3 % short; `tests/pbf_column.rs`).
-    /// Moving bodies' faces keep their virtual fluid at the face: the shift would float them
-    /// higher by about its width, and PBF already floats a flat box 12-16 % shallow.
+    /// ([`crate::sph::walls::boundary_fraction`]). 0 (the default) puts it at the face, where
+    /// the first layer of a settled, disordered packing sinks about 0.05 s into each face: a
+    /// column 4 spacings wide and 30 deep stands 3.1 % short of its volume at rest density
+    /// (8 wide: 2.2 %). 0.035 holds it within 1 % (0.23 % short;
+    /// `tests/pbf_column.rs`), but the walls' friction is calibrated at 0: with 0.035 a
+    /// quasi-2D dam break 4 particles deep runs 12 % ahead of Martin and Moyce early on, and
+    /// the 18 /s that brings it back within 10 % unsettles a floating box (README, model and
+    /// limits). Moving bodies' faces keep their virtual fluid at the face.
     pub boundary_shift: f32,
 }
 
 /// Default [`PbfParams::wall_friction`] (1/s).
-pub const WALL_FRICTION: f32 = 18.0;
+pub const WALL_FRICTION: f32 = 12.0;
 
 impl Default for PbfParams {
     fn default() -> Self {
@@ -87,7 +88,7 @@ impl Default for PbfParams {
             xsph: 0.01,
             over_relaxation: 1.0,
             wall_friction: WALL_FRICTION,
-            boundary_shift: 0.035,
+            boundary_shift: 0.0,
         }
     }
 }

@@ -15,16 +15,15 @@
 use crate::params::FluidParams;
 use glam::Vec3;
 
-/// Phi(d): fraction of the poly6 kernel behind a plane at signed distance d (dimensionless):
-/// for d < 0 (the particle behind the plane) 1 - Phi(-d).
+/// Phi(d): fraction of the poly6 kernel behind a plane at distance d (dimensionless); for
+/// d < 0 (a particle behind the plane, which the contact pass or the walls' clamp resolves)
+/// Phi(0) = 1/2. (The exact 1 - Phi(-d) there pushed water caught below a ground plane out
+/// so hard that a floating box in a basin rocked at 1.7 rad/s.)
 pub fn density_fraction(d: f32, h: f32) -> f32 {
-    if d < 0.0 {
-        return 1.0 - density_fraction(-d, h);
-    }
     if d >= h {
         return 0.0;
     }
-    let t = d / h;
+    let t = (d / h).max(0.0);
     let t2 = t * t;
     let t3 = t2 * t;
     let f = t3 / 3.0 - 3.0 * t3 * t2 / 5.0 + 3.0 * t3 * t2 * t2 / 7.0 - t3 * t3 * t3 / 9.0;
@@ -32,13 +31,13 @@ pub fn density_fraction(d: f32, h: f32) -> f32 {
     315.0 / 32.0 * (16.0 / 315.0 - f - t * w * w * w * w / 8.0)
 }
 
-/// -dPhi/dd = 2 pi int_|d|^h W_poly6(r) r dr = 315 / (256 h) (1 - t^2)^4 (1/m), even in d.
+/// -dPhi/dd = 2 pi int_d^h W_poly6(r) r dr = 315 / (256 h) (1 - t^2)^4 (1/m), its value at 0
+/// for d < 0.
 pub fn density_fraction_slope(d: f32, h: f32) -> f32 {
-    let d = d.abs();
     if d >= h {
         return 0.0;
     }
-    let t = d / h;
+    let t = (d / h).max(0.0);
     let w = 1.0 - t * t;
     315.0 / (256.0 * h) * w * w * w * w
 }
