@@ -315,14 +315,16 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
     let dt = 4e-3;
     let (mut pos, mut vel) = (Vec::new(), Vec::new());
     for _ in 0..400 {
-        // A in the free texels of the gap, B inside the body, 1.3-2 gaps behind its face, at
-        // mid-height (its top and bottom farther than the move).
+        // A in the free texels of the gap, B inside the body far enough behind its face that
+        // the reflection crosses the wall wherever the texels put the face (within a texel of
+        // x = gap: e (depth - texel) > gap + texel for e >= 0.8), at mid-height (its top and
+        // bottom farther than the move).
         let a = Vec3::new(
             r.random_range(0.3 * texel..gap - 1.5 * texel),
-            r.random_range(0.25..0.35),
+            r.random_range(0.27..0.33),
             r.random_range(0.4..0.6),
         );
-        let bx = gap + r.random_range(1.3..2.0) * gap;
+        let bx = gap + r.random_range(1.5 * gap + 3.0 * texel..2.0 * gap + 4.0 * texel);
         pos.push(a);
         vel.push(Vec3::new((bx - a.x) / dt, 0.0, 0.0));
     }
