@@ -154,6 +154,19 @@ fn a_bad_scene_fails_with_its_line() {
         "line {} is not named: {se}",
         at + 1
     );
+    // A value wrong only beside the others (more flow than the nozzle carries): its place and
+    // line.
+    let bad = good.replace("flow: 2.5", "flow: 500.0");
+    assert_ne!(bad, good);
+    std::fs::write(&file, &bad).unwrap();
+    let line = 1 + bad.lines().position(|l| l.contains("flow: 500.0")).unwrap();
+    let out = cascata(&["run", file.to_str().unwrap(), "--frames", "1"]);
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{se}");
+    assert!(
+        se.contains(&format!("bad.ron:{line}: scene faucets[0]")),
+        "place and line {line} not named: {se}"
+    );
     let out = cascata(&["run", "no/such/scene.ron"]);
     let se = text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{se}");

@@ -105,7 +105,18 @@ fn bad_scenes_name_field_and_line() {
     ] {
         let scene = Scene::parse(&text, "bad.ron").unwrap();
         match SceneRun::new(&g, &scene) {
-            Err(CascataError::SceneValue { place: p, .. }) => assert_eq!(p, place),
+            Err(CascataError::SceneValue { place: p, .. }) => {
+                assert_eq!(p, place);
+                // And its line: the entry's, as the runner names it.
+                let want = text
+                    .lines()
+                    .position(|l| l.contains(&place[..place.len() - 3]));
+                assert_eq!(
+                    cascata::scene::line_of(&text, &p),
+                    want.map(|l| l + 1),
+                    "{p}"
+                );
+            }
             Err(e) => panic!("{place}: expected a SceneValue error, got {e}"),
             Ok(_) => panic!("{place}: accepted"),
         }
@@ -385,4 +396,20 @@ fn the_road_scene_drives_its_box_and_spreads_its_water() {
         "the water's front moved from {start} to {now} m"
     );
     assert_eq!(run.metrics().unwrap().non_finite, 0);
+}
+
+/// The line of a place in a scene file: a field, or the k-th entry of a list written over
+/// several lines (after comments and strings that hold brackets and commas).
+#[test]
+fn places_have_their_lines() {
+    use cascata::scene::line_of;
+    let text = "// a (comment, with [brackets]\nScene(\n    domain: (min: (0.0, 0.0, 0.0), max: (1.0, 1.0, 1.0)),\n    faucets: [\n        (position: (0.1, 0.2, 0.3)),\n        // (not, one)\n        (position: (0.4, 0.5, 0.6)), (position: (0.7, 0.8, 0.9)),\n    ],\n    fluid: (capacity: 10),\n)";
+    assert_eq!(line_of(text, "domain"), Some(3));
+    assert_eq!(line_of(text, "faucets[0]"), Some(5));
+    assert_eq!(line_of(text, "faucets[1]"), Some(7));
+    assert_eq!(line_of(text, "faucets[2]"), Some(7));
+    assert_eq!(line_of(text, "faucets[3]"), None);
+    assert_eq!(line_of(text, "fluid"), Some(9));
+    assert_eq!(line_of(text, "sinks[0]"), None);
+    assert_eq!(line_of(text, "min"), None);
 }

@@ -95,6 +95,17 @@ fn main() {
     }
 }
 
+/// A scene value's error with the file and line of its place, as syntax errors have them.
+fn placed(e: cascata::CascataError, file: &std::path::Path) -> Box<dyn std::error::Error> {
+    if let cascata::CascataError::SceneValue { place, .. } = &e
+        && let Ok(text) = std::fs::read_to_string(file)
+        && let Some(line) = cascata::scene::line_of(&text, place)
+    {
+        return format!("{}:{line}: {e}", file.display()).into();
+    }
+    e.into()
+}
+
 fn size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once('x')
@@ -150,7 +161,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             let spec = Scene::load(&scene)?;
             let gpu = cascata::Gpu::new()?;
             eprintln!("adapter: {}", gpu.adapter_name());
-            let mut run = SceneRun::new(&gpu, &spec)?;
+            let mut run = SceneRun::new(&gpu, &spec).map_err(|e| placed(e, &scene))?;
             if metrics.is_some() {
                 run.set_profiling(true);
             }

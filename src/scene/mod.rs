@@ -10,11 +10,13 @@
 //! is built, naming its place (`faucets[1].flow`).
 
 mod bodies;
+mod place;
 mod rapier;
 mod run;
 mod values;
 
 pub use bodies::{Slab, drop_point};
+pub use place::line_of;
 pub use rapier::RapierWorld;
 pub use run::{BodyMetrics, FrameMetrics, SceneRun};
 pub use values::{Positive, V3};
