@@ -50,11 +50,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         0.75 + r.random_range(-0.05..0.05),
     )));
     colliders.insert_with_parent(ColliderBuilder::ball(0.08), over, &mut bodies);
-    let common::heightmap::Drawn {
-        raster,
-        spec,
-        table,
-    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let drawn = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
     // Particles raining down everywhere, fast enough to cross surfaces in one substep.
     let p = FluidParams {
         solver,
@@ -94,9 +90,7 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
         &gpu,
         &mut f,
         &bodies,
-        &raster,
-        &spec,
-        &table,
+        &drawn,
         &settings,
         body_vel,
         &[Stage::Grid, Stage::Density, Stage::Forces, Stage::Integrate],
@@ -112,19 +106,17 @@ fn contact_matches_cpu_and_leaves_no_particle_inside(solver: Solver) {
 /// against the CPU twin: every particle ends outside the solids, 99.5 % agree with the twin
 /// (f32 rounding can flip a bisection step right at the surface), and the impulse sums agree
 /// within 2 %.
-#[allow(clippy::too_many_arguments)]
 fn contact_once(
     gpu: &cascata::Gpu,
     f: &mut GpuFluid,
     bodies: &RigidBodySet,
-    raster: &cascata::heightmap::HeightmapRaster,
-    spec: &cascata::heightmap::HeightmapSpec,
-    table: &cascata::coupling::bodies::BodyTable,
+    drawn: &common::heightmap::Drawn,
     settings: &ContactSettings,
     body_vel: impl Fn(&RigidBody) -> (Vec3, Vec3),
     stages: &[Stage],
 ) -> ContactRun {
     let p = *f.params();
+    let (raster, spec, table) = (&drawn.raster, &drawn.spec, &drawn.table);
     let gpu_bodies = BodyBuffers::new(f, raster, settings, table.len() as u32).unwrap();
     let pass = ContactPass::new(f, raster, &gpu_bodies);
     let body_data: Vec<BodyGpu> = table
@@ -244,11 +236,7 @@ fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
         colliders.insert_with_parent(ColliderBuilder::cuboid(hx, hy, hz), b, &mut bodies);
         lows.push((c, rot, bottom, c.y.max(0.0) + 0.001));
     }
-    let common::heightmap::Drawn {
-        raster,
-        spec,
-        table,
-    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let drawn = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
     let mut pos = Vec::new();
     for &(c, rot, bottom, above) in &lows {
         for _ in 0..400 {
@@ -275,9 +263,7 @@ fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
         &gpu,
         &mut f,
         &bodies,
-        &raster,
-        &spec,
-        &table,
+        &drawn,
         &settings,
         |_| (Vec3::new(0.3, -0.2, 0.1), Vec3::ZERO),
         // Packed far denser than water: integrated under gravity alone, so that A and B both
@@ -307,11 +293,7 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
     let b =
         bodies.insert(RigidBodyBuilder::dynamic().translation(Vector::new(gap + 0.1, 0.3, 0.5)));
     colliders.insert_with_parent(ColliderBuilder::cuboid(0.1, 0.2, 0.15), b, &mut bodies);
-    let common::heightmap::Drawn {
-        raster,
-        spec,
-        table,
-    } = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let drawn = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
     let dt = 4e-3;
     let (mut pos, mut vel) = (Vec::new(), Vec::new());
     for _ in 0..400 {
@@ -345,9 +327,7 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
         &gpu,
         &mut f,
         &bodies,
-        &raster,
-        &spec,
-        &table,
+        &drawn,
         &settings,
         |_| (Vec3::ZERO, Vec3::ZERO),
         &[Stage::Grid, Stage::Integrate],

@@ -379,6 +379,9 @@ fn sync_probes(
     let Some((mut water, mut known)) = volumes.iter_mut().next() else {
         return;
     };
+    if probes.is_empty() && known.0.is_empty() {
+        return;
+    }
     let mut list: Vec<(Entity, WaterQuery)> = probes.iter().map(|(e, p)| (e, p.0)).collect();
     list.sort_by_key(|(e, _)| *e);
     if list.len() > MAX_QUERIES {

@@ -368,17 +368,19 @@ impl GpuFluid {
     /// changes its physics world's gravity does (a `WaterWorld` predicts its bodies' support
     /// from it too). A non-finite component is a typed error naming it, and nothing changes.
     pub fn set_gravity(&mut self, g: Vec3) -> Result<()> {
+        // Called every tick by the bevy plugin: the same gravity costs one compare.
+        if g == self.params.gravity {
+            return Ok(());
+        }
         let p = FluidParams {
             gravity: g,
             ..self.params
         };
         p.validate()?;
-        if p.gravity != self.params.gravity {
-            self.params = p;
-            self.bufs
-                .params
-                .write(&self.gpu, 0, &[buffers::SimParamsGpu::new(&p)]);
-        }
+        self.params = p;
+        self.bufs
+            .params
+            .write(&self.gpu, 0, &[buffers::SimParamsGpu::new(&p)]);
         Ok(())
     }
 
