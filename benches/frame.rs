@@ -7,17 +7,22 @@
 //!   adapter), rapier stepped each frame;
 //! - `surface`: the fluid plus `GpuSurface::update` each frame (N <= 1M).
 //!
-//! Columns: substeps x iterations per frame (mean; PBF iterations per substep, WCSPH none);
-//! GPU ms per frame, from the per-pass timestamps of 5 profiled frames (the sum of the passes'
-//! GPU time) where the device has timestamps, else wall time; wall ms per frame of frames
-//! submitted back to back (what bounds the frame rate when the GPU is the bottleneck); CPU us of
-//! the frame call itself (recording and submitting, no waiting); density error of the interior
+//! Columns: substeps x iterations per frame (mean over the 5 profiled frames; PBF iterations per
+//! substep, WCSPH none); GPU ms per frame, the sum of the per-pass timestamps of those 5 frames
+//! (the surface's passes included) where the device has timestamps, else wall time; wall ms
+//! per frame of the 30 timed frames submitted back to back (what bounds the frame rate when the
+//! GPU is the bottleneck), with their own substeps per frame (`timed substeps`: the column is
+//! collapsing, so they differ from the profiled frames'); CPU us of the frame call itself in
+//! those frames, recording and submitting, without the time it waited for the GPU
+//! ([`WaterWorld::last_wait`], shown apart as `wait us`) and without rapier's step (`rapier
+//! us`); density error of the interior
 //! (particles with at least 26 neighbours within h, against 33 in a rest lattice), |rho / rho0 -
 //! 1| with rho recomputed on the CPU from the read-back positions, mean and 95th percentile, in %.
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SETUPS=fluid,coupled,surface` and
-//! `CASCATA_BODIES=n` narrow it. Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_BODIES=n` narrow it; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
+//! `CASCATA_SUBSTEPS` override the PBF defaults (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -32,7 +37,7 @@ use rapier3d::prelude::*;
 use std::time::Instant;
 
 struct Row {
-    solver: &'static str,
+    solver: String,
     setup: &'static str,
     n: u32,
     bodies: u32,
@@ -40,7 +45,10 @@ struct Row {
     iterations: u32,
     gpu_ms: f64,
     wall_ms: f64,
+    timed_substeps: f64,
     cpu_us: f64,
+    wait_us: f64,
+    rapier_us: f64,
     err_mean: f64,
     err_p95: f64,
 }
@@ -70,10 +78,29 @@ fn density_error(f: &mut GpuFluid, p: &FluidParams) -> cascata::Result<(f64, f64
     Ok((mean, e[e.len() * 95 / 100]))
 }
 
+/// What one frame's call spent apart from its own work (s).
+#[derive(Default)]
+struct Apart {
+    wait: f64,
+    rapier: f64,
+}
+
 /// One set-up's frame and its fluid.
 trait Scene {
-    fn frame(&mut self) -> cascata::Result<()>;
+    fn frame(&mut self) -> cascata::Result<Apart>;
     fn fluid(&mut self) -> &mut GpuFluid;
+    /// Timestamps on or off for every GPU module of the set-up; false when not available.
+    fn set_profiling(&mut self, on: bool) -> bool {
+        self.fluid().set_profiling(on)
+    }
+    fn reset_timings(&mut self) {
+        self.fluid().reset_timings();
+    }
+    /// The per-pass tables since the reset, and their total GPU ms.
+    fn timings(&mut self) -> (String, f64) {
+        let t = self.fluid().timings();
+        (t.to_string(), t.total_ms())
+    }
 }
 
 struct Fluid {
@@ -82,15 +109,39 @@ struct Fluid {
 }
 
 impl Scene for Fluid {
-    fn frame(&mut self) -> cascata::Result<()> {
+    fn frame(&mut self) -> cascata::Result<Apart> {
         self.f.step(DT)?;
         if let Some(s) = &mut self.surface {
             s.update(&self.f)?;
         }
-        Ok(())
+        Ok(Apart::default())
     }
     fn fluid(&mut self) -> &mut GpuFluid {
         &mut self.f
+    }
+    fn set_profiling(&mut self, on: bool) -> bool {
+        let f = self.f.set_profiling(on);
+        match &mut self.surface {
+            Some(s) => f && s.set_profiling(on),
+            None => f,
+        }
+    }
+    fn reset_timings(&mut self) {
+        self.f.reset_timings();
+        if let Some(s) = &mut self.surface {
+            s.set_profiling(false);
+            s.set_profiling(true);
+        }
+    }
+    fn timings(&mut self) -> (String, f64) {
+        let t = self.f.timings();
+        let (mut text, mut total) = (t.to_string(), t.total_ms());
+        if let Some(s) = &self.surface {
+            let st = s.timings();
+            text += &format!("surface passes:\n{st}");
+            total += st.total_ms();
+        }
+        (text, total)
     }
 }
 
@@ -100,53 +151,107 @@ struct Coupled {
 }
 
 impl Scene for Coupled {
-    fn frame(&mut self) -> cascata::Result<()> {
+    fn frame(&mut self) -> cascata::Result<Apart> {
         let r = &mut self.rapier;
         self.water.step(&mut r.bodies, &r.colliders, &r.ip)?;
+        let t = Instant::now();
         r.step();
-        Ok(())
+        Ok(Apart {
+            wait: self.water.last_wait().as_secs_f64(),
+            rapier: t.elapsed().as_secs_f64(),
+        })
     }
     fn fluid(&mut self) -> &mut GpuFluid {
         &mut self.water.fluid
     }
 }
 
-/// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on.
-/// Returns (substeps per frame, wall ms, CPU us, GPU ms) and prints the profiled frames'
-/// per-pass table.
-fn measure(s: &mut dyn Scene) -> cascata::Result<(f64, f64, f64, f64)> {
+/// What [`measure`] measured.
+struct Measured {
+    substeps: f64,
+    timed_substeps: f64,
+    wall_ms: f64,
+    cpu_us: f64,
+    wait_us: f64,
+    rapier_us: f64,
+    gpu_ms: f64,
+}
+
+/// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on, and
+/// prints the profiled frames' per-pass table.
+fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     for _ in 0..WARM {
         s.frame()?;
     }
     s.fluid().wait()?;
     let s0 = s.fluid().stats_sync()?.substeps;
-    let (mut cpu, t) = (0.0, Instant::now());
+    let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
     for _ in 0..FRAMES {
         let c = Instant::now();
-        s.frame()?;
-        cpu += c.elapsed().as_secs_f64();
+        let apart = s.frame()?;
+        let e = c.elapsed().as_secs_f64();
+        cpu += e - apart.wait - apart.rapier;
+        wait += apart.wait;
+        rapier += apart.rapier;
     }
     s.fluid().wait()?;
     let wall = t.elapsed().as_secs_f64() * 1e3 / FRAMES as f64;
-    let sub = (s.fluid().stats_sync()?.substeps - s0) as f64 / FRAMES as f64;
-    let mut gpu = wall;
-    if s.fluid().set_profiling(true) {
-        s.fluid().reset_timings();
+    let s1 = s.fluid().stats_sync()?.substeps;
+    let timed = (s1 - s0) as f64 / FRAMES as f64;
+    let (mut gpu, mut sub) = (wall, timed);
+    if s.set_profiling(true) {
+        s.reset_timings();
         for _ in 0..PROFILED {
             s.frame()?;
         }
-        let t = s.fluid().timings();
-        gpu = t.total_ms() / PROFILED as f64;
-        println!("passes of {PROFILED} profiled frames:\n{t}");
-        s.fluid().set_profiling(false);
+        s.fluid().wait()?;
+        sub = (s.fluid().stats_sync()?.substeps - s1) as f64 / PROFILED as f64;
+        let (text, total) = s.timings();
+        gpu = total / PROFILED as f64;
+        println!("passes of {PROFILED} profiled frames:\n{text}");
+        s.set_profiling(false);
     }
-    Ok((sub, wall, cpu * 1e6 / FRAMES as f64, gpu))
+    let us = 1e6 / FRAMES as f64;
+    Ok(Measured {
+        substeps: sub,
+        timed_substeps: timed,
+        wall_ms: wall,
+        cpu_us: cpu * us,
+        wait_us: wait * us,
+        rapier_us: rapier * us,
+        gpu_ms: gpu,
+    })
 }
 
-fn solver_of(name: &str) -> Solver {
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The solver, with the PBF defaults overridden from the environment, and its row name.
+fn solver_of(name: &str) -> (Solver, String) {
     match name {
-        "wcsph" => Solver::Wcsph,
-        _ => Solver::Pbf(PbfParams::default()),
+        "wcsph" => (Solver::Wcsph, name.to_string()),
+        _ => {
+            let d = PbfParams::default();
+            let p = PbfParams {
+                max_move: env_or("CASCATA_MAX_MOVE", d.max_move),
+                iterations: env_or("CASCATA_ITERATIONS", d.iterations),
+                substeps: env_or("CASCATA_SUBSTEPS", d.substeps),
+                ..d
+            };
+            let label = if p == d {
+                name.to_string()
+            } else {
+                format!(
+                    "{name} (max_move {}, {} x {} at least)",
+                    p.max_move, p.substeps, p.iterations
+                )
+            };
+            (Solver::Pbf(p), label)
+        }
     }
 }
 
@@ -164,7 +269,7 @@ fn run(
     n: u32,
     cpu_adapter: bool,
 ) -> cascata::Result<Row> {
-    let solver = solver_of(name);
+    let (solver, label) = solver_of(name);
     let bodies_n = if setup == "coupled" {
         std::env::var("CASCATA_BODIES").map_or(100, |v| v.parse().unwrap())
     } else {
@@ -173,7 +278,7 @@ fn run(
     let (mut params, side, corner, bodies, colliders) = common::scene(n, bodies_n.max(1));
     params.solver = solver;
     let mut row = Row {
-        solver: name,
+        solver: label,
         setup,
         n: side * side * side * 9,
         bodies: bodies_n,
@@ -181,7 +286,10 @@ fn run(
         iterations: iterations(solver),
         gpu_ms: 0.0,
         wall_ms: 0.0,
+        timed_substeps: 0.0,
         cpu_us: 0.0,
+        wait_us: 0.0,
+        rapier_us: 0.0,
         err_mean: 0.0,
         err_p95: 0.0,
     };
@@ -224,14 +332,17 @@ fn run(
             Box::new(Fluid { f, surface })
         }
     };
-    println!("== {name} {setup} N={} bodies={bodies_n}", row.n);
-    (row.substeps, row.wall_ms, row.cpu_us, row.gpu_ms) = measure(scene.as_mut())?;
+    println!("== {} {setup} N={} bodies={bodies_n}", row.solver, row.n);
+    let m = measure(scene.as_mut())?;
+    (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
+    (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
+        (m.cpu_us, m.wait_us, m.rapier_us, m.gpu_ms);
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
     if st.alive != row.n {
         println!(
-            "{name} {setup} N={}: {} particles left ({st:?})",
-            row.n, st.alive
+            "{} {setup} N={}: {} particles left ({st:?})",
+            row.solver, row.n, st.alive
         );
     }
     Ok(row)
@@ -256,7 +367,7 @@ fn main() {
                 match run(&gpu, s, setup, n, cpu_adapter) {
                     Ok(r) => {
                         println!(
-                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms, CPU {:.0} us, density error {:.2} % / {:.2} %",
+                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %",
                             r.solver,
                             r.setup,
                             r.n,
@@ -265,7 +376,10 @@ fn main() {
                             r.iterations,
                             r.gpu_ms,
                             r.wall_ms,
+                            r.timed_substeps,
                             r.cpu_us,
+                            r.wait_us,
+                            r.rapier_us,
                             r.err_mean,
                             r.err_p95
                         );
@@ -278,12 +392,12 @@ fn main() {
     }
     println!("\nadapter: {}", gpu.adapter_name());
     println!(
-        "| solver | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | CPU us/frame | density error mean % | density error p95 % |"
+        "| solver | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
     );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.0} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
             r.solver,
             r.setup,
             r.n,
@@ -292,14 +406,17 @@ fn main() {
             r.iterations,
             r.gpu_ms,
             r.wall_ms,
+            r.timed_substeps,
             r.cpu_us,
+            r.wait_us,
+            r.rapier_us,
             r.err_mean,
             r.err_p95
         );
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"cpu_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3}}}",
             gpu.adapter_name(),
             r.solver,
             r.setup,
@@ -309,7 +426,10 @@ fn main() {
             r.iterations,
             r.gpu_ms,
             r.wall_ms,
+            r.timed_substeps,
             r.cpu_us,
+            r.wait_us,
+            r.rapier_us,
             r.err_mean,
             r.err_p95
         );

@@ -70,6 +70,7 @@ fn mirrors() -> Vec<Mirror> {
                 pbf_substeps,
                 wall_friction,
                 boundary_shift,
+                pbf_cap_reach,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),

@@ -31,6 +31,8 @@ fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
         xsph: r.random_range(0.0..0.05),
         over_relaxation: r.random_range(0.8..1.6),
         wall_friction: r.random_range(0.0..400.0),
+        // Past 0.5 the cap on the corrections' speed stops following it.
+        max_move: r.random_range(0.3..2.0),
         ..Default::default()
     })
 }
@@ -145,12 +147,16 @@ fn check_chain(
     let v = pbf2013::velocities(&corrected, &start, dt);
     let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
     let smooth = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
-    let want: Vec<Vec3> =
-        pbf2013::capped_velocities(&v, &predicted, &smooth, s.max_move * p.h / dt)
-            .iter()
-            .zip(&corrected)
-            .map(|(&v, &x)| walls::wall_friction(x, v, p, s.wall_friction, dt))
-            .collect();
+    let want: Vec<Vec3> = pbf2013::capped_velocities(
+        &v,
+        &predicted,
+        &smooth,
+        pbf2013::correction_reach(p, s) / dt,
+    )
+    .iter()
+    .zip(&corrected)
+    .map(|(&v, &x)| walls::wall_friction(x, v, p, s.wall_friction, dt))
+    .collect();
     let vmax = want.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     for i in 0..x.len() {
         let escaped = d.pos[i][3] != 0.0;

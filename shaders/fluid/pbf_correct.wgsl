@@ -1,6 +1,6 @@
-// PBF position correction (Macklin and Müller 2013), Jacobi: from the constraint terms of
-// pbf_density (plus any solid's share),
-//   lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon), C_i = max(rho_i / rho0 - 1, 0) (m^2);
+// PBF position correction (Macklin and Müller 2013), Jacobi: from the multipliers of
+// pbf_lambda.wgsl, lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2), and the
+// constraint terms of pbf_density (plus any solid's share),
 //   dx_i = omega (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
 //   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
@@ -10,15 +10,9 @@
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> density: array<f32>;
+@group(0) @binding(3) var<storage, read> lambda: array<f32>;
 @group(0) @binding(4) var<storage, read> terms: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> out: array<vec4<f32>>;
-
-fn lambda_of(j: u32) -> f32 {
-    let c = max(density[j] / P.rest_density - 1.0, 0.0);
-    let t = terms[j];
-    return -c / (dot(t.xyz, t.xyz) + t.w + P.pbf_eps);
-}
 
 @compute @workgroup_size(256)
 fn pbf_correct(
@@ -31,7 +25,7 @@ fn pbf_correct(
         return;
     }
     let xi = pos[i].xyz;
-    let li = lambda_of(i);
+    let li = lambda[i];
     let c = cell_coords(xi, P);
     let scale = P.mass / P.rest_density;
     var dx = vec3<f32>(0.0);
@@ -53,7 +47,7 @@ fn pbf_correct(
                     for (var k = 0u; k < P.scorr_n; k++) {
                         s *= q * q * q;
                     }
-                    dx += (li + lambda_of(j) - P.scorr_k * s) * g;
+                    dx += (li + lambda[j] - P.scorr_k * s) * g;
                     own += g;
                 }
             }

@@ -42,13 +42,13 @@ fn plan() {
     }
     state.substeps_left = max(state.substeps_left, 1u) - 1u;
     state.dt = dt;
-    // PBF: the speed a substep's corrections may add is what moving `reach` in a substep of the
-    // frame's nominal length gives, whatever the substep's length (see pbf_velocity.wgsl).
+    // PBF: the speed a substep's corrections may add is what moving `cap_reach` in a substep of
+    // the frame's nominal length gives, whatever the substep's length (see pbf_velocity.wgsl).
     var nominal = F.dt;
     if F.mode == 0u {
         nominal = F.dt / f32(max(P.pbf_substeps, 1u));
     }
-    state.v_cap = P.pbf_reach / nominal;
+    state.v_cap = P.pbf_cap_reach / nominal;
     state.substeps_lo += 1u;
     if state.substeps_lo == 0u {
         state.substeps_hi += 1u;

@@ -48,7 +48,7 @@ struct SimParams {
     pbf_substeps: u32,      // PBF: substeps per frame asked for
     wall_friction: f32,     // PBF: friction rate k of the closed walls (1/s)
     boundary_shift: f32,    // virtual fluid begins this far in front of every boundary face (m)
-    _pad0: u32,
+    pbf_cap_reach: f32,     // PBF: most a substep's corrections may move a particle (m)
     _pad1: u32,
     _pad2: u32,
 }

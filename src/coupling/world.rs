@@ -19,6 +19,7 @@ use crate::queries::WaterQuery;
 use rapier3d::prelude::{
     ColliderSet, IntegrationParameters, InteractionGroups, RigidBodyHandle, RigidBodySet,
 };
+use std::time::{Duration, Instant};
 
 /// How the impulse sums come back from the GPU.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,6 +91,8 @@ pub struct WaterWorld {
     /// Frames stepped so far.
     frame: u64,
     water_data: WaterData,
+    /// Time the last `step` spent blocked on the GPU.
+    waited: Duration,
 }
 
 impl WaterWorld {
@@ -127,6 +130,7 @@ impl WaterWorld {
             moving: false,
             frame: 0,
             water_data: WaterData::default(),
+            waited: Duration::ZERO,
         };
         scope.finish("creating the coupling")?;
         Ok(world)
@@ -147,6 +151,13 @@ impl WaterWorld {
         self.impulses.applied
     }
 
+    /// Time the last [`WaterWorld::step`] spent blocked on the GPU (waiting for the previous
+    /// frame's impulses in `Readback::Async`, for this frame's in `Readback::Sync`). Zero in
+    /// a game whose GPU keeps up; the rest of the call's time is the CPU's own work.
+    pub fn last_wait(&self) -> Duration {
+        self.waited
+    }
+
     /// Bodies left out of the last frame because their pose, velocity or mass properties were
     /// not finite (they are warned about once, and come back when they are finite again).
     pub fn quarantined(&self) -> &[RigidBodyHandle] {
@@ -161,6 +172,7 @@ impl WaterWorld {
         colliders: &ColliderSet,
         ip: &IntegrationParameters,
     ) -> Result<()> {
+        self.waited = Duration::ZERO;
         // Impulses in: the sums that came back, applied to the bodies; the answers that came
         // back, read into the bodies' water data.
         self.impulses_in(bodies, ip.dt)?;
@@ -247,7 +259,7 @@ impl WaterWorld {
                     .predict(bodies, self.table.handles(), &predicted, ip.dt);
             }
             Readback::Sync => {
-                self.fluid.gpu().wait()?;
+                self.wait_gpu()?;
                 self.impulses_in(bodies, ip.dt)?;
             }
         }
@@ -270,11 +282,19 @@ impl WaterWorld {
         }
     }
 
+    /// Blocks until the GPU has finished this crate's work, adding the time to `waited`.
+    fn wait_gpu(&mut self) -> Result<()> {
+        let t = Instant::now();
+        let r = self.fluid.gpu().wait();
+        self.waited += t.elapsed();
+        r
+    }
+
     /// Applies every batch of sums that came back. The previous frame's must be in before
     /// its successor sees the bodies: if it is still on the GPU, this waits for it.
     fn impulses_in(&mut self, bodies: &mut RigidBodySet, dt: f32) -> Result<()> {
         if self.ring.in_flight() {
-            self.fluid.gpu().wait()?;
+            self.wait_gpu()?;
             self.ring.settle(self.fluid.gpu())?;
         } else {
             self.fluid.gpu().poll()?;

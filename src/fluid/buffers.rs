@@ -48,7 +48,9 @@ pub struct SimParamsGpu {
     pub wall_friction: f32,
     /// [`FluidParams::boundary_shift`] (m).
     pub boundary_shift: f32,
-    pub _pad: [u32; 3],
+    /// [`pbf2013::correction_reach`] (m).
+    pub pbf_cap_reach: f32,
+    pub _pad: [u32; 2],
 }
 
 impl SimParamsGpu {
@@ -95,7 +97,8 @@ impl SimParamsGpu {
             pbf_substeps: s.substeps.max(1),
             wall_friction: s.wall_friction,
             boundary_shift: p.boundary_shift(),
-            _pad: [0; 3],
+            pbf_cap_reach: pbf2013::correction_reach(p, &s),
+            _pad: [0; 2],
         }
     }
 }
@@ -198,6 +201,8 @@ pub(crate) struct FluidBuffers {
     /// PBF: the substep's start positions before the grid (unsorted), then each iteration's
     /// corrected positions before they are copied back (m).
     pub(crate) scratch: GpuArray<[f32; 4]>,
+    /// PBF: lambda_i of the current iteration (m^2), from `density` and `accel`.
+    pub(crate) lambda: GpuArray<f32>,
     /// Position before the last integrate (m): the start A of each particle's segment A -> B
     /// for the contact search.
     pub(crate) prev: GpuArray<[f32; 4]>,
@@ -242,6 +247,16 @@ impl FluidBuffers {
             scratch: GpuArray::new(
                 gpu,
                 "scratch",
+                if matches!(p.solver, Solver::Pbf(_)) {
+                    cap
+                } else {
+                    1
+                },
+                none,
+            ),
+            lambda: GpuArray::new(
+                gpu,
+                "lambda",
                 if matches!(p.solver, Solver::Pbf(_)) {
                     cap
                 } else {

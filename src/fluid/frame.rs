@@ -15,7 +15,7 @@
 //!     build_grid                   counting sort of x* (the start x carried along)
 //!     per iteration:
 //!         compute_density          density and constraint gradients at x*
-//!         correct_positions        lambda, dx, walls
+//!         correct_positions        lambda, dx, walls; the result over x*
 //!     update_velocities            v = (x* - x) / dt, XSPH
 //! answer_queries                   water queries, their answers into a read-back ring
 //! end_frame                        statistics into the read-back ring, submit
@@ -248,22 +248,21 @@ impl GpuFluid {
         }
     }
 
-    /// Stage (PBF): one Jacobi correction of the density constraints, walls applied, the
-    /// corrected positions copied over the current ones.
+    /// Stage (PBF): one Jacobi correction of the density constraints: lambda per particle,
+    /// then its position correction with the walls applied, the corrected positions copied over the current ones by a dispatch (a buffer copy
+    /// would end the frame's compute pass).
     pub fn correct_positions(&self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);
             frame
                 .rec
+                .stage("pbf_lambda", |p| pbf.encode_lambda(p, upper));
+            frame
+                .rec
                 .stage("pbf_correct", |p| pbf.encode_correct(p, cur, upper));
-            let bytes = (upper.max(1) as u64 * 16).min(self.bufs.scratch.raw().size());
-            frame.rec.encoder().copy_buffer_to_buffer(
-                self.bufs.scratch.raw(),
-                0,
-                self.bufs.pos[cur].raw(),
-                0,
-                bytes,
-            );
+            frame
+                .rec
+                .stage("pbf_commit", |p| pbf.encode_commit(p, cur, upper));
         }
     }
 

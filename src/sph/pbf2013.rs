@@ -37,7 +37,11 @@ pub struct PbfParams {
     pub substeps: u32,
     /// Constraint iterations per substep.
     pub iterations: u32,
-    /// Speed rule: the fastest particle moves at most this fraction of h in one substep.
+    /// Speed rule: the fastest particle moves at most this fraction of h in one substep
+    /// (0.01..=2). Neighbours are found at the predicted positions and the contact search
+    /// follows each particle's whole segment, so a move of h loses neither; what a longer
+    /// move costs is compression in fast water (the frame benchmark's density error). The
+    /// speed the corrections may add is capped apart ([`correction_reach`]).
     pub max_move: f32,
     /// Relaxation epsilon of lambda, as a fraction of sum_k |dC/dx_k|^2 of a particle in a
     /// full neighbourhood at rest ([`rest_gradient_sum`]); Macklin and Müller's epsilon is
@@ -80,7 +84,7 @@ impl Default for PbfParams {
         Self {
             substeps: 3,
             iterations: 3,
-            max_move: 0.5,
+            max_move: 1.0,
             relaxation: 0.01,
             scorr_k: 0.1,
             scorr_n: 4,
@@ -98,7 +102,7 @@ impl PbfParams {
     pub fn validate(&self) -> Result<()> {
         in_range("pbf.substeps", self.substeps as f32, 1.0, 256.0)?;
         in_range("pbf.iterations", self.iterations as f32, 1.0, 64.0)?;
-        in_range("pbf.max_move", self.max_move, 0.01, 1.0)?;
+        in_range("pbf.max_move", self.max_move, 0.01, 2.0)?;
         in_range("pbf.relaxation", self.relaxation, 1e-6, 10.0)?;
         in_range("pbf.scorr_k", self.scorr_k, 0.0, 1.0)?;
         in_range("pbf.scorr_n", self.scorr_n as f32, 1.0, 8.0)?;
@@ -109,6 +113,19 @@ impl PbfParams {
         in_range("pbf.wall_friction", self.wall_friction, 0.0, 1.0e4)
     }
 }
+
+/// Most a substep's position corrections may move a particle, min(max_move, 0.5) h (m): the
+/// part of a particle's velocity the corrections add is capped at this over the frame's
+/// nominal substep (`pbf_velocity.wgsl`, [`capped_velocities`]), so that a correction that
+/// does not shrink with the substep (a contact pushing water into water) does not turn into
+/// speed. Half a kernel radius whatever the speed rule allows: a longer reach lets contacts
+/// throw water and rock floating bodies.
+pub fn correction_reach(p: &FluidParams, s: &PbfParams) -> f32 {
+    s.max_move.min(CORRECTION_REACH) * p.h
+}
+
+/// [`correction_reach`]'s bound, a fraction of h.
+pub const CORRECTION_REACH: f32 = 0.5;
 
 /// Substeps of a frame of `dt` seconds (s) when the fastest particle moves at `v_max` (m/s):
 /// at least `s.substeps`, and enough that (v_max + |g| dt) dt_sub <= max_move h; at most

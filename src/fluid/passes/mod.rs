@@ -35,7 +35,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 20] = [
+pub(crate) const SOURCES: [(&str, &str); 22] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -90,6 +90,14 @@ pub(crate) const SOURCES: [(&str, &str); 20] = [
     (
         "pbf_correct",
         include_str!("../../../shaders/fluid/pbf_correct.wgsl"),
+    ),
+    (
+        "pbf_lambda",
+        include_str!("../../../shaders/fluid/pbf_lambda.wgsl"),
+    ),
+    (
+        "pbf_commit",
+        include_str!("../../../shaders/fluid/pbf_commit.wgsl"),
     ),
     (
         "pbf_velocity",

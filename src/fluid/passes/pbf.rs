@@ -35,7 +35,9 @@ pub(crate) struct PbfPasses {
     predict: ParticlePass,
     carry: ParticlePass,
     density: ParticlePass,
+    lambda: ParticlePass,
     correct: ParticlePass,
+    commit: ParticlePass,
     velocity: ParticlePass,
 }
 
@@ -81,14 +83,31 @@ impl PbfPasses {
                     b.accel.raw(),
                 ]
             }),
+            lambda: ParticlePass::new(gpu, "pbf_lambda", &[uniform, ru, rf, r4, wf], |_| {
+                vec![
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.density.raw(),
+                    b.accel.raw(),
+                    b.lambda.raw(),
+                ]
+            }),
             correct: ParticlePass::new(gpu, "pbf_correct", &[uniform, ru, r4, rf, r4, w4], |c| {
                 vec![
                     b.params.raw(),
                     b.cells.raw(),
                     b.pos[c].raw(),
-                    b.density.raw(),
+                    b.lambda.raw(),
                     b.accel.raw(),
                     b.scratch.raw(),
+                ]
+            }),
+            commit: ParticlePass::new(gpu, "pbf_commit", &[uniform, ru, r4, w4], |c| {
+                vec![
+                    b.params.raw(),
+                    b.cells.raw(),
+                    b.scratch.raw(),
+                    b.pos[c].raw(),
                 ]
             }),
             velocity: ParticlePass::new(
@@ -125,9 +144,19 @@ impl PbfPasses {
         self.density.encode(pass, cur, upper);
     }
 
+    /// lambda_i of every particle, from its density and constraint terms.
+    pub(crate) fn encode_lambda(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
+        self.lambda.encode(pass, 0, upper);
+    }
+
     /// Corrected positions of particles `[cur]` into the scratch array.
     pub(crate) fn encode_correct(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.correct.encode(pass, cur, upper);
+    }
+
+    /// The corrected positions over particles `[cur]`.
+    pub(crate) fn encode_commit(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+        self.commit.encode(pass, cur, upper);
     }
 
     /// Velocities from the substep's displacement, with XSPH.

@@ -1,0 +1,23 @@
+// PBF: the end of one Jacobi iteration, x*_i = out_i for every live particle i: the corrected
+// positions of pbf_correct.wgsl over the predicted ones. A dispatch inside the frame's compute
+// pass rather than a buffer copy, which would end the pass (about 50 us of CPU a copy on an
+// H200, three a substep at three iterations). CPU twin: the corrected positions of
+// `sph::pbf2013::corrections` (`tests/pbf_gpu.rs` reads them back after the whole stage).
+
+@group(0) @binding(0) var<uniform> P: SimParams;
+@group(0) @binding(1) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(2) var<storage, read> corrected: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
+
+@compute @workgroup_size(256)
+fn pbf_commit(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if i >= cell_start[P.num_cells] {
+        return;
+    }
+    pos[i] = corrected[i];
+}
