@@ -10,9 +10,10 @@
 //! Columns: substeps x iterations per frame (mean over the 5 profiled frames; PBF iterations per
 //! substep, WCSPH none); GPU ms per frame, the sum of the per-pass timestamps of those 5 frames
 //! (the surface's passes included) where the device has timestamps, else wall time; wall ms
-//! per frame of the 30 timed frames submitted back to back (what bounds the frame rate when the
-//! GPU is the bottleneck), with their own substeps per frame (`timed substeps`: the column is
-//! collapsing, so they differ from the profiled frames'); CPU us of the frame call itself in
+//! per frame of the 30 timed frames, each waited for before the next is planned (so that the
+//! speed rule reads fresh statistics and no time is dropped: the row reports any time debt),
+//! with their own substeps per frame (`timed substeps`: the column is collapsing, so they
+//! differ from the profiled frames'); CPU us of the frame call itself in
 //! those frames, recording and submitting, without the time it waited for the GPU
 //! ([`WaterWorld::last_wait`], shown apart as `wait us`) and without rapier's step (`rapier
 //! us`); density error of the interior
@@ -49,6 +50,8 @@ struct Row {
     cpu_us: f64,
     wait_us: f64,
     rapier_us: f64,
+    v_max: f32,
+    debt: f32,
     err_mean: f64,
     err_p95: f64,
 }
@@ -175,6 +178,10 @@ struct Measured {
     wait_us: f64,
     rapier_us: f64,
     gpu_ms: f64,
+    /// Fastest particle seen after a profiled frame (m/s), what the speed rule follows.
+    v_max: f32,
+    /// Simulated time the timed frames could not cover (s, [`cascata::FluidStats::time_debt`]).
+    debt: f32,
 }
 
 /// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on, and
@@ -193,16 +200,24 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         cpu += e - apart.wait - apart.rapier;
         wait += apart.wait;
         rapier += apart.rapier;
+        // Each frame finished before the next is planned: its speed rule then reads the last
+        // frame's statistics, as in a game whose GPU keeps up. Frames queued ahead of a busy GPU
+        // plan from older ones, too few substeps for a collapsing column, and carry the time
+        // they could not cover as debt that the next frames pay back.
+        s.fluid().wait()?;
     }
-    s.fluid().wait()?;
     let wall = t.elapsed().as_secs_f64() * 1e3 / FRAMES as f64;
-    let s1 = s.fluid().stats_sync()?.substeps;
+    let st = s.fluid().stats_sync()?;
+    let (s1, debt) = (st.substeps, st.time_debt);
+    let mut v_max = st.v_max;
     let timed = (s1 - s0) as f64 / FRAMES as f64;
     let (mut gpu, mut sub) = (wall, timed);
     if s.set_profiling(true) {
         s.reset_timings();
         for _ in 0..PROFILED {
             s.frame()?;
+            // Profiled frames wait for their timestamps: the statistics are this frame's.
+            v_max = v_max.max(s.fluid().stats_sync()?.v_max);
         }
         s.fluid().wait()?;
         sub = (s.fluid().stats_sync()?.substeps - s1) as f64 / PROFILED as f64;
@@ -220,6 +235,8 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         wait_us: wait * us,
         rapier_us: rapier * us,
         gpu_ms: gpu,
+        v_max,
+        debt,
     })
 }
 
@@ -290,6 +307,8 @@ fn run(
         cpu_us: 0.0,
         wait_us: 0.0,
         rapier_us: 0.0,
+        v_max: 0.0,
+        debt: 0.0,
         err_mean: 0.0,
         err_p95: 0.0,
     };
@@ -337,6 +356,7 @@ fn run(
     (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
     (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
         (m.cpu_us, m.wait_us, m.rapier_us, m.gpu_ms);
+    (row.v_max, row.debt) = (m.v_max, m.debt);
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
     if st.alive != row.n {
@@ -367,7 +387,7 @@ fn main() {
                 match run(&gpu, s, setup, n, cpu_adapter) {
                     Ok(r) => {
                         println!(
-                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %",
+                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s",
                             r.solver,
                             r.setup,
                             r.n,
@@ -381,7 +401,9 @@ fn main() {
                             r.wait_us,
                             r.rapier_us,
                             r.err_mean,
-                            r.err_p95
+                            r.err_p95,
+                            r.v_max,
+                            r.debt
                         );
                         rows.push(r);
                     }
@@ -416,7 +438,7 @@ fn main() {
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5}}}",
             gpu.adapter_name(),
             r.solver,
             r.setup,
@@ -431,7 +453,9 @@ fn main() {
             r.wait_us,
             r.rapier_us,
             r.err_mean,
-            r.err_p95
+            r.err_p95,
+            r.v_max,
+            r.debt
         );
     }
 }
