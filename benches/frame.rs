@@ -141,7 +141,7 @@ impl Scene for Fluid {
         let (mut text, mut total) = (t.to_string(), t.total_ms());
         if let Some(s) = &self.surface {
             let st = s.timings();
-            text += &format!("surface passes:\n{st}");
+            text += &format!("\nsurface passes:\n{st}");
             total += st.total_ms();
         }
         (text, total)

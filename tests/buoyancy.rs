@@ -11,7 +11,14 @@ use rapier3d::prelude::*;
 /// `density` released at rest, after the water settled for 0.5 s, with its bottom on the water. Returns the box's bottom height
 /// (m) over the last `average` of `seconds`, and the water's still level without the box (m).
 fn drop_box(solver: Solver, density: f32, seconds: f32, average: f32) -> (f32, f32, FluidParams) {
-    let r = drop_box_with(solver, density, seconds, average, Readback::Sync, 0.0);
+    let r = drop_box_with(
+        solver,
+        density,
+        seconds,
+        average,
+        Readback::Sync,
+        Vec3::ZERO,
+    );
     (r.mean_bottom, r.level, r.params)
 }
 
@@ -30,18 +37,19 @@ struct Drop {
     worst_drift: f32,
 }
 
-/// `drop_box` with the read-back mode and the release height above the water (m).
+/// `drop_box` with the read-back mode and the release point: `release.y` above the water,
+/// `release.x` and `.z` off the basin's centre (m).
 fn drop_box_with(
     solver: Solver,
     density: f32,
     seconds: f32,
     average: f32,
     readback: Readback,
-    above: f32,
+    release: Vec3,
 ) -> Drop {
     let plate = SharedShape::cuboid(0.2, 0.05, 0.2);
     drop_body(
-        solver, plate, 0.05, density, seconds, average, readback, above,
+        solver, plate, 0.05, density, seconds, average, readback, release,
     )
 }
 
@@ -55,7 +63,7 @@ fn drop_body(
     seconds: f32,
     average: f32,
     readback: Readback,
-    above: f32,
+    release: Vec3,
 ) -> Drop {
     let gpu = common::gpu();
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
@@ -92,7 +100,11 @@ fn drop_body(
     }
     let body = w.bodies.insert(
         RigidBodyBuilder::dynamic()
-            .translation(Vector::new(0.3, level + s + above + half, 0.3))
+            .translation(Vector::new(
+                0.3 + release.x,
+                level + s + release.y + half,
+                0.3 + release.z,
+            ))
             .can_sleep(false),
     );
     w.colliders.insert_with_parent(
@@ -129,6 +141,11 @@ fn drop_body(
         }
     }
     let stats = water.fluid.stats_sync().unwrap();
+    eprintln!(
+        "{:.2} substeps a frame over {} frames",
+        stats.substeps as f64 / (frames + 30) as f64,
+        frames + 30
+    );
     assert_eq!(stats.alive, 24 * 24 * layers, "particles lost: {stats:?}");
     Drop {
         mean_bottom: sum / last as f32,
@@ -178,7 +195,14 @@ fn a_dense_box_sinks_to_the_floor(solver: Solver) {
 fn a_box_dropped_with_async_readback_is_not_thrown_out(solver: Solver) {
     // Impulses one frame late: the body must still not overrun the water and be thrown back.
     let above = 0.1;
-    let d = drop_box_with(solver, 500.0, 1.0, 0.3, Readback::Async, above);
+    let d = drop_box_with(
+        solver,
+        500.0,
+        1.0,
+        0.3,
+        Readback::Async,
+        Vec3::new(0.0, above, 0.0),
+    );
     let release = d.level + d.params.spacing + above;
     eprintln!(
         "highest after entry {:.4} m (released at {release:.4} m), mean bottom {:.4} m",
@@ -201,33 +225,55 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     // gravity is (coupling::bodies::ImpulseApplier). Without the prediction a body at rest read
     // -g dt every frame; an impulse at the start of the step reads -3/8 g dt after rapier's
     // four substeps, as Sync (true sums as impulses) does. Mean vertical velocity over the
-    // last second, against g dt = 0.16 m/s.
-    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
-    let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, 0.0);
-    let a = mean(&late.vy);
-    let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
-    let typical = mean(&late.vy.iter().map(|v| v.abs()).collect::<Vec<_>>());
-    eprintln!(
-        "{solver:?}: vertical velocity over the last second: mean {a:.4} m/s, mean |v| \
-         {typical:.4} m/s, largest |v| {worst:.4} m/s; largest sideways {:.4} m/s, spin {:.3} rad/s",
-        late.worst_drift, late.worst_spin
-    );
-    assert!(a.abs() < 0.02, "Async: a box at rest reads {a:.4} m/s");
+    // last second, against g dt = 0.16 m/s, in every trial.
+    //
     // Frame by frame what is left is the water's own noise: on a box held still at its draft
     // the water's force varies by 11 % (std) from frame to frame under PBF, 0.018 m/s of this
-    // 8 kg box's velocity. Under PBF the bodies' friction (coupling::friction) keeps the box
-    // from drifting into the basin's wall and rocking: measured largest |v_y| 0.061 m/s (0.30
-    // without it: the box hit the wall, whose squeezed water threw it up), mean |v_y| 0.016
-    // (0.041), sideways 0.078 m/s (0.138), spin 0.63 rad/s (1.49). WCSPH, with no friction by
-    // default: 0.155 m/s largest, mean |v_y| 0.044.
-    if let Solver::Pbf(_) = solver {
-        assert!(worst < 0.1, "single frames read up to {worst:.4} m/s");
-        assert!(typical < 0.03, "mean |v_y| {typical:.4} m/s");
-        assert!(
-            late.worst_spin < 1.0,
-            "spins at {:.3} rad/s",
-            late.worst_spin
+    // 8 kg box's velocity, and the box's rocking, which is chaotic: released 1 or 3 mm aside,
+    // the same box read largest |v_y| 0.061, 0.127 and 0.236 m/s, spin 0.63-1.31 rad/s (PBF,
+    // max_move 0.5; one substep more in 150 frames is enough to change it). So three trials,
+    // released at the centre and 1 and 3 mm aside, and their median figures against bounds
+    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.119 m/s, mean |v_y|
+    // 0.032, spin 1.14 rad/s; 0.5: 0.127, 0.027, 1.11). Under PBF the bodies' friction
+    // (coupling::friction) keeps the box from drifting into the basin's wall: without it the
+    // box hit the wall, whose squeezed water threw it up (0.30 m/s). WCSPH, with no friction by
+    // default: 0.155 m/s largest, mean |v_y| 0.044, for the centre release.
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    let shifts: &[f32] = match solver {
+        Solver::Pbf(_) => &[0.0, 0.001, 0.003],
+        Solver::Wcsph => &[0.0],
+    };
+    let (mut worsts, mut typicals, mut spins) = (Vec::new(), Vec::new(), Vec::new());
+    for &dx in shifts {
+        let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, Vec3::X * dx);
+        let a = mean(&late.vy);
+        let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        let typical = mean(&late.vy.iter().map(|v| v.abs()).collect::<Vec<_>>());
+        eprintln!(
+            "{solver:?}, released {dx} m aside: vertical velocity over the last second: mean \
+             {a:.4} m/s, mean |v| {typical:.4} m/s, largest |v| {worst:.4} m/s; largest \
+             sideways {:.4} m/s, spin {:.3} rad/s",
+            late.worst_drift, late.worst_spin
         );
+        assert!(a.abs() < 0.02, "Async: a box at rest reads {a:.4} m/s");
+        worsts.push(worst);
+        typicals.push(typical);
+        spins.push(late.worst_spin);
+    }
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    if let Solver::Pbf(_) = solver {
+        let worst = median(&mut worsts);
+        let typical = median(&mut typicals);
+        let spin = median(&mut spins);
+        assert!(
+            worst < 0.18,
+            "single frames read up to {worst:.4} m/s (median trial)"
+        );
+        assert!(typical < 0.05, "mean |v_y| {typical:.4} m/s (median trial)");
+        assert!(spin < 1.7, "spins at {spin:.3} rad/s (median trial)");
     }
 }
 
@@ -269,7 +315,7 @@ fn a_ball_holds_its_draft_for_five_seconds() {
         6.5,
         5.0,
         Readback::Sync,
-        0.0,
+        Vec3::ZERO,
     );
     let volume = 4.0 / 3.0 * std::f32::consts::PI * r * r * r;
     let level = d.level + ratio * volume / 0.36;
