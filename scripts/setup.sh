@@ -5,9 +5,17 @@
 set -euo pipefail
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/cascata-target}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+# A driver manifest in any of the loader's directories (ls of all three failed whenever one
+# was missing, so apt ran every time) and the loader itself.
 have_icd() {
-    ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json /usr/local/share/vulkan/icd.d/*.json \
-        >/dev/null 2>&1 && ldconfig -p | grep libvulkan.so.1 >/dev/null
+    local d
+    for d in /usr/share/vulkan/icd.d /etc/vulkan/icd.d /usr/local/share/vulkan/icd.d; do
+        if compgen -G "$d/*.json" >/dev/null; then
+            ldconfig -p | grep libvulkan.so.1 >/dev/null
+            return
+        fi
+    done
+    return 1
 }
 if ! have_icd; then
     echo "setup: no Vulkan driver found, installing lavapipe (mesa-vulkan-drivers)"

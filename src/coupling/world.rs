@@ -294,8 +294,12 @@ impl WaterWorld {
     /// its successor sees the bodies: if it is still on the GPU, this waits for it.
     fn impulses_in(&mut self, bodies: &mut RigidBodySet, dt: f32) -> Result<()> {
         if self.ring.in_flight() {
-            self.wait_gpu()?;
-            self.ring.settle(self.fluid.gpu())?;
+            // The wait for the map callbacks counts as waiting too.
+            let t = Instant::now();
+            let gpu = self.fluid.gpu();
+            let r = gpu.wait().and_then(|_| self.ring.settle(gpu));
+            self.waited += t.elapsed();
+            r?;
         } else {
             self.fluid.gpu().poll()?;
         }

@@ -249,8 +249,8 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): one Jacobi correction of the density constraints: lambda per particle,
-    /// then its position correction with the walls applied, the corrected positions copied over the current ones by a dispatch (a buffer copy
-    /// would end the frame's compute pass).
+    /// then its position correction with the walls applied, the corrected positions copied
+    /// over the current ones by a dispatch (a buffer copy would end the frame's compute pass).
     pub fn correct_positions(&self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);

@@ -118,8 +118,9 @@ impl PbfParams {
 /// part of a particle's velocity the corrections add is capped at this over the frame's
 /// nominal substep (`pbf_velocity.wgsl`, [`capped_velocities`]), so that a correction that
 /// does not shrink with the substep (a contact pushing water into water) does not turn into
-/// speed. Half a kernel radius whatever the speed rule allows: a longer reach lets contacts
-/// throw water and rock floating bodies.
+/// speed. Half a kernel radius whatever the speed rule allows: that is the cap the contacts,
+/// the faucet scenes and the floating bodies were tested with before the speed rule was
+/// loosened to `max_move` 1 (a longer cap is untested).
 pub fn correction_reach(p: &FluidParams, s: &PbfParams) -> f32 {
     s.max_move.min(CORRECTION_REACH) * p.h
 }
