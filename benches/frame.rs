@@ -131,6 +131,7 @@ impl Scene for Fluid {
     }
     fn reset_timings(&mut self) {
         self.f.reset_timings();
+        // GpuSurface has no reset of its own: off and on again gives it a fresh profiler.
         if let Some(s) = &mut self.surface {
             s.set_profiling(false);
             s.set_profiling(true);

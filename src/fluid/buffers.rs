@@ -221,6 +221,12 @@ impl FluidBuffers {
         let none = wgpu::BufferUsages::empty();
         let sp = SimParamsGpu::new(p);
         let vec4 = |l: &str| GpuArray::<[f32; 4]>::new(gpu, l, cap, none);
+        // PBF's own arrays: a placeholder entry under WCSPH.
+        let pbf_len = if matches!(p.solver, Solver::Pbf(_)) {
+            cap
+        } else {
+            1
+        };
         let state = StateGpu {
             a_max: p.gravity.length(),
             ..Default::default()
@@ -244,26 +250,8 @@ impl FluidBuffers {
             neighbours: GpuArray::new(gpu, "neighbours", cap, none),
             accel: vec4("accel"),
             prev: vec4("prev"),
-            scratch: GpuArray::new(
-                gpu,
-                "scratch",
-                if matches!(p.solver, Solver::Pbf(_)) {
-                    cap
-                } else {
-                    1
-                },
-                none,
-            ),
-            lambda: GpuArray::new(
-                gpu,
-                "lambda",
-                if matches!(p.solver, Solver::Pbf(_)) {
-                    cap
-                } else {
-                    1
-                },
-                none,
-            ),
+            scratch: GpuArray::new(gpu, "scratch", pbf_len, none),
+            lambda: GpuArray::new(gpu, "lambda", pbf_len, none),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
             slots: GpuArray::new(gpu, "slots", cap, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
