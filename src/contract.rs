@@ -71,6 +71,8 @@ fn mirrors() -> Vec<Mirror> {
                 wall_friction,
                 boundary_shift,
                 pbf_cap_reach,
+                list_len,
+                list_stride,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),
@@ -100,6 +102,7 @@ fn mirrors() -> Vec<Mirror> {
                 drained_hi,
                 paused,
                 v_cap,
+                max_neighbours,
             ]
         ),
         mirror!(SpawnBatchGpu, "SpawnBatch", [count]),

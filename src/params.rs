@@ -293,6 +293,17 @@ impl FluidParams {
                 max: MAX_CAPACITY,
             });
         }
+        // PBF's neighbour lists are indexed by u32 words (k capacity + i).
+        if let Solver::Pbf(_) = self.solver {
+            let per = crate::sph::pbf2013::list_len(self) as u64;
+            let max = u32::MAX as u64 / per;
+            if self.capacity as u64 > max {
+                return Err(CascataError::Capacity {
+                    requested: self.capacity as u64,
+                    max,
+                });
+            }
+        }
         Ok(())
     }
 }

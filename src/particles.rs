@@ -81,6 +81,10 @@ pub struct FluidStats {
     /// Faucets that paused in the last frame because the capacity was full (they resume when
     /// sinks, escapes or removals free room; never an error).
     pub faucets_paused: u32,
+    /// PBF: the most neighbours within h (itself excluded) any particle had in the last frame
+    /// (about 32 at rest at h = 2 s; 0 under WCSPH). Past
+    /// [`crate::sph::pbf2013::list_len`] the extra neighbours were left out of its sums.
+    pub max_neighbours: u32,
 }
 
 /// Positions of a block of `counts` particles at pitch `spacing` from corner `min` (the first

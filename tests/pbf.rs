@@ -17,11 +17,11 @@ fn params() -> FluidParams {
     }
 }
 
-/// `pos` sorted into the grid (the order every pass works in).
-fn sorted(p: &FluidParams, pos: &[Vec3]) -> (NeighbourGrid, Vec<Vec3>) {
+/// `pos` sorted into the grid (the order every pass works in) and their neighbour lists.
+fn sorted(p: &FluidParams, pos: &[Vec3]) -> (Vec<Vec<u32>>, Vec<Vec3>) {
     let g = NeighbourGrid::build(GridSpec::new(p), pos);
-    let s = g.order.iter().map(|&i| pos[i as usize]).collect();
-    (g, s)
+    let s: Vec<Vec3> = g.order.iter().map(|&i| pos[i as usize]).collect();
+    (pbf2013::neighbour_lists(&g, &s, p), s)
 }
 
 #[test]
@@ -151,5 +151,39 @@ fn predict_is_a_free_flight_step_and_bad_settings_are_errors() {
         },
     ] {
         assert!(bad.validate().is_err(), "{bad:?} accepted");
+    }
+}
+
+#[test]
+fn neighbour_lists_hold_twice_a_rest_lattices_neighbours() {
+    // For any h / s (and particle mass), a list has room for twice the neighbours a particle
+    // has within h in a cubic lattice at the spawn spacing and at the pitch at which the mass
+    // gives rho0, in words of 4.
+    let mut r = common::rng("neighbour_lists_hold_twice_a_rest_lattices_neighbours");
+    for _ in 0..20 {
+        let mut p = params();
+        p.h = p.spacing * r.random_range(1.0..3.0);
+        p.mass = r
+            .random_bool(0.5)
+            .then(|| r.random_range(0.5..2.0) * p.particle_mass());
+        let len = pbf2013::list_len(&p);
+        assert_eq!(len % 4, 0, "{len} entries");
+        for pitch in [p.spacing, (p.particle_mass() / p.rest_density).cbrt()] {
+            let n = (p.h / pitch).ceil() as i32 + 1;
+            let mut count = 0;
+            for x in -n..=n {
+                for y in -n..=n {
+                    for z in -n..=n {
+                        let d = Vec3::new(x as f32, y as f32, z as f32) * pitch;
+                        count += (d != Vec3::ZERO && d.length() < p.h) as u32;
+                    }
+                }
+            }
+            assert!(
+                len >= 2 * count,
+                "h / pitch {}: {len} entries for {count} neighbours at rest",
+                p.h / pitch
+            );
+        }
     }
 }

@@ -64,6 +64,81 @@ fn pbf_passes_match_cpu() {
     }
 }
 
+/// Checks the GPU's neighbour lists against the CPU twin: the same indices in the same (grid)
+/// order, the full count kept, the first `list_len` entries when there are more. A pair within
+/// 1e-5 of h^2 may fall either side (the GPU may fuse the multiply-adds of r^2), so those are
+/// compared loosely. Returns the most neighbours and how many lists were cut.
+fn check_lists(
+    d: &cascata::fluid::DebugArrays,
+    x: &[Vec3],
+    grid: &NeighbourGrid,
+    p: &FluidParams,
+) -> (u32, usize) {
+    let lists = pbf2013::neighbour_lists(grid, x, p);
+    let len = pbf2013::list_len(p) as usize;
+    let h2 = p.h * p.h;
+    let edge = |i: usize, j: u32| ((x[i] - x[j as usize]).length_squared() - h2).abs() < 1e-5 * h2;
+    let (mut most, mut cut) = (0, 0);
+    for (i, want) in lists.iter().enumerate() {
+        let (got, count) = (&d.lists[i], d.list_counts[i] as usize);
+        let sure = |l: &[u32]| {
+            l.iter()
+                .copied()
+                .filter(|&j| !edge(i, j))
+                .collect::<Vec<_>>()
+        };
+        let (s_got, s_want) = (sure(got), sure(want));
+        if count <= len {
+            assert_eq!(s_got, s_want, "neighbour list of {i}");
+        } else {
+            assert_eq!(
+                s_got[..],
+                s_want[..s_got.len()],
+                "cut neighbour list of {i}"
+            );
+            cut += 1;
+        }
+        assert!(
+            got.iter().all(|j| want.contains(j) || edge(i, *j)),
+            "list of {i}"
+        );
+        let uncertain = want.iter().filter(|&&j| edge(i, j)).count();
+        assert!(
+            count.abs_diff(want.len()) <= uncertain,
+            "neighbour count of {i}"
+        );
+        assert_eq!(got.len(), count.min(len), "entries kept of {i}");
+        most = most.max(count as u32);
+    }
+    assert_eq!(d.state.max_neighbours, most, "the frame's most neighbours");
+    (most, cut)
+}
+
+#[test]
+fn a_crowded_particle_keeps_its_first_neighbours() {
+    // A block at 0.6 of the spacing (about 4.6 x rho0): every interior particle has more
+    // neighbours than its list holds, so the lists are cut; the count stays the full one.
+    let gpu = common::gpu();
+    let mut r = common::rng("a_crowded_particle_keeps_its_first_neighbours");
+    let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), 2000);
+    p.solver = Solver::Pbf(PbfParams::default());
+    let s = p.spacing * r.random_range(0.55..0.65);
+    let pos = common::jittered_block(&mut r, Vec3::splat(0.02), [12, 12, 12], s, 0.2);
+    let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
+    let d = f.debug_read().unwrap();
+    let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
+    let (most, cut) = check_lists(&d, &x, &grid, &p);
+    let len = pbf2013::list_len(&p);
+    assert!(
+        most > len && cut > 100,
+        "{cut} lists cut (most {most} of {len})"
+    );
+    assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
+}
+
 fn check_chain(
     f: &mut cascata::GpuFluid,
     p: &FluidParams,
@@ -90,10 +165,20 @@ fn check_chain(
     let grid = NeighbourGrid::build(GridSpec::new(p), &x);
     assert!(grid.order.iter().enumerate().all(|(k, &i)| k == i as usize));
 
+    // Neighbour lists.
+    let most = check_lists(&d, &x, &grid, p).0;
+    // The later stages' twins sum over the GPU's lists (checked just now): a cut list, or a
+    // pair at h that the GPU took and the CPU did not, must not change their inputs.
+    let lists = d.lists.clone();
+    assert!(
+        most > 20,
+        "at most {most} neighbours: the lists were not tested"
+    );
+
     // Density constraint terms.
     f.debug_stages(dt, &[Stage::Density]).unwrap();
     let d = f.debug_read().unwrap();
-    let terms = pbf2013::constraint_terms(&grid, &x, p);
+    let terms = pbf2013::constraint_terms(&lists, &x, p);
     let mut lambdas = 0;
     for (i, t) in terms.iter().enumerate() {
         // f32 sums over ~30 neighbours in the same order: 1e-4 relative; the gradient's
@@ -125,7 +210,7 @@ fn check_chain(
     // Correction: Jacobi dx from the CPU's terms, walls clamped.
     f.debug_stages(dt, &[Stage::Correct]).unwrap();
     let d = f.debug_read().unwrap();
-    let dx = pbf2013::corrections(&grid, &x, &terms, p, s);
+    let dx = pbf2013::corrections(&lists, &x, &terms, p, s);
     let largest = dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     assert!(largest > 1e-5, "no correction at all ({largest} m)");
     let corrected: Vec<Vec3> = d.pos.iter().map(v3).collect();
@@ -146,7 +231,7 @@ fn check_chain(
     let d = f.debug_read().unwrap();
     let v = pbf2013::velocities(&corrected, &start, dt);
     let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
-    let smooth = pbf2013::xsph(&grid, &corrected, &v, &rho, p, s.xsph);
+    let smooth = pbf2013::xsph(&lists, &corrected, &v, &rho, p, s.xsph);
     let want: Vec<Vec3> = pbf2013::capped_velocities(
         &v,
         &predicted,

@@ -5,6 +5,7 @@
 //   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
 // then x* + dx moved back inside the closed walls, into `out` (copied back over the positions).
+// The sum runs over the substep's neighbour lists (pbf_neighbours.wgsl).
 // A non-finite correction is dropped. CPU twin: `sph::pbf2013::corrections`, `clamp_to_walls`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
@@ -13,6 +14,8 @@
 @group(0) @binding(3) var<storage, read> lambda: array<f32>;
 @group(0) @binding(4) var<storage, read> terms: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> out: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> list: array<u32>;
+@group(0) @binding(7) var<storage, read> list_count: array<u32>;
 
 @compute @workgroup_size(256)
 fn pbf_correct(
@@ -26,31 +29,23 @@ fn pbf_correct(
     }
     let xi = pos[i].xyz;
     let li = lambda[i];
-    let c = cell_coords(xi, P);
     let scale = P.mass / P.rest_density;
     var dx = vec3<f32>(0.0);
     var own = vec3<f32>(0.0);
-    for (var dz = -1; dz <= 1; dz++) {
-        for (var dy = -1; dy <= 1; dy++) {
-            let rr = row_cells(c, dy, dz, P);
-            if rr.x == rr.y {
-                continue;
+    let n = min(list_count[i], P.list_len);
+    for (var k = 0u; k < n; k++) {
+        let j = list[k * P.list_stride + i];
+        let d = xi - pos[j].xyz;
+        let r2 = dot(d, d);
+        if r2 < P.h2 {
+            let g = pbf_grad(i, j, d, r2, P) * scale;
+            let q = (P.h2 - r2) * P.scorr_inv;
+            var s = 1.0;
+            for (var e = 0u; e < P.scorr_n; e++) {
+                s *= q * q * q;
             }
-            let b = cell_start[rr.y];
-            for (var j = cell_start[rr.x]; j < b; j++) {
-                let d = xi - pos[j].xyz;
-                let r2 = dot(d, d);
-                if r2 < P.h2 && j != i {
-                    let g = pbf_grad(i, j, d, r2, P) * scale;
-                    let q = (P.h2 - r2) * P.scorr_inv;
-                    var s = 1.0;
-                    for (var k = 0u; k < P.scorr_n; k++) {
-                        s *= q * q * q;
-                    }
-                    dx += (li + lambda[j] - P.scorr_k * s) * g;
-                    own += g;
-                }
-            }
+            dx += (li + lambda[j] - P.scorr_k * s) * g;
+            own += g;
         }
     }
     dx = P.omega * (dx + li * (terms[i].xyz - own));

@@ -1,5 +1,6 @@
-// PBF density constraint (Macklin and Müller 2013), one sweep over the neighbours at the
-// predicted positions x*:
+// PBF density constraint (Macklin and Müller 2013), one sweep over the neighbour list of
+// pbf_neighbours.wgsl at the current positions x* (pairs that left h since the list was made
+// drop out by the r < h test):
 //   rho_i = m sum_j W_poly6(r) + rho0 Phi_walls (kg/m^3), j = i included;
 //   grad_i = d C_i / d x_i = (m / rho0) sum_j grad W_spiky(x_i - x_j) - sum_walls Phi'(d) n (1/m);
 //   others_i = sum_{j != i} |(m / rho0) grad W_spiky|^2 (1/m^2);
@@ -13,6 +14,8 @@
 @group(0) @binding(3) var<storage, read_write> density: array<f32>;
 @group(0) @binding(4) var<storage, read_write> neighbours: array<u32>;
 @group(0) @binding(5) var<storage, read_write> terms: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> list: array<u32>;
+@group(0) @binding(7) var<storage, read> list_count: array<u32>;
 
 @compute @workgroup_size(256)
 fn pbf_density(
@@ -25,33 +28,24 @@ fn pbf_density(
         return;
     }
     let xi = pos[i].xyz;
-    let c = cell_coords(xi, P);
     let scale = P.mass / P.rest_density;
-    var sum = 0.0;
-    var count = 0u;
+    // The particle itself: W_poly6(0).
+    var sum = P.h2 * P.h2 * P.h2;
+    var count = 1u;
     var grad = vec3<f32>(0.0);
     var others = 0.0;
-    for (var dz = -1; dz <= 1; dz++) {
-        for (var dy = -1; dy <= 1; dy++) {
-            let rr = row_cells(c, dy, dz, P);
-            if rr.x == rr.y {
-                continue;
-            }
-            let b = cell_start[rr.y];
-            for (var j = cell_start[rr.x]; j < b; j++) {
-                let d = xi - pos[j].xyz;
-                let r2 = dot(d, d);
-                if r2 < P.h2 {
-                    let w = P.h2 - r2;
-                    sum += w * w * w;
-                    count += 1u;
-                    if j != i {
-                        let g = pbf_grad(i, j, d, r2, P) * scale;
-                        grad += g;
-                        others += dot(g, g);
-                    }
-                }
-            }
+    let n = min(list_count[i], P.list_len);
+    for (var k = 0u; k < n; k++) {
+        let j = list[k * P.list_stride + i];
+        let d = xi - pos[j].xyz;
+        let r2 = dot(d, d);
+        if r2 < P.h2 {
+            let w = P.h2 - r2;
+            sum += w * w * w;
+            count += 1u;
+            let g = pbf_grad(i, j, d, r2, P) * scale;
+            grad += g;
+            others += dot(g, g);
         }
     }
     let walls = wall_terms(xi, P);

@@ -7,7 +7,8 @@
 // the particle but does not turn into speed 1/dt times larger, which would shorten the next
 // substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
 // and non-finite ones; reduces the substep's max |v|. Last, the closed walls' friction
-// (prelude `wall_friction`). CPU twin: `sph::pbf2013::velocities`, `xsph`,
+// (prelude `wall_friction`). XSPH sums over the substep's neighbour lists
+// (pbf_neighbours.wgsl). CPU twin: `sph::pbf2013::velocities`, `xsph`,
 // `sph::walls::wall_friction`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
@@ -17,6 +18,8 @@
 @group(0) @binding(4) var<storage, read> prev: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> density: array<f32>;
 @group(0) @binding(6) var<storage, read_write> vel: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> list: array<u32>;
+@group(0) @binding(8) var<storage, read> list_count: array<u32>;
 
 var<workgroup> wg_vmax: atomic<u32>;
 
@@ -38,25 +41,19 @@ fn pbf_velocity(
         if lc > state.v_cap {
             vc *= state.v_cap / lc;
         }
-        let c = cell_coords(xi, P);
         var dv = vec3<f32>(0.0);
-        for (var dz = -1; dz <= 1; dz++) {
-            for (var dy = -1; dy <= 1; dy++) {
-                let rr = row_cells(c, dy, dz, P);
-                if rr.x == rr.y {
-                    continue;
-                }
-                let b = cell_start[rr.y];
-                for (var j = cell_start[rr.x]; j < b; j++) {
-                    let xj = pos[j].xyz;
-                    let d = xi - xj;
-                    let r2 = dot(d, d);
-                    let rhoj = density[j];
-                    if r2 < P.h2 && j != i && rhoj > 0.0 {
-                        let w = P.h2 - r2;
-                        let vj = (xj - prev[j].xyz) * inv_dt;
-                        dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
-                    }
+        let n = min(list_count[i], P.list_len);
+        for (var k = 0u; k < n; k++) {
+            let j = list[k * P.list_stride + i];
+            let xj = pos[j].xyz;
+            let d = xi - xj;
+            let r2 = dot(d, d);
+            if r2 < P.h2 {
+                let rhoj = density[j];
+                if rhoj > 0.0 {
+                    let w = P.h2 - r2;
+                    let vj = (xj - prev[j].xyz) * inv_dt;
+                    dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
                 }
             }
         }

@@ -19,6 +19,7 @@ fn plan() {
         state.serial = F.serial;
         state.substeps_left = F.substeps;
         atomicStore(&state.penetration, 0u);
+        atomicStore(&state.max_neighbours, 0u);
         if F.mode == 0u {
             state.remaining = min(state.remaining, P.max_debt) + F.dt;
         }

@@ -49,8 +49,8 @@ struct SimParams {
     wall_friction: f32,     // PBF: friction rate k of the closed walls (1/s)
     boundary_shift: f32,    // virtual fluid begins this far in front of every boundary face (m)
     pbf_cap_reach: f32,     // PBF: most a substep's corrections may move a particle (m)
-    _pad1: u32,
-    _pad2: u32,
+    list_len: u32,          // PBF: entries of each particle's neighbour list
+    list_stride: u32,       // PBF: the lists' stride (capacity): entry k of i at k stride + i
 }
 
 // Per-step request (uniform, written by each step call).
@@ -85,7 +85,7 @@ struct SimState {
     drained_hi: u32,
     paused: u32,                    // faucets that did not fit in the capacity last frame
     v_cap: f32,                     // PBF: most speed a substep's corrections may add (m/s)
-    _s1: u32,
+    max_neighbours: atomic<u32>,    // PBF: most neighbours within h (self excluded) this frame
 }
 
 // Water queries of one frame (uniform, written when they change).

@@ -50,7 +50,10 @@ pub struct SimParamsGpu {
     pub boundary_shift: f32,
     /// [`pbf2013::correction_reach`] (m).
     pub pbf_cap_reach: f32,
-    pub _pad: [u32; 2],
+    /// PBF: entries of each particle's neighbour list ([`pbf2013::list_len`]).
+    pub list_len: u32,
+    /// PBF: the lists' stride, the capacity (list entry k of particle i at k stride + i).
+    pub list_stride: u32,
 }
 
 impl SimParamsGpu {
@@ -98,7 +101,8 @@ impl SimParamsGpu {
             wall_friction: s.wall_friction,
             boundary_shift: p.boundary_shift(),
             pbf_cap_reach: pbf2013::correction_reach(p, &s),
-            _pad: [0; 2],
+            list_len: pbf2013::list_len(p),
+            list_stride: p.capacity,
         }
     }
 }
@@ -151,7 +155,8 @@ pub struct StateGpu {
     pub drained_hi: u32,
     pub paused: u32,
     pub v_cap: f32,
-    pub _s1: u32,
+    /// PBF: the most neighbours within h (self excluded) a particle had in the frame.
+    pub max_neighbours: u32,
 }
 
 impl StateGpu {
@@ -171,6 +176,7 @@ impl StateGpu {
             drained: (((self.drained_hi as u64) << 32) | self.drained_lo as u64)
                 + self.drained_new as u64,
             faucets_paused: self.paused,
+            max_neighbours: self.max_neighbours,
         }
     }
 }
@@ -203,6 +209,11 @@ pub(crate) struct FluidBuffers {
     pub(crate) scratch: GpuArray<[f32; 4]>,
     /// PBF: lambda_i of the current iteration (m^2), from `density` and `accel`.
     pub(crate) lambda: GpuArray<f32>,
+    /// PBF: each particle's neighbours within h at the substep's predicted positions (sorted
+    /// indices, entry k of particle i at k capacity + i; [`pbf2013::list_len`] entries each).
+    pub(crate) list: GpuArray<u32>,
+    /// PBF: the number of those neighbours (uncapped).
+    pub(crate) list_count: GpuArray<u32>,
     /// Position before the last integrate (m): the start A of each particle's segment A -> B
     /// for the contact search.
     pub(crate) prev: GpuArray<[f32; 4]>,
@@ -252,6 +263,8 @@ impl FluidBuffers {
             prev: vec4("prev"),
             scratch: GpuArray::new(gpu, "scratch", pbf_len, none),
             lambda: GpuArray::new(gpu, "lambda", pbf_len, none),
+            list: GpuArray::new(gpu, "neighbour lists", list_entries(p).max(1), none),
+            list_count: GpuArray::new(gpu, "neighbour counts", pbf_len, none),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
             slots: GpuArray::new(gpu, "slots", cap, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
@@ -261,7 +274,15 @@ impl FluidBuffers {
     /// Largest single binding (bytes), for the device-limit check.
     pub(crate) fn largest_binding(p: &FluidParams) -> u64 {
         let cap = p.capacity as u64 * 16;
-        cap.max((p.grid_cells() + 1) * 4)
+        cap.max((p.grid_cells() + 1) * 4).max(list_entries(p) * 4)
+    }
+}
+
+/// Entries of the PBF neighbour lists, capacity x [`pbf2013::list_len`] (0 under WCSPH).
+fn list_entries(p: &FluidParams) -> u64 {
+    match p.solver {
+        Solver::Pbf(_) => p.capacity as u64 * pbf2013::list_len(p) as u64,
+        Solver::Wcsph => 0,
     }
 }
 

@@ -201,7 +201,8 @@ impl GpuFluid {
     }
 
     /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by
-    /// cell, then id: the same input gives the same order, run after run).
+    /// cell, then id: the same input gives the same order, run after run). Under PBF also the
+    /// substep's neighbour lists, which its density, correction and velocity passes read.
     pub fn build_grid(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
         frame
@@ -218,6 +219,9 @@ impl GpuFluid {
             frame
                 .rec
                 .stage("grid_carry", |p| pbf.encode_carry(p, upper));
+            frame
+                .rec
+                .stage("pbf_neighbours", |p| pbf.encode_neighbours(p, cur, upper));
         }
     }
 

@@ -39,6 +39,10 @@ pub struct DebugArrays {
     pub prev: Vec<[f32; 4]>,
     pub cell_start: Vec<u32>,
     pub state: buffers::StateGpu,
+    /// PBF: each particle's neighbour list (its kept entries) and full count; empty under
+    /// WCSPH.
+    pub lists: Vec<Vec<u32>>,
+    pub list_counts: Vec<u32>,
 }
 
 /// SPH water simulated entirely on the GPU (Müller 2003). Particle data never leaves the GPU
@@ -402,6 +406,21 @@ impl GpuFluid {
         let n = self.known.count as u64;
         let c = self.cur;
         let g = &self.gpu;
+        let (mut lists, mut list_counts) = (Vec::new(), Vec::new());
+        if self.pbf.is_some() {
+            let (len, stride) = (
+                crate::sph::pbf2013::list_len(&self.params) as usize,
+                self.params.capacity as usize,
+            );
+            let all = self.bufs.list.read(g, self.bufs.list.len())?;
+            list_counts = self.bufs.list_count.read(g, n)?;
+            lists = (0..n as usize)
+                .map(|i| {
+                    let kept = (list_counts[i] as usize).min(len);
+                    (0..kept).map(|k| all[k * stride + i]).collect()
+                })
+                .collect();
+        }
         Ok(DebugArrays {
             count: self.known.count,
             pos: self.bufs.pos[c].read(g, n)?,
@@ -413,6 +432,8 @@ impl GpuFluid {
             prev: self.bufs.prev.read(g, n)?,
             cell_start: self.bufs.cells.read(g, self.bufs.cells.len())?,
             state: self.known,
+            lists,
+            list_counts,
         })
     }
 }

@@ -128,6 +128,53 @@ pub fn correction_reach(p: &FluidParams, s: &PbfParams) -> f32 {
 /// [`correction_reach`]'s bound, a fraction of h.
 pub const CORRECTION_REACH: f32 = 0.5;
 
+/// Entries of each particle's neighbour list: twice the neighbours a particle has within h
+/// at rest, rounded up to a multiple of 4 (68 at h = 2 s: 272 bytes a particle). At rest
+/// means the larger of a cubic lattice's count and (4/3) pi h^3 / a^3 (about 34 at h = 2 s),
+/// at the pitch a = min(s, (m / rho0)^(1/3)) (the spawn spacing, or the one at which the
+/// particles' mass gives rho0). A particle with more neighbours than this (water squeezed to
+/// twice its rest density, which the density constraint does not let stand) keeps the first
+/// ones in grid order and leaves the rest out of its sums; [`crate::FluidStats::max_neighbours`]
+/// reports the most any particle had.
+pub fn list_len(p: &FluidParams) -> u32 {
+    let a = p.spacing.min((p.particle_mass() / p.rest_density).cbrt());
+    let ratio = (p.h / a) as f64;
+    let ball = 4.0 / 3.0 * std::f64::consts::PI * ratio.powi(3);
+    let n = ratio.ceil().min(64.0) as i32;
+    let mut lattice = 0u64;
+    for x in -n..=n {
+        for y in -n..=n {
+            for z in -n..=n {
+                let r2 = (x * x + y * y + z * z) as f64;
+                lattice += (r2 > 0.0 && r2 < ratio * ratio) as u64;
+            }
+        }
+    }
+    let rest = ball.max(lattice as f64);
+    ((2.0 * rest / 4.0).ceil().clamp(2.0, 1.0e8) as u32) * 4
+}
+
+/// The neighbour lists the substep's passes read (`pbf_neighbours.wgsl`): for every particle
+/// of `sorted` (positions in grid order), the sorted indices j != i with |x_i - x_j| < h, in
+/// the grid's visiting order ([`NeighbourGrid::for_each_neighbour`]). Uncapped: the GPU keeps
+/// the first [`list_len`].
+pub fn neighbour_lists(grid: &NeighbourGrid, sorted: &[Vec3], p: &FluidParams) -> Vec<Vec<u32>> {
+    let h2 = p.h * p.h;
+    sorted
+        .iter()
+        .enumerate()
+        .map(|(i, &xi)| {
+            let mut l = Vec::new();
+            grid.for_each_neighbour(sorted, xi, h2, |j, _, _| {
+                if j != i {
+                    l.push(j as u32);
+                }
+            });
+            l
+        })
+        .collect()
+}
+
 /// Substeps of a frame of `dt` seconds (s) when the fastest particle moves at `v_max` (m/s):
 /// at least `s.substeps`, and enough that (v_max + |g| dt) dt_sub <= max_move h; at most
 /// `max_substeps`.
@@ -233,29 +280,34 @@ pub fn epsilon(p: &FluidParams, s: &PbfParams) -> f32 {
     s.relaxation * rest_gradient_sum(p)
 }
 
-/// Density and constraint gradients of every particle at the predicted positions `pos`.
-pub fn constraint_terms(
-    grid: &NeighbourGrid,
-    pos: &[Vec3],
-    p: &FluidParams,
-) -> Vec<ConstraintTerms> {
+/// Density and constraint gradients of every particle at the positions `pos`, over the pairs
+/// of `lists` ([`neighbour_lists`], on the GPU the substep's) still within h; the particle
+/// itself first.
+pub fn constraint_terms(lists: &[Vec<u32>], pos: &[Vec3], p: &FluidParams) -> Vec<ConstraintTerms> {
     let k = SmoothingKernels::new(p.h);
     let (m, h2) = (p.particle_mass(), p.h * p.h);
     let scale = m / p.rest_density;
     pos.iter()
         .enumerate()
         .map(|(i, &xi)| {
-            let mut t = ConstraintTerms::default();
-            grid.for_each_neighbour(pos, xi, h2, |j, d, r2| {
-                t.rho += m * k.poly6(r2);
-                t.neighbours += 1;
-                if j != i {
+            let mut t = ConstraintTerms {
+                rho: m * k.poly6(0.0),
+                neighbours: 1,
+                ..Default::default()
+            };
+            for &j in &lists[i] {
+                let j = j as usize;
+                let d = xi - pos[j];
+                let r2 = d.length_squared();
+                if r2 < h2 {
+                    t.rho += m * k.poly6(r2);
+                    t.neighbours += 1;
                     let r = r2.sqrt();
                     let g = scale * k.spiky_dr(r) * pair_dir(i, j, d, r, p);
                     t.grad += g;
                     t.others += g.length_squared();
                 }
-            });
+            }
             t.rho += wall_density(xi, p);
             t.grad += wall_gradient(xi, p);
             t
@@ -263,15 +315,15 @@ pub fn constraint_terms(
         .collect()
 }
 
-/// Density (kg/m^3) and lambda (m^2) of every particle at the predicted positions `pos`.
+/// Density (kg/m^3) and lambda (m^2) of every particle at the positions `pos`, over `lists`.
 pub fn lambdas(
-    grid: &NeighbourGrid,
+    lists: &[Vec<u32>],
     pos: &[Vec3],
     p: &FluidParams,
     s: &PbfParams,
 ) -> (Vec<f32>, Vec<f32>) {
     let eps = epsilon(p, s);
-    constraint_terms(grid, pos, p)
+    constraint_terms(lists, pos, p)
         .iter()
         .map(|t| (t.rho, t.lambda(p.rest_density, eps)))
         .unzip()
@@ -280,9 +332,9 @@ pub fn lambdas(
 /// Position correction dx_i (m) of every particle from the lambdas:
 /// omega ((m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky + lambda_i g_b), where the
 /// boundary's gradient g_b is what `terms.grad` holds beyond the neighbours' own sum (the
-/// walls', and on the GPU the solids').
+/// walls', and on the GPU the solids'); over the pairs of `lists` still within h.
 pub fn corrections(
-    grid: &NeighbourGrid,
+    lists: &[Vec<u32>],
     pos: &[Vec3],
     terms: &[ConstraintTerms],
     p: &FluidParams,
@@ -303,9 +355,12 @@ pub fn corrections(
         .enumerate()
         .map(|(i, &xi)| {
             let (mut dx, mut own) = (Vec3::ZERO, Vec3::ZERO);
-            grid.for_each_neighbour(pos, xi, h2, |j, d, r2| {
-                if j == i {
-                    return;
+            for &j in &lists[i] {
+                let j = j as usize;
+                let d = xi - pos[j];
+                let r2 = d.length_squared();
+                if r2 >= h2 {
+                    continue;
                 }
                 let r = r2.sqrt();
                 let g = scale * k.spiky_dr(r) * pair_dir(i, j, d, r, p);
@@ -313,7 +368,7 @@ pub fn corrections(
                 let scorr = -unit * ratio.powi(s.scorr_n as i32);
                 dx += (lambda[i] + lambda[j] + scorr) * g;
                 own += g;
-            });
+            }
             s.over_relaxation * (dx + lambda[i] * (terms[i].grad - own))
         })
         .collect()
@@ -362,9 +417,10 @@ pub fn capped_velocities(
 }
 
 /// XSPH: v_i + c sum_j (m / rho_j) (v_j - v_i) W_poly6(r), from the velocities `vel` and
-/// densities `rho` at positions `pos`.
+/// densities `rho` at positions `pos`, over the pairs of `lists` ([`neighbour_lists`]: on the
+/// GPU the substep's, made at the predicted positions before the corrections) still within h.
 pub fn xsph(
-    grid: &NeighbourGrid,
+    lists: &[Vec<u32>],
     pos: &[Vec3],
     vel: &[Vec3],
     rho: &[f32],
@@ -377,11 +433,13 @@ pub fn xsph(
         .enumerate()
         .map(|(i, &xi)| {
             let mut dv = Vec3::ZERO;
-            grid.for_each_neighbour(pos, xi, h2, |j, _, r2| {
-                if j != i && rho[j] > 0.0 {
+            for &j in &lists[i] {
+                let j = j as usize;
+                let r2 = (xi - pos[j]).length_squared();
+                if r2 < h2 && rho[j] > 0.0 {
                     dv += m / rho[j] * (vel[j] - vel[i]) * k.poly6(r2);
                 }
-            });
+            }
             vel[i] + c * dv
         })
         .collect()

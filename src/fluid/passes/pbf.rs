@@ -1,6 +1,7 @@
 //! The position-based solver's passes (Macklin and Müller 2013, `shaders/fluid/pbf_*.wgsl`;
 //! CPU twins in [`crate::sph::pbf2013`]): predict, the grid's carry of the start positions,
-//! the density constraint, the position correction and the velocity update.
+//! the neighbour lists, the density constraint, the position correction and the velocity
+//! update.
 
 use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
@@ -34,6 +35,7 @@ impl ParticlePass {
 pub(crate) struct PbfPasses {
     predict: ParticlePass,
     carry: ParticlePass,
+    neighbours: ParticlePass,
     density: ParticlePass,
     lambda: ParticlePass,
     correct: ParticlePass,
@@ -73,16 +75,38 @@ impl PbfPasses {
                     ]
                 },
             ),
-            density: ParticlePass::new(gpu, "pbf_density", &[uniform, ru, r4, wf, wu, w4], |c| {
-                vec![
-                    b.params.raw(),
-                    b.cells.raw(),
-                    b.pos[c].raw(),
-                    b.density.raw(),
-                    b.neighbours.raw(),
-                    b.accel.raw(),
-                ]
-            }),
+            neighbours: ParticlePass::new(
+                gpu,
+                "pbf_neighbours",
+                &[uniform, state, ru, r4, wu, wu],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.state.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                    ]
+                },
+            ),
+            density: ParticlePass::new(
+                gpu,
+                "pbf_density",
+                &[uniform, ru, r4, wf, wu, w4, ru, ru],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.density.raw(),
+                        b.neighbours.raw(),
+                        b.accel.raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                    ]
+                },
+            ),
             lambda: ParticlePass::new(gpu, "pbf_lambda", &[uniform, ru, rf, r4, wf], |_| {
                 vec![
                     b.params.raw(),
@@ -92,16 +116,23 @@ impl PbfPasses {
                     b.lambda.raw(),
                 ]
             }),
-            correct: ParticlePass::new(gpu, "pbf_correct", &[uniform, ru, r4, rf, r4, w4], |c| {
-                vec![
-                    b.params.raw(),
-                    b.cells.raw(),
-                    b.pos[c].raw(),
-                    b.lambda.raw(),
-                    b.accel.raw(),
-                    b.scratch.raw(),
-                ]
-            }),
+            correct: ParticlePass::new(
+                gpu,
+                "pbf_correct",
+                &[uniform, ru, r4, rf, r4, w4, ru, ru],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.lambda.raw(),
+                        b.accel.raw(),
+                        b.scratch.raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                    ]
+                },
+            ),
             commit: ParticlePass::new(gpu, "pbf_commit", &[uniform, ru, r4, w4], |c| {
                 vec![
                     b.params.raw(),
@@ -113,7 +144,7 @@ impl PbfPasses {
             velocity: ParticlePass::new(
                 gpu,
                 "pbf_velocity",
-                &[uniform, state, ru, w4, r4, rf, w4],
+                &[uniform, state, ru, w4, r4, rf, w4, ru, ru],
                 |c| {
                     vec![
                         b.params.raw(),
@@ -123,6 +154,8 @@ impl PbfPasses {
                         b.prev.raw(),
                         b.density.raw(),
                         b.vel[c].raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
                     ]
                 },
             ),
@@ -137,6 +170,16 @@ impl PbfPasses {
     /// The start positions into the sorted order of the grid just built.
     pub(crate) fn encode_carry(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
         self.carry.encode(pass, 0, upper);
+    }
+
+    /// The neighbour lists of particles `[cur]` (sorted, at the predicted positions).
+    pub(crate) fn encode_neighbours(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        cur: usize,
+        upper: u32,
+    ) {
+        self.neighbours.encode(pass, cur, upper);
     }
 
     /// Density and constraint gradients of particles `[cur]`.
