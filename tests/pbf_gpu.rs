@@ -126,11 +126,17 @@ fn a_crowded_particle_keeps_its_first_neighbours() {
     let pos = common::jittered_block(&mut r, Vec3::splat(0.02), [12, 12, 12], s, 0.2);
     let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
     f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
-    f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
     let d = f.debug_read().unwrap();
     let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
     let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
     let (most, cut) = check_lists(&d, &x, &grid, &p);
+    // The sweep summed the kept neighbours only, as the later ones do.
+    let terms = pbf2013::constraint_terms(&d.lists, &x, &p);
+    for (i, t) in terms.iter().enumerate() {
+        assert!((d.density[i] - t.rho).abs() <= 1e-4 * t.rho, "rho of {i}");
+    }
     let len = pbf2013::list_len(&p);
     assert!(
         most > len && cut > 100,
@@ -165,19 +171,17 @@ fn check_chain(
     let grid = NeighbourGrid::build(GridSpec::new(p), &x);
     assert!(grid.order.iter().enumerate().all(|(k, &i)| k == i as usize));
 
-    // Neighbour lists.
+    // Density constraint terms, the first sweep after the grid writing the neighbour lists.
+    f.debug_stages(dt, &[Stage::Density]).unwrap();
+    let d = f.debug_read().unwrap();
     let most = check_lists(&d, &x, &grid, p).0;
-    // The later stages' twins sum over the GPU's lists (checked just now): a cut list, or a
-    // pair at h that the GPU took and the CPU did not, must not change their inputs.
-    let lists = d.lists.clone();
     assert!(
         most > 20,
         "at most {most} neighbours: the lists were not tested"
     );
-
-    // Density constraint terms.
-    f.debug_stages(dt, &[Stage::Density]).unwrap();
-    let d = f.debug_read().unwrap();
+    // The twins sum over the GPU's lists (checked just now): a cut list, or a pair at h that
+    // the GPU took and the CPU did not, must not change their inputs.
+    let lists = d.lists.clone();
     let terms = pbf2013::constraint_terms(&lists, &x, p);
     let mut lambdas = 0;
     for (i, t) in terms.iter().enumerate() {

@@ -1,12 +1,17 @@
-// PBF density constraint (Macklin and Müller 2013), one sweep over the neighbour list of
-// pbf_neighbours.wgsl at the current positions x* (pairs that left h since the list was made
-// drop out by the r < h test):
+// PBF density constraint (Macklin and Müller 2013), one sweep over the neighbours at the
+// current positions x*:
 //   rho_i = m sum_j W_poly6(r) + rho0 Phi_walls (kg/m^3), j = i included;
 //   grad_i = d C_i / d x_i = (m / rho0) sum_j grad W_spiky(x_i - x_j) - sum_walls Phi'(d) n (1/m);
 //   others_i = sum_{j != i} |(m / rho0) grad W_spiky|^2 (1/m^2);
 // stored as density, neighbours and terms = (grad, others). lambda_i follows from these
-// (pbf_correct.wgsl), so a solid's share can be added in between (coupling/ground_support).
-// CPU twin: `sph::pbf2013::constraint_terms`.
+// (pbf_lambda.wgsl), so a solid's share can be added in between (coupling/ground_support).
+// Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
+// cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
+// with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,
+// the full count stored, the frame's largest in state.max_neighbours); `pbf_density`, every
+// later sweep, sums over those lists (pairs that left h since drop out by the r < h test), as
+// pbf_correct and pbf_velocity do. CPU twins: `sph::pbf2013::constraint_terms`,
+// `neighbour_lists`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
@@ -14,8 +19,84 @@
 @group(0) @binding(3) var<storage, read_write> density: array<f32>;
 @group(0) @binding(4) var<storage, read_write> neighbours: array<u32>;
 @group(0) @binding(5) var<storage, read_write> terms: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> list: array<u32>;
-@group(0) @binding(7) var<storage, read> list_count: array<u32>;
+@group(0) @binding(6) var<storage, read_write> list: array<u32>;
+@group(0) @binding(7) var<storage, read_write> list_count: array<u32>;
+@group(0) @binding(8) var<storage, read_write> state: SimState;
+
+// The sums of particle i: poly6 (without its factor), neighbours within h (itself included),
+// the constraint gradient over the neighbours and its squares.
+struct Sums {
+    w: f32,
+    count: u32,
+    grad: vec3<f32>,
+    others: f32,
+}
+
+// The particle itself: W_poly6(0) and one neighbour.
+fn own_sums() -> Sums {
+    return Sums(P.h2 * P.h2 * P.h2, 1u, vec3<f32>(0.0), 0.0);
+}
+
+// Neighbour j != i at d = x_i - x_j, r^2 = |d|^2 < h^2.
+fn add_pair(s: ptr<function, Sums>, i: u32, j: u32, d: vec3<f32>, r2: f32) {
+    let w = P.h2 - r2;
+    (*s).w += w * w * w;
+    (*s).count += 1u;
+    let g = pbf_grad(i, j, d, r2, P) * (P.mass / P.rest_density);
+    (*s).grad += g;
+    (*s).others += dot(g, g);
+}
+
+fn store(i: u32, xi: vec3<f32>, s: Sums) {
+    let walls = wall_terms(xi, P);
+    density[i] = P.mass * P.poly6 * s.w + P.rest_density * walls.w;
+    neighbours[i] = s.count;
+    terms[i] = vec4<f32>(s.grad - walls.xyz, s.others);
+}
+
+var<workgroup> wg_most: atomic<u32>;
+
+@compute @workgroup_size(256)
+fn pbf_density_listing(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    var n = 0u;
+    if i < cell_start[P.num_cells] {
+        let xi = pos[i].xyz;
+        let c = cell_coords(xi, P);
+        var s = own_sums();
+        for (var dz = -1; dz <= 1; dz++) {
+            for (var dy = -1; dy <= 1; dy++) {
+                let rr = row_cells(c, dy, dz, P);
+                if rr.x == rr.y {
+                    continue;
+                }
+                let b = cell_start[rr.y];
+                for (var j = cell_start[rr.x]; j < b; j++) {
+                    let d = xi - pos[j].xyz;
+                    let r2 = dot(d, d);
+                    if r2 < P.h2 && j != i {
+                        if n < P.list_len {
+                            list[n * P.list_stride + i] = j;
+                            add_pair(&s, i, j, d, r2);
+                        }
+                        n += 1u;
+                    }
+                }
+            }
+        }
+        list_count[i] = n;
+        store(i, xi, s);
+    }
+    atomicMax(&wg_most, n);
+    workgroupBarrier();
+    if lid == 0u {
+        atomicMax(&state.max_neighbours, atomicLoad(&wg_most));
+    }
+}
 
 @compute @workgroup_size(256)
 fn pbf_density(
@@ -28,28 +109,15 @@ fn pbf_density(
         return;
     }
     let xi = pos[i].xyz;
-    let scale = P.mass / P.rest_density;
-    // The particle itself: W_poly6(0).
-    var sum = P.h2 * P.h2 * P.h2;
-    var count = 1u;
-    var grad = vec3<f32>(0.0);
-    var others = 0.0;
+    var s = own_sums();
     let n = min(list_count[i], P.list_len);
     for (var k = 0u; k < n; k++) {
         let j = list[k * P.list_stride + i];
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {
-            let w = P.h2 - r2;
-            sum += w * w * w;
-            count += 1u;
-            let g = pbf_grad(i, j, d, r2, P) * scale;
-            grad += g;
-            others += dot(g, g);
+            add_pair(&s, i, j, d, r2);
         }
     }
-    let walls = wall_terms(xi, P);
-    density[i] = P.mass * P.poly6 * sum + P.rest_density * walls.w;
-    neighbours[i] = count;
-    terms[i] = vec4<f32>(grad - walls.xyz, others);
+    store(i, xi, s);
 }

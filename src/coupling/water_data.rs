@@ -188,15 +188,20 @@ impl WaterData {
                 .or_insert_with(|| interior_lattice(c.shape()));
             let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
             // Each cell counts by the share of its vertical extent below the level.
+            // Only heights matter: y = (R p).y + t.y, the rotation's second row dotted with p.
             let r = glam::Mat3::from_quat(pose.rotation);
-            let row = Vec3::new(r.x_axis.y, r.y_axis.y, r.z_axis.y).abs();
-            let dy = row.dot(*step).max(1e-9);
+            let row = Vec3::new(r.x_axis.y, r.y_axis.y, r.z_axis.y);
+            let dy = row.abs().dot(*step).max(1e-9);
+            let inv_dy = 1.0 / dy;
             let cell = (step.x * step.y * step.z) as f64;
+            let ty = pose.translation.y;
+            let mut share = 0.0f32;
             for p in pts.iter() {
-                let y = (pose * *p).y;
-                all += cell;
-                below += cell * ((level - y) / dy + 0.5).clamp(0.0, 1.0) as f64;
+                let y = row.dot(*p) + ty;
+                share += ((level - y) * inv_dy + 0.5).clamp(0.0, 1.0);
             }
+            all += cell * pts.len() as f64;
+            below += cell * share as f64;
         }
         if all > 0.0 { (below / all) as f32 } else { 0.0 }
     }

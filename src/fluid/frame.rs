@@ -201,8 +201,9 @@ impl GpuFluid {
     }
 
     /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by
-    /// cell, then id: the same input gives the same order, run after run). Under PBF also the
-    /// substep's neighbour lists, which its density, correction and velocity passes read.
+    /// cell, then id: the same input gives the same order, run after run). Under PBF the next
+    /// density sweep writes the substep's neighbour lists, which the later sweeps, the
+    /// correction and the velocity update read.
     pub fn build_grid(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
         frame
@@ -219,20 +220,24 @@ impl GpuFluid {
             frame
                 .rec
                 .stage("grid_carry", |p| pbf.encode_carry(p, upper));
-            frame
-                .rec
-                .stage("pbf_neighbours", |p| pbf.encode_neighbours(p, cur, upper));
+            self.lists_stale = true;
         }
     }
 
     /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's
-    /// gradients.
-    pub fn compute_density(&self, frame: &mut Frame) {
+    /// gradients, the first sweep after the grid writing the neighbour lists.
+    pub fn compute_density(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
         match &self.pbf {
+            Some(pbf) if self.lists_stale => {
+                self.lists_stale = false;
+                frame.rec.stage("pbf_density_listing", |p| {
+                    pbf.encode_density(p, cur, upper, true)
+                })
+            }
             Some(pbf) => frame
                 .rec
-                .stage("pbf_density", |p| pbf.encode_density(p, cur, upper)),
+                .stage("pbf_density", |p| pbf.encode_density(p, cur, upper, false)),
             None => {
                 let rows = self.rows();
                 frame

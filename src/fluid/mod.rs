@@ -59,6 +59,9 @@ pub struct GpuFluid {
     integrate: IntegratePass,
     /// The position-based solver's passes, when it is the model.
     pbf: Option<PbfPasses>,
+    /// PBF: the grid was rebuilt since the neighbour lists were written (the next density
+    /// sweep writes them).
+    lists_stale: bool,
     spawner: SpawnPass,
     sources: Sources,
     queries: queries::Queries,
@@ -113,6 +116,7 @@ impl GpuFluid {
             integrate: IntegratePass::new(gpu, &bufs),
             pbf: matches!(params.solver, crate::params::Solver::Pbf(_))
                 .then(|| PbfPasses::new(gpu, &bufs)),
+            lists_stale: true,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
             queries: queries::Queries::new(gpu, &bufs),

@@ -35,7 +35,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 23] = [
+pub(crate) const SOURCES: [(&str, &str); 22] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -82,10 +82,6 @@ pub(crate) const SOURCES: [(&str, &str); 23] = [
     (
         "grid_carry",
         include_str!("../../../shaders/fluid/grid_carry.wgsl"),
-    ),
-    (
-        "pbf_neighbours",
-        include_str!("../../../shaders/fluid/pbf_neighbours.wgsl"),
     ),
     (
         "pbf_density",

@@ -1,7 +1,7 @@
 //! The position-based solver's passes (Macklin and Müller 2013, `shaders/fluid/pbf_*.wgsl`;
 //! CPU twins in [`crate::sph::pbf2013`]): predict, the grid's carry of the start positions,
-//! the neighbour lists, the density constraint, the position correction and the velocity
-//! update.
+//! the density constraint (the substep's first sweep writing the neighbour lists the others
+//! read), the position correction and the velocity update.
 
 use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
@@ -20,8 +20,19 @@ impl ParticlePass {
         slots: &[Slot],
         buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
     ) -> Self {
+        Self::entry(gpu, name, name, slots, buffers)
+    }
+
+    /// Entry point `entry` of the pass file `name`.
+    fn entry<'b>(
+        gpu: &Gpu,
+        name: &'static str,
+        entry: &'static str,
+        slots: &[Slot],
+        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
+    ) -> Self {
         let m = shader(gpu, name, source(name));
-        let kernel = ComputeKernel::new(gpu, &m, name, slots);
+        let kernel = ComputeKernel::new(gpu, &m, entry, slots);
         let groups = [0, 1].map(|c| kernel.bind(gpu, &buffers(c)));
         Self { kernel, groups }
     }
@@ -35,7 +46,7 @@ impl ParticlePass {
 pub(crate) struct PbfPasses {
     predict: ParticlePass,
     carry: ParticlePass,
-    neighbours: ParticlePass,
+    listing: ParticlePass,
     density: ParticlePass,
     lambda: ParticlePass,
     correct: ParticlePass,
@@ -50,6 +61,28 @@ impl PbfPasses {
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
         let (ru, wu) = (Slot::read::<u32>(), Slot::read_write::<u32>());
         let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
+        // Both density sweeps bind the same: the listing one writes the lists and the state.
+        let density = |entry| {
+            ParticlePass::entry(
+                gpu,
+                "pbf_density",
+                entry,
+                &[uniform, ru, r4, wf, wu, w4, wu, wu, state],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.density.raw(),
+                        b.neighbours.raw(),
+                        b.accel.raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                        b.state.raw(),
+                    ]
+                },
+            )
+        };
         Self {
             predict: ParticlePass::new(gpu, "pbf_predict", &[uniform, state, w4, w4, w4], |c| {
                 vec![
@@ -75,38 +108,8 @@ impl PbfPasses {
                     ]
                 },
             ),
-            neighbours: ParticlePass::new(
-                gpu,
-                "pbf_neighbours",
-                &[uniform, state, ru, r4, wu, wu],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.state.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.list.raw(),
-                        b.list_count.raw(),
-                    ]
-                },
-            ),
-            density: ParticlePass::new(
-                gpu,
-                "pbf_density",
-                &[uniform, ru, r4, wf, wu, w4, ru, ru],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.density.raw(),
-                        b.neighbours.raw(),
-                        b.accel.raw(),
-                        b.list.raw(),
-                        b.list_count.raw(),
-                    ]
-                },
-            ),
+            listing: density("pbf_density_listing"),
+            density: density("pbf_density"),
             lambda: ParticlePass::new(gpu, "pbf_lambda", &[uniform, ru, rf, r4, wf], |_| {
                 vec![
                     b.params.raw(),
@@ -172,19 +175,21 @@ impl PbfPasses {
         self.carry.encode(pass, 0, upper);
     }
 
-    /// The neighbour lists of particles `[cur]` (sorted, at the predicted positions).
-    pub(crate) fn encode_neighbours(
+    /// Density and constraint gradients of particles `[cur]`: with `listing`, from the grid,
+    /// writing the neighbour lists (the first sweep after the grid); else over the lists.
+    pub(crate) fn encode_density(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
+        listing: bool,
     ) {
-        self.neighbours.encode(pass, cur, upper);
-    }
-
-    /// Density and constraint gradients of particles `[cur]`.
-    pub(crate) fn encode_density(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.density.encode(pass, cur, upper);
+        let p = if listing {
+            &self.listing
+        } else {
+            &self.density
+        };
+        p.encode(pass, cur, upper);
     }
 
     /// lambda_i of every particle, from its density and constraint terms.
