@@ -195,7 +195,8 @@ impl WaterWorld {
         self.fluid.run_sources(&mut frame);
         // Rasterize the world.
         let solids = solids(colliders, &visible);
-        self.raster.encode(frame.recorder().encoder(), &solids);
+        let (enc, profiler) = frame.recorder().render_parts();
+        self.raster.encode_timed(enc, &solids, profiler);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
         let solver = f.params().solver;
         let drag = self.moving && b.params().friction > 0.0;

@@ -51,6 +51,13 @@ impl Recorder {
         &mut self.enc
     }
 
+    /// The encoder and, while profiling, the profiler, for render passes that are timed too
+    /// ([`Profiler::render_writes`]; the open compute pass is ended first).
+    pub fn render_parts(&mut self) -> (&mut wgpu::CommandEncoder, Option<&mut Profiler>) {
+        self.pass = None;
+        (&mut self.enc, self.profiler.as_mut())
+    }
+
     /// Ends the frame: resolves the timestamps and returns the commands and the profiler.
     pub fn finish(mut self) -> (wgpu::CommandBuffer, Option<Profiler>) {
         self.pass = None;

@@ -4,7 +4,8 @@ use super::{Gpu, read_buffer};
 use crate::error::Result;
 use std::fmt;
 
-/// Records a begin/end timestamp around each compute pass and sums them per label.
+/// Records a begin/end timestamp around each compute pass (and render pass, through
+/// [`Profiler::render_writes`]) and sums them per label.
 pub struct Profiler {
     query_set: wgpu::QuerySet,
     resolve: wgpu::Buffer,
@@ -117,6 +118,20 @@ impl Profiler {
         }
         self.used.push(label);
         Some(i)
+    }
+
+    /// Begin and end timestamps for a render pass labelled `label` (`None` once the query set
+    /// is full: the pass runs untimed and is counted in [`Profiler::dropped`]).
+    pub fn render_writes(
+        &mut self,
+        label: &'static str,
+    ) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+        let i = self.reserve(label)?;
+        Some(wgpu::RenderPassTimestampWrites {
+            query_set: &self.query_set,
+            beginning_of_pass_write_index: Some(i),
+            end_of_pass_write_index: Some(i + 1),
+        })
     }
 
     /// Resolves the recorded queries into the resolve buffer (call before finishing `enc`).

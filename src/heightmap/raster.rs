@@ -7,7 +7,7 @@ use super::{
     HeightmapSpec, Layer, MOVING_SLOTS, NO_BOTTOM, NO_SURFACE, Solid, Texel, moving_slots,
 };
 use crate::error::Result;
-use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader};
+use crate::gpu::{Gpu, GpuArray, GroupLayout, Profiler, Slot, TextureReader};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -362,6 +362,17 @@ impl HeightmapRaster {
     /// Records the layer passes for this frame's solids: the ground, then each moving slot in
     /// use ([`moving_slots`]), top and bottom.
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
+        self.encode_timed(enc, solids, None);
+    }
+
+    /// [`HeightmapRaster::encode`], each layer's render pass timed as `heightmap` by
+    /// `profiler` when one is given.
+    pub fn encode_timed(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        solids: &[Solid],
+        mut profiler: Option<&mut Profiler>,
+    ) {
         self.refresh_cache(solids);
         let (slot_of, used) = moving_slots(&self.spec, solids);
         self.used = used;
@@ -432,7 +443,9 @@ impl HeightmapRaster {
                     }),
                     stencil_ops: None,
                 }),
-                timestamp_writes: None,
+                timestamp_writes: profiler
+                    .as_deref_mut()
+                    .and_then(|p| p.render_writes("heightmap")),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
