@@ -8,6 +8,9 @@
 // The sum runs over the substep's neighbour lists (pbf_neighbours.wgsl).
 // A non-finite correction is dropped. CPU twin: `sph::pbf2013::corrections`, `clamp_to_walls`.
 
+// The exponent n of s_corr (PbfParams::scorr_n), compiled into the pipeline.
+override SCORR_N: u32 = 4u;
+
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -41,7 +44,7 @@ fn pbf_correct(
             let g = pbf_grad(i, j, d, r2, P) * scale;
             let q = (P.h2 - r2) * P.scorr_inv;
             var s = 1.0;
-            for (var e = 0u; e < P.scorr_n; e++) {
+            for (var e = 0u; e < SCORR_N; e++) {
                 s *= q * q * q;
             }
             dx += (li + lambda[j] - P.scorr_k * s) * g;

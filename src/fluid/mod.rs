@@ -114,8 +114,10 @@ impl GpuFluid {
             density: density_pass(gpu, &bufs),
             forces: forces_pass(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
-            pbf: matches!(params.solver, crate::params::Solver::Pbf(_))
-                .then(|| PbfPasses::new(gpu, &bufs)),
+            pbf: match &params.solver {
+                crate::params::Solver::Pbf(s) => Some(PbfPasses::new(gpu, &bufs, s)),
+                crate::params::Solver::Wcsph => None,
+            },
             lists_stale: true,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),

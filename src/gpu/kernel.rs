@@ -44,12 +44,38 @@ impl ComputeKernel {
         k
     }
 
+    /// [`ComputeKernel::new`] with values for the module's pipeline-overridable constants
+    /// (`override NAME: T;` in WGSL), fixed for the pipeline's life (the driver compiles them
+    /// in: loop counts unroll).
+    pub fn with_constants(
+        gpu: &Gpu,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        slots: &[Slot],
+        constants: &[(&str, f64)],
+    ) -> Self {
+        let own = GroupLayout::new(gpu, entry, slots);
+        let mut k = Self::build(gpu, module, entry, &[Some(&own)], constants);
+        k.own = Some(own);
+        k
+    }
+
     /// Builds `entry` of `module` over the given groups (`None`: a group index it skips).
     pub fn with_groups(
         gpu: &Gpu,
         module: &wgpu::ShaderModule,
         entry: &'static str,
         groups: &[Option<&GroupLayout>],
+    ) -> Self {
+        Self::build(gpu, module, entry, groups, &[])
+    }
+
+    fn build(
+        gpu: &Gpu,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        groups: &[Option<&GroupLayout>],
+        constants: &[(&str, f64)],
     ) -> Self {
         let layouts: Vec<Option<&wgpu::BindGroupLayout>> =
             groups.iter().map(|g| g.map(GroupLayout::raw)).collect();
@@ -67,7 +93,10 @@ impl ComputeKernel {
                 layout: Some(&pl),
                 module,
                 entry_point: Some(entry),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
                 cache: None,
             });
         Self {

@@ -6,6 +6,7 @@
 use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, Slot};
+use crate::sph::pbf2013::PbfParams;
 
 /// One kernel over the particles with its bind groups for both parities.
 struct ParticlePass {
@@ -31,8 +32,20 @@ impl ParticlePass {
         slots: &[Slot],
         buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
     ) -> Self {
+        Self::with_constants(gpu, name, entry, slots, &[], buffers)
+    }
+
+    /// Entry point `entry` of the pass file `name`, its pipeline constants set.
+    fn with_constants<'b>(
+        gpu: &Gpu,
+        name: &'static str,
+        entry: &'static str,
+        slots: &[Slot],
+        constants: &[(&str, f64)],
+        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
+    ) -> Self {
         let m = shader(gpu, name, source(name));
-        let kernel = ComputeKernel::new(gpu, &m, entry, slots);
+        let kernel = ComputeKernel::with_constants(gpu, &m, entry, slots, constants);
         let groups = [0, 1].map(|c| kernel.bind(gpu, &buffers(c)));
         Self { kernel, groups }
     }
@@ -55,7 +68,8 @@ pub(crate) struct PbfPasses {
 }
 
 impl PbfPasses {
-    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+    /// The passes for the settings `s` (the exponent of s_corr is compiled in).
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, s: &PbfParams) -> Self {
         let uniform = Slot::uniform::<SimParamsGpu>();
         let state = Slot::read_write::<StateGpu>();
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
@@ -119,10 +133,12 @@ impl PbfPasses {
                     b.lambda.raw(),
                 ]
             }),
-            correct: ParticlePass::new(
+            correct: ParticlePass::with_constants(
                 gpu,
                 "pbf_correct",
+                "pbf_correct",
                 &[uniform, ru, r4, rf, r4, w4, ru, ru],
+                &[("SCORR_N", s.scorr_n as f64)],
                 |c| {
                     vec![
                         b.params.raw(),
