@@ -40,7 +40,7 @@ struct SimParams {
     solver: u32,            // 0 Müller 2003 (WCSPH), 1 position based (PBF)
     pbf_eps: f32,           // PBF: relaxation epsilon of lambda (1/m^2)
     scorr_k: f32,           // PBF: s_corr's k over the rest gradient sum S0 (m^2)
-X
+    scorr_n: u32,           // PBF: s_corr's exponent n (pbf_correct compiles it in: SCORR_N)
     scorr_inv: f32,         // PBF: 1 / (h^2 - dq^2) (1/m^2)
     xsph: f32,              // PBF: XSPH viscosity c
     omega: f32,             // PBF: over-relaxation of the correction
