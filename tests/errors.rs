@@ -114,6 +114,41 @@ fn every_parameter_is_validated() {
         },
         "capacity 4294967295",
     );
+    // Under PBF the neighbour lists (capacity x list_len u32 words) bound the capacity below
+    // MAX_CAPACITY: 2^26 particles x 68 entries at h = 2 s pass 2^32.
+    let most = cascata::params::MAX_CAPACITY as u32;
+    let len = cascata::sph::pbf2013::list_len(&d);
+    assert!(most as u64 * len as u64 > u32::MAX as u64);
+    rejects(
+        FluidParams {
+            capacity: most,
+            ..d
+        },
+        &format!("capacity {most}"),
+    );
+    let wcsph = FluidParams {
+        capacity: most,
+        solver: cascata::Solver::Wcsph,
+        ..d
+    };
+    assert!(wcsph.validate().is_ok());
+    let fits = u32::MAX / len;
+    assert!(
+        FluidParams {
+            capacity: fits,
+            ..d
+        }
+        .validate()
+        .is_ok()
+    );
+    assert!(
+        FluidParams {
+            capacity: fits + 1,
+            ..d
+        }
+        .validate()
+        .is_err()
+    );
     assert!(FluidParams::default().validate().is_ok());
 }
 

@@ -164,9 +164,14 @@ fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
         ..Default::default()
     };
     let mut f = GpuFluid::new(&gpu, p).unwrap();
-    // Fast particles: the speed rule must raise the count above the minimum.
+    // Fast particles: the speed rule must raise the count above the minimum. It does once
+    // v_max dt > substeps max_move h; the velocities' components span +-speed, so among 500
+    // some particle is faster than 0.9 speed (all slower: 0.9^500), and speed is 1.3-2 x
+    // the threshold for any drawn substeps (a fixed 3-8 m/s missed it at 3 substeps after
+    // max_move went to 1).
     let pos = common::random_points(&mut r, 500, Vec3::splat(0.2), Vec3::splat(0.8));
-    let speed = r.random_range(3.0..8.0);
+    let threshold = s.substeps as f32 * s.max_move * p.h / (1.0 / 60.0);
+    let speed = threshold * r.random_range(1.3..2.0);
     let vel = common::random_velocities(&mut r, 500, speed);
     f.spawn(&pos, &vel).unwrap();
     let dt = 1.0 / 60.0;
