@@ -19,6 +19,9 @@
 //! us`); density error of the interior
 //! (particles with at least 26 neighbours within h, against 33 in a rest lattice), |rho / rho0 -
 //! 1| with rho recomputed on the CPU from the read-back positions, mean and 95th percentile, in %.
+//! Each row's line and JSON also give the fastest particle (v_max, what the speed rule follows),
+//! the time debt and, under PBF, the most neighbours a particle had (past `pbf2013::list_len`
+//! its neighbour list was cut).
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SETUPS=fluid,coupled,surface` and
@@ -52,6 +55,7 @@ struct Row {
     rapier_us: f64,
     v_max: f32,
     debt: f32,
+    most_neighbours: u32,
     err_mean: f64,
     err_p95: f64,
 }
@@ -181,6 +185,9 @@ struct Measured {
     gpu_ms: f64,
     /// Fastest particle seen after a profiled frame (m/s), what the speed rule follows.
     v_max: f32,
+    /// PBF: the most neighbours within h a particle had in those frames
+    /// ([`cascata::FluidStats::max_neighbours`]; past `pbf2013::list_len` its list was cut).
+    most_neighbours: u32,
     /// Simulated time the timed frames could not cover (s, [`cascata::FluidStats::time_debt`]).
     debt: f32,
 }
@@ -210,7 +217,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     let wall = t.elapsed().as_secs_f64() * 1e3 / FRAMES as f64;
     let st = s.fluid().stats_sync()?;
     let (s1, debt) = (st.substeps, st.time_debt);
-    let mut v_max = st.v_max;
+    let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
     let timed = (s1 - s0) as f64 / FRAMES as f64;
     let (mut gpu, mut sub) = (wall, timed);
     if s.set_profiling(true) {
@@ -218,7 +225,9 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         for _ in 0..PROFILED {
             s.frame()?;
             // Profiled frames wait for their timestamps: the statistics are this frame's.
-            v_max = v_max.max(s.fluid().stats_sync()?.v_max);
+            let st = s.fluid().stats_sync()?;
+            v_max = v_max.max(st.v_max);
+            most_neighbours = most_neighbours.max(st.max_neighbours);
         }
         s.fluid().wait()?;
         sub = (s.fluid().stats_sync()?.substeps - s1) as f64 / PROFILED as f64;
@@ -237,6 +246,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         rapier_us: rapier * us,
         gpu_ms: gpu,
         v_max,
+        most_neighbours,
         debt,
     })
 }
@@ -310,6 +320,7 @@ fn run(
         rapier_us: 0.0,
         v_max: 0.0,
         debt: 0.0,
+        most_neighbours: 0,
         err_mean: 0.0,
         err_p95: 0.0,
     };
@@ -357,7 +368,7 @@ fn run(
     (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
     (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
         (m.cpu_us, m.wait_us, m.rapier_us, m.gpu_ms);
-    (row.v_max, row.debt) = (m.v_max, m.debt);
+    (row.v_max, row.debt, row.most_neighbours) = (m.v_max, m.debt, m.most_neighbours);
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
     if st.alive != row.n {
@@ -388,7 +399,7 @@ fn main() {
                 match run(&gpu, s, setup, n, cpu_adapter) {
                     Ok(r) => {
                         println!(
-                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s",
+                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
                             r.solver,
                             r.setup,
                             r.n,
@@ -404,7 +415,8 @@ fn main() {
                             r.err_mean,
                             r.err_p95,
                             r.v_max,
-                            r.debt
+                            r.debt,
+                            r.most_neighbours
                         );
                         rows.push(r);
                     }
@@ -439,7 +451,7 @@ fn main() {
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
             gpu.adapter_name(),
             r.solver,
             r.setup,
@@ -456,7 +468,8 @@ fn main() {
             r.err_mean,
             r.err_p95,
             r.v_max,
-            r.debt
+            r.debt,
+            r.most_neighbours
         );
     }
 }
