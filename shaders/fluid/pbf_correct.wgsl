@@ -35,9 +35,9 @@ fn pbf_correct(
     let scale = P.mass / P.rest_density;
     var dx = vec3<f32>(0.0);
     var own = vec3<f32>(0.0);
-    let n = min(list_count[i], P.list_len);
+    let n = list_kept(list_count[i], P);
     for (var k = 0u; k < n; k++) {
-        let j = list[k * P.list_stride + i];
+        let j = list[list_word(i, k, P)];
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {

@@ -80,7 +80,7 @@ fn pbf_density_listing(
                     let r2 = dot(d, d);
                     if r2 < P.h2 && j != i {
                         if n < P.list_len {
-                            list[n * P.list_stride + i] = j;
+                            list[list_word(i, n, P)] = j;
                             add_pair(&s, i, j, d, r2);
                         }
                         n += 1u;
@@ -110,9 +110,9 @@ fn pbf_density(
     }
     let xi = pos[i].xyz;
     var s = own_sums();
-    let n = min(list_count[i], P.list_len);
+    let n = list_kept(list_count[i], P);
     for (var k = 0u; k < n; k++) {
-        let j = list[k * P.list_stride + i];
+        let j = list[list_word(i, k, P)];
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {

@@ -42,9 +42,9 @@ fn pbf_velocity(
             vc *= state.v_cap / lc;
         }
         var dv = vec3<f32>(0.0);
-        let n = min(list_count[i], P.list_len);
+        let n = list_kept(list_count[i], P);
         for (var k = 0u; k < n; k++) {
-            let j = list[k * P.list_stride + i];
+            let j = list[list_word(i, k, P)];
             let xj = pos[j].xyz;
             let d = xi - xj;
             let r2 = dot(d, d);

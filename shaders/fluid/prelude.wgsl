@@ -262,6 +262,16 @@ fn pbf_grad(i: u32, j: u32, d: vec3<f32>, r2: f32, sp: SimParams) -> vec3<f32> {
     return (-sp.spiky_grad * hr * hr) * r_hat;
 }
 
+// PBF neighbour lists: the word of entry k of particle i (lists interleaved, consecutive
+// particles in consecutive words), and how many of a particle's `count` neighbours its list kept.
+fn list_word(i: u32, k: u32, sp: SimParams) -> u32 {
+    return k * sp.list_stride + i;
+}
+
+fn list_kept(count: u32, sp: SimParams) -> u32 {
+    return min(count, sp.list_len);
+}
+
 // x moved back inside the closed faces of the domain (m).
 fn clamp_to_walls(x: vec3<f32>, sp: SimParams) -> vec3<f32> {
     var y = x;

@@ -36,12 +36,7 @@ impl ComputeKernel {
         shared: &[Option<&GroupLayout>],
         slots: &[Slot],
     ) -> Self {
-        let own = GroupLayout::new(gpu, entry, slots);
-        let mut groups = shared.to_vec();
-        groups.push(Some(&own));
-        let mut k = Self::with_groups(gpu, module, entry, &groups);
-        k.own = Some(own);
-        k
+        Self::own_group(gpu, module, entry, shared, slots, &[])
     }
 
     /// [`ComputeKernel::new`] with values for the module's pipeline-overridable constants
@@ -54,8 +49,22 @@ impl ComputeKernel {
         slots: &[Slot],
         constants: &[(&str, f64)],
     ) -> Self {
+        Self::own_group(gpu, module, entry, &[], slots, constants)
+    }
+
+    /// `shared` groups, then a group of its own holding `slots`, with `constants`.
+    fn own_group(
+        gpu: &Gpu,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        shared: &[Option<&GroupLayout>],
+        slots: &[Slot],
+        constants: &[(&str, f64)],
+    ) -> Self {
         let own = GroupLayout::new(gpu, entry, slots);
-        let mut k = Self::build(gpu, module, entry, &[Some(&own)], constants);
+        let mut groups = shared.to_vec();
+        groups.push(Some(&own));
+        let mut k = Self::build(gpu, module, entry, &groups, constants);
         k.own = Some(own);
         k
     }

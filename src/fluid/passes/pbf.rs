@@ -21,18 +21,7 @@ impl ParticlePass {
         slots: &[Slot],
         buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
     ) -> Self {
-        Self::entry(gpu, name, name, slots, buffers)
-    }
-
-    /// Entry point `entry` of the pass file `name`.
-    fn entry<'b>(
-        gpu: &Gpu,
-        name: &'static str,
-        entry: &'static str,
-        slots: &[Slot],
-        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
-    ) -> Self {
-        Self::with_constants(gpu, name, entry, slots, &[], buffers)
+        Self::with_constants(gpu, name, name, slots, &[], buffers)
     }
 
     /// Entry point `entry` of the pass file `name`, its pipeline constants set.
@@ -77,11 +66,12 @@ impl PbfPasses {
         let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
         // Both density sweeps bind the same: the listing one writes the lists and the state.
         let density = |entry| {
-            ParticlePass::entry(
+            ParticlePass::with_constants(
                 gpu,
                 "pbf_density",
                 entry,
                 &[uniform, ru, r4, wf, wu, w4, wu, wu, state],
+                &[],
                 |c| {
                     vec![
                         b.params.raw(),
