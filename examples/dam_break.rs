@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("adapter: {}", gpu.adapter_name());
     let mut water = GpuFluid::new(&gpu, params)?;
     water.spawn_block(Vec3::ZERO, [side, 4 * side, side])?;
-    let mut surface = GpuSurface::new(&water, SurfaceParams::default())?;
+    let mut surface = GpuSurface::new(&water, SurfaceParams::for_fluid(&params))?;
     let mut renderer = Renderer::new(&gpu, 640, 400)?;
     let d = params.domain;
     let floor = SolidMesh::cuboid(

@@ -242,6 +242,18 @@ fn an_abandoned_error_scope_unwinds_cleanly() {
     assert!(gpu.scope().finish("after").is_ok());
 }
 
+/// An error outside every scope is counted (and logged), on a device of its own so that no
+/// other test's work is in the count.
+#[test]
+fn an_uncaptured_error_is_counted() {
+    let gpu = cascata::Gpu::new().unwrap();
+    assert_eq!(gpu.uncaptured_errors(), 0);
+    invalid_buffer(&gpu);
+    gpu.wait().unwrap();
+    assert_eq!(gpu.uncaptured_errors(), 1);
+    assert_eq!(gpu.clone().uncaptured_errors(), 1, "clones share the count");
+}
+
 /// Makes a wgpu validation error: MAP_READ may only pair with COPY_DST.
 fn invalid_buffer(gpu: &cascata::Gpu) {
     let _b = gpu.device.create_buffer(&wgpu::BufferDescriptor {

@@ -36,6 +36,12 @@ fn every_scene_runs_headless() {
         let img = run.render(96, 64).unwrap();
         assert_eq!(img.dimensions(), (96, 64));
     }
+    g.wait().unwrap();
+    assert_eq!(
+        g.uncaptured_errors(),
+        0,
+        "wgpu errors outside the crate's scopes"
+    );
 }
 
 #[test]
@@ -133,7 +139,11 @@ fn bad_scenes_name_field_and_line() {
 fn every_example_runs() {
     let exe = std::env::current_exe().unwrap();
     let dir = exe.parent().unwrap().parent().unwrap().join("examples");
-    for (name, args) in [("dam_break", vec!["3", "500"]), ("raw_rapier", vec!["3"])] {
+    for (name, args) in [
+        ("dam_break", vec!["3", "500"]),
+        ("raw_rapier", vec!["3"]),
+        ("faucet", vec!["3"]),
+    ] {
         let path = dir.join(name);
         assert!(path.exists(), "{path:?} not built");
         let out = std::process::Command::new(&path)

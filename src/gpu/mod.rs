@@ -18,6 +18,7 @@ pub use scan::PrefixScan;
 pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
 
 use crate::error::{CascataError, Result};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Workgroup size of every 1-D compute pass.
@@ -44,6 +45,7 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     info: Option<wgpu::AdapterInfo>,
     lost: Arc<Mutex<Option<String>>>,
+    uncaptured: Arc<AtomicU64>,
     last: Arc<Mutex<Option<wgpu::SubmissionIndex>>>,
 }
 
@@ -113,7 +115,10 @@ impl Gpu {
             log::error!("cascata: device lost ({reason:?}): {msg}");
             *l.lock().unwrap() = Some(format!("{reason:?}: {msg}"));
         });
-        device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
+        let uncaptured = Arc::new(AtomicU64::new(0));
+        let u = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            u.fetch_add(1, Ordering::Relaxed);
             log::error!("cascata: uncaptured wgpu error: {e}");
         }));
         Ok(Self {
@@ -121,6 +126,7 @@ impl Gpu {
             queue,
             info: Some(info),
             lost,
+            uncaptured,
             last: Arc::default(),
         })
     }
@@ -134,8 +140,16 @@ impl Gpu {
             queue,
             info: None,
             lost: Arc::new(Mutex::new(None)),
+            uncaptured: Arc::default(),
             last: Arc::default(),
         }
+    }
+
+    /// wgpu errors raised outside every error scope on a device this context created (each
+    /// also logged as it comes): 0 while all is well. A device from [`Gpu::from_device`] has
+    /// no callback of this crate's, so its count stays 0; its owner sees the errors.
+    pub fn uncaptured_errors(&self) -> u64 {
+        self.uncaptured.load(Ordering::Relaxed)
     }
 
     /// Submits command buffers and remembers the submission, for [`Gpu::wait`].
