@@ -2,7 +2,8 @@
 //! steps): a light box floats and a heavy ball sinks through the plugin's systems; bodies the
 //! water touches get `InWater`, and `WaterContact` messages say they entered and, lifted out,
 //! left; the water follows the context's gravity when the game changes it; the water's dt
-//! under each `TimestepMode`; the limits and `WgpuSettings` offered to a game.
+//! under each `TimestepMode`; the limits and `WgpuSettings` offered to a game; faucet and sink
+//! components pour and drain, and a despawned faucet stops.
 #![cfg(feature = "bevy")]
 
 use bevy::prelude::*;
@@ -11,11 +12,11 @@ use bevy_rapier3d::prelude::{
     RigidBody, TimestepMode, Velocity,
 };
 use cascata::bevy::{
-    CascataPlugin, InWater, Water, WaterContact, WaterProbe, WaterProbeAnswer, WaterStats,
-    WaterVolume, required_limits, water_dt, wgpu_settings,
+    CascataPlugin, InWater, Water, WaterContact, WaterFaucet, WaterProbe, WaterProbeAnswer,
+    WaterSink, WaterStats, WaterVolume, required_limits, water_dt, wgpu_settings,
 };
 use cascata::queries::{WaterAnswer, WaterQuery};
-use cascata::{Domain, FluidParams, PbfParams, Solver};
+use cascata::{Domain, Faucet, FluidParams, PbfParams, Sink, Solver};
 
 /// Bodies that entered and that left the water, in message order.
 #[derive(Resource, Default)]
@@ -31,8 +32,8 @@ fn collect(mut read: MessageReader<WaterContact>, mut seen: ResMut<Entered>) {
     }
 }
 
-#[test]
-fn light_box_floats_heavy_ball_sinks() {
+/// An app of the plugin beside bevy_rapier3d's, stepping 1/60 s a frame.
+fn water_app() -> App {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         // SAFETY: set before any thread of the app reads the environment.
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
@@ -47,9 +48,15 @@ fn light_box_floats_heavy_ball_sinks() {
     .insert_resource(TimestepMode::Fixed {
         dt: 1.0 / 60.0,
         substeps: 1,
-    })
-    .init_resource::<Entered>()
-    .add_systems(PostUpdate, collect);
+    });
+    app
+}
+
+#[test]
+fn light_box_floats_heavy_ball_sinks() {
+    let mut app = water_app();
+    app.init_resource::<Entered>()
+        .add_systems(PostUpdate, collect);
     let s = 0.02;
     let (w, d) = (0.4f32, 0.16f32);
     app.world_mut().spawn(WaterVolume {
@@ -180,6 +187,67 @@ fn light_box_floats_heavy_ball_sinks() {
         !left.contains(&heavy),
         "the sunk ball left the water: {left:?}"
     );
+}
+
+/// A faucet entity pours at its flow into an empty volume and a sink entity on the floor
+/// drains what arrives; once the faucet is despawned nothing more is emitted.
+#[test]
+fn faucet_and_sink_components_pour_and_drain() {
+    let mut app = water_app();
+    let p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(0.3)),
+        capacity: 4000,
+        ..Default::default()
+    };
+    app.world_mut().spawn(WaterVolume {
+        fluid: p,
+        ..Default::default()
+    });
+    let faucet = Faucet {
+        position: Vec3::new(0.15, 0.25, 0.15),
+        direction: Vec3::NEG_Y,
+        radius: 0.03,
+        flow: 0.5,
+        speed: 1.0,
+    };
+    let tap = app.world_mut().spawn(WaterFaucet(faucet)).id();
+    app.world_mut().spawn(WaterSink(Sink::Box {
+        min: Vec3::new(-1.0, -1.0, -1.0),
+        max: Vec3::new(2.0, 0.03, 2.0),
+    }));
+    let stats = |app: &mut App| {
+        let world = app.world_mut();
+        world.query::<&WaterStats>().single(world).unwrap().0
+    };
+    for _ in 0..120 {
+        app.update();
+    }
+    let a = stats(&mut app);
+    // 2 s at 0.5 L/s of particles of s^3 each; the statistics are a frame or two old and
+    // whole layers of the nozzle's lattice are emitted, so within a fifth.
+    let want = 2.0 * faucet.flow * 1e-3 / p.spacing.powi(3);
+    assert!(
+        (a.emitted as f32 - want).abs() < 0.2 * want,
+        "emitted {} of {want}: {a:?}",
+        a.emitted
+    );
+    assert!(a.drained > 0, "nothing drained: {a:?}");
+    assert_eq!(a.alive as u64, a.emitted - a.drained, "{a:?}");
+    app.world_mut().despawn(tap);
+    for _ in 0..3 {
+        app.update();
+    }
+    let b = stats(&mut app);
+    for _ in 0..30 {
+        app.update();
+    }
+    let c = stats(&mut app);
+    eprintln!("after 2 s: {a:?} (want {want} emitted); faucet gone: {b:?} then {c:?}");
+    assert_eq!(
+        c.emitted, b.emitted,
+        "the despawned faucet still pours: {b:?} {c:?}"
+    );
+    assert!(c.drained >= b.drained, "{b:?} {c:?}");
 }
 
 #[test]

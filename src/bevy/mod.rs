@@ -288,7 +288,9 @@ fn create_water(world: &mut World) {
             }
             Err(err) => {
                 error!(
-                    "cascata: water volume {e} not created: {err} (limits a game should request: {:?})",
+                    "cascata: water volume {e} not created: {err} (if bevy's device is short of \
+                     limits, pass RenderPlugin {{ render_creation: \
+                     cascata::bevy::wgpu_settings(&fluid).into(), .. }}; the limits: {:?})",
                     required_limits(&fluid)
                 );
                 world.entity_mut(e).remove::<WaterVolume>();
