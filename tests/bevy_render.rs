@@ -1,6 +1,8 @@
 //! The plugin with bevy's renderer, headless: a block of water is drawn by the plugin's phase
 //! item into an image that is read back, and water pixels appear where the water is (inside
-//! the block's projected outline) and nowhere else (the clear colour outside it).
+//! the block's projected outline) and nowhere else (the clear colour outside it), without
+//! MSAA into the image's format and with 4x MSAA into an HDR view (the water pipeline's
+//! specialisations for sample count and view format).
 #![cfg(feature = "bevy")]
 
 use bevy::app::PluginsState;
@@ -25,6 +27,14 @@ struct Pixels(Arc<Mutex<Vec<u8>>>);
 
 #[test]
 fn water_pixels_appear_where_the_water_is() {
+    for (msaa, hdr) in [(Msaa::Off, false), (Msaa::Sample4, true)] {
+        render_and_check(msaa, hdr);
+    }
+}
+
+/// Draws the block with the camera's `msaa` (and an HDR view if `hdr`) and checks its pixels.
+fn render_and_check(msaa: Msaa, hdr: bool) {
+    let case = format!("{msaa:?}, hdr {hdr}");
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         // SAFETY: set before any thread of the app reads the environment.
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
@@ -85,13 +95,16 @@ fn water_pixels_appear_where_the_water_is() {
     let at = Vec3::new(0.16, 0.04, 0.16);
     let camera = Transform::from_translation(eye).looking_at(at, Vec3::Y);
     let world = app.world_mut();
-    world.spawn((
+    let mut cam = world.spawn((
         Camera3d::default(),
         RenderTarget::Image(image.clone().into()),
         Tonemapping::None,
-        Msaa::Off,
+        msaa,
         camera,
     ));
+    if hdr {
+        cam.insert(bevy::camera::Hdr);
+    }
     world.spawn(WaterVolume {
         fluid,
         blocks: vec![(Vec3::ZERO, [cols, layers, cols])],
@@ -111,9 +124,17 @@ fn water_pixels_appear_where_the_water_is() {
         let mut q = app.world_mut().query::<&WaterStats>();
         alive = q.iter(app.world()).next().map_or(0, |s| s.0.alive);
     }
-    assert_eq!(alive, cols * cols * layers, "the water was not created");
+    assert_eq!(
+        alive,
+        cols * cols * layers,
+        "{case}: the water was not created"
+    );
     let data = pixels.0.lock().unwrap().clone();
-    assert_eq!(data.len(), (W * H * 4) as usize, "no image read back");
+    assert_eq!(
+        data.len(),
+        (W * H * 4) as usize,
+        "{case}: no image read back"
+    );
 
     // The block's outline on the image, with bevy's default perspective (fov pi/4, near 0.1,
     // infinite reverse-Z): the surface lies within h of the particles' block.
@@ -167,15 +188,15 @@ fn water_pixels_appear_where_the_water_is() {
         }
     }
     eprintln!(
-        "outline {min} .. {max}: {inside_wet} of {inside} pixels inside are water, {outside_wet} of {outside} outside are not clear"
+        "{case}: outline {min} .. {max}: {inside_wet} of {inside} pixels inside are water, {outside_wet} of {outside} outside are not clear"
     );
-    assert!(inside > 100 && outside > 1000, "regions too small");
+    assert!(inside > 100 && outside > 1000, "{case}: regions too small");
     assert!(
         inside_wet as f32 >= 0.95 * inside as f32,
-        "only {inside_wet} of {inside} pixels in the water's outline are water"
+        "{case}: only {inside_wet} of {inside} pixels in the water's outline are water"
     );
     assert!(
         outside_wet as f32 <= 0.01 * outside as f32,
-        "{outside_wet} of {outside} pixels away from the water are not the clear colour"
+        "{case}: {outside_wet} of {outside} pixels away from the water are not the clear colour"
     );
 }

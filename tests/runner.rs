@@ -105,23 +105,36 @@ fn run_writes_frames_metrics_and_ply() {
 
 #[test]
 fn view_headless_writes_png_frames() {
-    // No window (and no `window` feature needed): the scene runs and its frames go to --out.
-    let dir = fresh_dir("view");
-    let out = cascata(&[
-        "view",
-        "scenes/dam_break.ron",
-        "--headless",
-        "--frames",
-        "2",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    for f in 0..2 {
-        let p = dir.join(format!("frame_{f:05}.png"));
-        assert!(image::open(&p).is_ok(), "{p:?}");
+    // No window (and no `window` feature needed): every scene runs and its frames go to --out,
+    // with nothing logged as an error.
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files: Vec<_> = std::fs::read_dir(&scenes)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    for file in files {
+        let dir = fresh_dir("view");
+        let out = cascata(&[
+            "view",
+            file.to_str().unwrap(),
+            "--headless",
+            "--frames",
+            "2",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let err = text(&out.stderr);
+        assert!(out.status.success(), "{file:?}: {err}");
+        assert!(!err.contains("rror"), "{file:?} logged an error: {err}");
+        for f in 0..2 {
+            let p = dir.join(format!("frame_{f:05}.png"));
+            assert!(image::open(&p).is_ok(), "{file:?}: {p:?}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
