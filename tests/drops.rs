@@ -107,13 +107,16 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
         water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
         w.step();
     }
-    // Four bodies, one over each quarter of the pool, each between 1.5 and 3.5 spacings in
-    // size (its bounding sphere within a quarter: they never overlap), 100 to 3000 kg/m^3
-    // (log-uniform; raised where the body would weigh under four particles), turned at random, released at rest with their lowest point one to five
-    // spacings above the still water.
+    // Four bodies, one over each quarter of the pool, each between 1.5 and 3.4 spacings in
+    // size a (its bounding sphere, at most sqrt(3) a = 0.147 m for a box or a hull, within
+    // its quarter's 0.15 m: they never overlap nor start inside a wall; up to 3.5 spacings a
+    // box turned corner-first could start 1.6 mm inside one), 100 to 3000 kg/m^3
+    // (log-uniform; raised where the body would weigh under four particles), turned at
+    // random, released at rest with their lowest point one to five spacings above the still
+    // water.
     let mut drops = Vec::new();
     for q in 0..4 {
-        let a = r.random_range(1.5..3.5) * s;
+        let a = r.random_range(1.5..3.4) * s;
         let (builder, kind) = random_shape(&mut r, a, s);
         let density = 10f32.powf(r.random_range(2.0f32..3.477));
         let rot = Vector::new(

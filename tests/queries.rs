@@ -92,9 +92,15 @@ fn queries_match_cpu_twins() {
                     (f0 - fraction).abs() <= 1e-4 * f0.max(1e-3),
                     "{q:?}: {f0} vs {fraction}"
                 );
+                // The velocity is sum (m/rho) v W / phi: compared as phi v, which stays well
+                // conditioned where phi is tiny (a point whose only neighbours lie near r = h,
+                // where W ~ (h^2 - r^2)^3 leaves the ratio to the rounding), within the
+                // tolerance of phi times |v| plus that of phi v itself.
+                let (m0, m) = (f0 * v0, fraction * velocity);
+                let tol = 1e-4 * f0.max(1e-3) * v0.length().max(1.0);
                 assert!(
-                    (v0 - velocity).length() <= 1e-4 * v0.length().max(1.0),
-                    "{q:?}: {v0} vs {velocity}"
+                    (m0 - m).length() <= 2.0 * tol,
+                    "{q:?}: {v0} vs {velocity} (phi {f0} vs {fraction})"
                 );
             }
             _ => panic!("{q:?}: CPU {want:?}, GPU {a:?}"),

@@ -367,7 +367,8 @@ fn kinematic_paths_pass_their_waypoints() {
     assert!(close(at(false, last.t + 5.0), last.position.into()));
     let span = last.t - first.t;
     for _ in 0..20 {
-        let t = r.random_range(first.t..last.t);
+        // Clear of the ends, where t + span rounds onto the wrap (the path's end, not its start).
+        let t = r.random_range(first.t + 1e-3..last.t - 1e-3);
         assert!(close(at(true, t + span), at(false, t)), "t {t}");
         assert!(close(at(true, t), at(false, t)));
     }

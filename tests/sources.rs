@@ -42,18 +42,27 @@ fn random_faucet(r: &mut StdRng, p: &FluidParams) -> Faucet {
 
 /// Emission of two random faucets, one frame's layers, against `sources::emitted`: ids in
 /// order, positions within 1e-5 m and velocities within 1e-5 m/s (f32 against the twin's
-/// f64 ages; the largest terms are about 1 m).
+/// f64 ages; the largest terms are about 1 m). Both faucets have a layer due on every seed:
+/// the first frame lasts dt0 = 30-50 ms and each faucet's layer period s / (u q) (u the exit
+/// speed, q its flow over its largest) is at most dt0 / 1.2, with u >= 1.6 m/s and q >= 0.5
+/// (before, with dt0 5-20 ms and periods up to 200 ms, most seeds emitted nothing).
 #[test]
 fn emission_matches_cpu_twin() {
     let mut r = rng("emission_matches_cpu_twin");
     let g = gpu();
     let p = box_params(Vec3::splat(1.0), 8192);
     let mut fluid = GpuFluid::new(&g, p).unwrap();
-    let faucets = [random_faucet(&mut r, &p), random_faucet(&mut r, &p)];
+    let (dt0, dt1) = (r.random_range(0.03..0.05), r.random_range(0.01..0.05));
+    let faucets = [(); 2].map(|_| {
+        let mut f = random_faucet(&mut r, &p);
+        let q = r.random_range(0.5..1.0);
+        f.speed = r.random_range((1.2 * p.spacing / (dt0 * q)).max(1.6)..3.0);
+        f.flow = f.max_flow(p.spacing) * q;
+        f
+    });
     for f in faucets {
         fluid.add_faucet(f).unwrap();
     }
-    let (dt0, dt1) = (r.random_range(0.005..0.02), r.random_range(0.01..0.05));
     // The first frame emits nothing (a frame's layers come out at the start of the next).
     fluid.debug_stages(dt0, &[Stage::Sources]).unwrap();
     assert_eq!(fluid.particles().unwrap().len(), 0);
@@ -65,9 +74,12 @@ fn emission_matches_cpu_twin() {
         let mut clock = FaucetClock::default();
         clock.advance(0.0, period);
         let layers = clock.advance(dt0 as f64, period);
+        assert!(
+            layers.count >= 1,
+            "no layer due in {dt0} s of period {period} s"
+        );
         want.extend(emitted(f, &lattice, layers, period, p.gravity));
     }
-    assert!(!want.is_empty() || got.is_empty());
     assert_eq!(got.len(), want.len(), "particle count");
     for (i, (x, v)) in want.iter().enumerate() {
         assert_eq!(got.ids[i], i as u32, "ids in emission order");
