@@ -10,6 +10,7 @@
 use cascata::coupling::{CouplingParams, WaterEvent, WaterWorld};
 use cascata::queries::{WaterAnswer, WaterQuery};
 use cascata::render::{Camera, Renderer, SolidMesh};
+use cascata::scene::{RapierWorld, Scene};
 use cascata::surface::{GpuSurface, SurfaceParams};
 use cascata::{Domain, Faucet, FluidParams, Gpu, Sink};
 use glam::Vec3;
@@ -56,32 +57,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::path::Path::new("out/faucet_example");
     std::fs::create_dir_all(out)?;
     let domain = Domain::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.4));
-    let mut bodies = RigidBodySet::new();
-    let mut colliders = ColliderSet::new();
-    // The basin for rapier: a floor with its top at y = 0 and walls just outside the water's
-    // domain (the water's own walls are the domain's faces); the walls are left out of the
-    // pictures, which look in over them.
-    colliders
-        .insert(ColliderBuilder::cuboid(0.4, 0.05, 0.3).translation(Vector::new(0.3, -0.05, 0.2)));
-    let mut walls = Vec::new();
-    for (x, z, hx, hz) in [
-        (-0.02, 0.2, 0.02, 0.22),
-        (0.62, 0.2, 0.02, 0.22),
-        (0.3, -0.02, 0.32, 0.02),
-        (0.3, 0.42, 0.32, 0.02),
-    ] {
-        walls
-            .push(colliders.insert(
-                ColliderBuilder::cuboid(hx, 0.25, hz).translation(Vector::new(x, 0.25, z)),
-            ));
-    }
-    let gpu = Gpu::new()?;
-    println!("adapter: {}", gpu.adapter_name());
     let params = FluidParams {
         domain,
         capacity: 24_000,
         ..Default::default()
     };
+    // The game's rapier world (the crate's `RapierWorld`: rapier's sets and pipeline) and a
+    // basin for it, slabs just outside the water's domain (`Scene::basin`, the scene runner's);
+    // the walls are left out of the pictures, which look in over them.
+    let mut rapier = RapierWorld::new(Vector::new(0.0, -9.81, 0.0));
+    let mut walls = Vec::new();
+    for slab in Scene::basin(&params) {
+        let (c, e) = (slab.centre, slab.half);
+        let h = rapier
+            .colliders
+            .insert(ColliderBuilder::cuboid(e.x, e.y, e.z).translation(c));
+        if c.y >= domain.min.y {
+            walls.push(h);
+        }
+    }
+    let gpu = Gpu::new()?;
+    println!("adapter: {}", gpu.adapter_name());
     let mut water = WaterWorld::new(&gpu, params, CouplingParams::default())?;
     // A pool 12 cm deep to begin with, the faucet over its left half, a drain in the far
     // corner of the floor.
@@ -107,15 +103,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut surface = GpuSurface::new(&water.fluid, SurfaceParams::for_fluid(&params))?;
     let mut renderer = Renderer::new(&gpu, 640, 400)?;
     let camera = Camera::overlooking(domain.min, domain.max);
-    let mut pipeline = PhysicsPipeline::new();
-    let mut islands = IslandManager::new();
-    let mut broad = DefaultBroadPhase::new();
-    let mut narrow = NarrowPhase::new();
-    let mut joints = ImpulseJointSet::new();
-    let mut multibody = MultibodyJointSet::new();
-    let mut ccd = CCDSolver::new();
-    let ip = IntegrationParameters::default();
-    let gravity = Vector::new(0.0, -9.81, 0.0);
     let mut to_drop = drops().into_iter();
     let mut dropped: Vec<(&str, RigidBodyHandle)> = Vec::new();
     for f in 0..frames {
@@ -124,25 +111,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         {
             // Beside the stream, near enough that its spreading water pushes the body on.
             let at = Vector::new(nozzle.x + 0.09, 0.25, nozzle.z + 0.02);
-            let h = bodies.insert(RigidBodyBuilder::dynamic().translation(at));
-            colliders.insert_with_parent(collider, h, &mut bodies);
+            let h = rapier
+                .bodies
+                .insert(RigidBodyBuilder::dynamic().translation(at));
+            rapier
+                .colliders
+                .insert_with_parent(collider, h, &mut rapier.bodies);
             dropped.push((name, h));
         }
-        water.step(&mut bodies, &colliders, &ip)?;
-        pipeline.step(
-            gravity,
-            &ip,
-            &mut islands,
-            &mut broad,
-            &mut narrow,
-            &mut bodies,
-            &mut colliders,
-            &mut joints,
-            &mut multibody,
-            &mut ccd,
-            &(),
-            &(),
-        );
+        water.step(&mut rapier.bodies, &rapier.colliders, &rapier.ip)?;
+        rapier.step();
         for e in water.water_events() {
             let (what, h) = match e {
                 WaterEvent::Entered(h) => ("enters", h),
@@ -153,9 +131,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         if f % 30 == 29 || f + 1 == frames {
-            report(f, &mut water, &bodies, &dropped)?;
+            report(f, &mut water, &rapier.bodies, &dropped)?;
             surface.update(&water.fluid)?;
-            let solids: Vec<SolidMesh> = colliders
+            let solids: Vec<SolidMesh> = rapier
+                .colliders
                 .iter()
                 .filter(|(h, _)| !walls.contains(h))
                 .filter_map(|(_, c)| {

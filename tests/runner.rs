@@ -3,6 +3,7 @@
 //! `cascata view --headless --out` writes PNG frames without a window; `cascata check` prints
 //! a scene that reads back the same; a bad file fails with its line.
 
+mod common;
 use cascata::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -107,13 +108,7 @@ fn run_writes_frames_metrics_and_ply() {
 fn view_headless_writes_png_frames() {
     // No window (and no `window` feature needed): every scene runs and its frames go to --out,
     // with nothing logged as an error.
-    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&scenes)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
-        .collect();
-    files.sort();
+    let files = common::scene_files();
     assert!(files.len() >= 3, "{files:?}");
     for file in files {
         let dir = fresh_dir("view");

@@ -6,22 +6,11 @@ mod common;
 
 use cascata::CascataError;
 use cascata::scene::{Scene, SceneRun};
-use std::path::{Path, PathBuf};
-
-fn scene_files() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
-        .collect();
-    v.sort();
-    v
-}
+use std::path::Path;
 
 #[test]
 fn every_scene_runs_headless() {
-    let files = scene_files();
+    let files = common::scene_files();
     assert!(files.len() >= 3, "scenes: {files:?}");
     let g = common::gpu();
     for f in files {
@@ -46,7 +35,7 @@ fn every_scene_runs_headless() {
 
 #[test]
 fn scenes_round_trip() {
-    for f in scene_files() {
+    for f in common::scene_files() {
         let a = Scene::load(&f).unwrap();
         let b = Scene::parse(&a.to_ron(), "round trip").unwrap();
         assert_eq!(a, b, "{f:?}");

@@ -74,6 +74,18 @@ pub fn box_params(extent: Vec3, capacity: u32) -> FluidParams {
     }
 }
 
+/// The scene files of `scenes/`, sorted.
+pub fn scene_files() -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    v.sort();
+    v
+}
+
 /// `n` random points in [lo, hi].
 pub fn random_points(r: &mut StdRng, n: usize, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
     (0..n)
