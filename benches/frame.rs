@@ -1,7 +1,10 @@
-//! What a game pays per 1/60 s frame, for both solvers in one run: the dam-break column of
-//! `benches/sph.rs` (about N particles, s = 0.02 m, h = 0.04 m) stepped in adaptive frames of
-//! 1/60 s after 20 warm-up frames (the column is collapsing: the water moves), then 30 measured
-//! frames, in three set-ups:
+//! What a game pays per 1/60 s frame, for both solvers in one run: a dam-break column of about
+//! N particles (s = 0.02 m, h = 0.04 m) stepped in adaptive frames of 1/60 s after 20 warm-up
+//! frames (the column is collapsing: the water moves), then 30 measured frames, in two scenes
+//! (`common::Shape`): `tower`, the column of `benches/sph.rs` (side x 9 side x side: 8.8 m high
+//! at 1M, so its collapse, and the substeps the speed rule needs, grow with N), and `pool`, a
+//! column 1 m high whose footprint grows with N (the collapse runs at game speeds whatever N),
+//! and three set-ups:
 //! - `fluid`: `GpuFluid::step` alone;
 //! - `coupled`: `WaterWorld::step` with 100 dynamic boxes at a 1024^2 heightmap (256^2 on a CPU
 //!   adapter), rapier stepped each frame;
@@ -24,12 +27,14 @@
 //! its neighbour list was cut).
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
-//! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SETUPS=fluid,coupled,surface` and
+//! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
 //! `CASCATA_SUBSTEPS` override the PBF defaults (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
+
+use common::{Column, Shape};
 
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
 use cascata::scene::RapierWorld;
@@ -42,6 +47,7 @@ use std::time::Instant;
 
 struct Row {
     solver: String,
+    scene: &'static str,
     setup: &'static str,
     n: u32,
     bodies: u32,
@@ -293,6 +299,7 @@ fn iterations(s: Solver) -> u32 {
 fn run(
     gpu: &cascata::Gpu,
     name: &'static str,
+    shape: Shape,
     setup: &'static str,
     n: u32,
     cpu_adapter: bool,
@@ -303,12 +310,15 @@ fn run(
     } else {
         0
     };
-    let (mut params, side, corner, bodies, colliders) = common::scene(n, bodies_n.max(1));
+    let column = Column::new(n, shape);
+    let (bodies, colliders) = common::bodies_in(&column, bodies_n.max(1));
+    let (mut params, counts, corner) = (column.params, column.counts, column.corner);
     params.solver = solver;
     let mut row = Row {
         solver: label,
+        scene: shape.name(),
         setup,
-        n: side * side * side * 9,
+        n: column.n(),
         bodies: bodies_n,
         substeps: 0.0,
         iterations: iterations(solver),
@@ -333,7 +343,7 @@ fn run(
                 ..Default::default()
             };
             let mut water = WaterWorld::new(gpu, params, cp)?;
-            water.fluid.spawn_block(corner, [side, 9 * side, side])?;
+            water.fluid.spawn_block(corner, counts)?;
             Box::new(Coupled {
                 water,
                 rapier: RapierWorld {
@@ -345,7 +355,7 @@ fn run(
         }
         _ => {
             let mut f = GpuFluid::new(gpu, params)?;
-            f.spawn_block(corner, [side, 9 * side, side])?;
+            f.spawn_block(corner, counts)?;
             let surface = if setup == "surface" {
                 let k = row.n.max(1 << 16);
                 Some(GpuSurface::new(
@@ -363,7 +373,10 @@ fn run(
             Box::new(Fluid { f, surface })
         }
     };
-    println!("== {} {setup} N={} bodies={bodies_n}", row.solver, row.n);
+    println!(
+        "== {} {} {setup} N={} bodies={bodies_n}",
+        row.solver, row.scene, row.n
+    );
     let m = measure(scene.as_mut())?;
     (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
     (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
@@ -373,11 +386,36 @@ fn run(
     let st = scene.fluid().stats_sync()?;
     if st.alive != row.n {
         println!(
-            "{} {setup} N={}: {} particles left ({st:?})",
-            row.solver, row.n, st.alive
+            "{} {} {setup} N={}: {} particles left ({st:?})",
+            row.solver, row.scene, row.n, st.alive
         );
     }
     Ok(row)
+}
+
+/// The row's line as it is measured.
+fn print_row(r: &Row) {
+    println!(
+        "{} {} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
+        r.solver,
+        r.scene,
+        r.setup,
+        r.n,
+        r.bodies,
+        r.substeps,
+        r.iterations,
+        r.gpu_ms,
+        r.wall_ms,
+        r.timed_substeps,
+        r.cpu_us,
+        r.wait_us,
+        r.rapier_us,
+        r.err_mean,
+        r.err_p95,
+        r.v_max,
+        r.debt,
+        r.most_neighbours
+    );
 }
 
 fn main() {
@@ -388,52 +426,40 @@ fn main() {
         Ok(s) if s == "wcsph" => vec!["wcsph"],
         _ => vec!["pbf", "wcsph"],
     };
+    let shapes: Vec<Shape> = [Shape::Tower, Shape::Pool]
+        .into_iter()
+        .filter(|s| std::env::var("CASCATA_SCENES").map_or(true, |v| v.contains(s.name())))
+        .collect();
     let mut rows = Vec::new();
     for &n in &sizes {
-        for setup in ["fluid", "coupled", "surface"] {
-            let wanted = std::env::var("CASCATA_SETUPS").map_or(true, |v| v.contains(setup));
-            if !wanted || setup == "surface" && n > 1 << 20 {
-                continue;
-            }
-            for &s in &solvers {
-                match run(&gpu, s, setup, n, cpu_adapter) {
-                    Ok(r) => {
-                        println!(
-                            "{} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
-                            r.solver,
-                            r.setup,
-                            r.n,
-                            r.bodies,
-                            r.substeps,
-                            r.iterations,
-                            r.gpu_ms,
-                            r.wall_ms,
-                            r.timed_substeps,
-                            r.cpu_us,
-                            r.wait_us,
-                            r.rapier_us,
-                            r.err_mean,
-                            r.err_p95,
-                            r.v_max,
-                            r.debt,
-                            r.most_neighbours
-                        );
-                        rows.push(r);
+        for &shape in &shapes {
+            for setup in ["fluid", "coupled", "surface"] {
+                let wanted = std::env::var("CASCATA_SETUPS").map_or(true, |v| v.contains(setup));
+                if !wanted || setup == "surface" && n > 1 << 20 {
+                    continue;
+                }
+                for &s in &solvers {
+                    match run(&gpu, s, shape, setup, n, cpu_adapter) {
+                        Ok(r) => {
+                            print_row(&r);
+                            rows.push(r);
+                        }
+                        Err(e) => println!("{s} {} {setup} N={n}: error {e}", shape.name()),
                     }
-                    Err(e) => println!("{s} {setup} N={n}: error {e}"),
                 }
             }
         }
     }
     println!("\nadapter: {}", gpu.adapter_name());
     println!(
-        "| solver | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
+        "| solver | scene | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
     );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
             r.solver,
+            r.scene,
             r.setup,
             r.n,
             r.bodies,
@@ -451,9 +477,10 @@ fn main() {
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"scene\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
             gpu.adapter_name(),
             r.solver,
+            r.scene,
             r.setup,
             r.n,
             r.bodies,
