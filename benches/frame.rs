@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -274,13 +274,19 @@ fn solver_of(name: &str) -> (Solver, String) {
                 max_move: env_or("CASCATA_MAX_MOVE", d.max_move),
                 iterations: env_or("CASCATA_ITERATIONS", d.iterations),
                 substeps: env_or("CASCATA_SUBSTEPS", d.substeps),
+                max_speed: std::env::var("CASCATA_MAX_SPEED")
+                    .ok()
+                    .and_then(|v| v.parse().ok()),
                 ..d
             };
             let label = if p == d {
                 name.to_string()
             } else {
+                let limit = p
+                    .max_speed
+                    .map_or(String::new(), |v| format!(", {v} m/s at most"));
                 format!(
-                    "{name} (max_move {}, {} x {} at least)",
+                    "{name} (max_move {}, {} x {} at least{limit})",
                     p.max_move, p.substeps, p.iterations
                 )
             };

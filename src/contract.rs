@@ -73,6 +73,7 @@ fn mirrors() -> Vec<Mirror> {
                 pbf_cap_reach,
                 list_len,
                 list_stride,
+                pbf_max_speed,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),

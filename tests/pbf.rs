@@ -151,9 +151,23 @@ fn predict_is_a_free_flight_step_and_bad_settings_are_errors() {
             xsph: 2.0,
             ..Default::default()
         },
+        PbfParams {
+            max_speed: Some(0.0),
+            ..Default::default()
+        },
+        PbfParams {
+            max_speed: Some(f32::NAN),
+            ..Default::default()
+        },
     ] {
-        assert!(bad.validate().is_err(), "{bad:?} accepted");
+        let e = bad.validate().expect_err(&format!("{bad:?} accepted"));
+        assert!(e.to_string().contains("pbf."), "{e} names no setting");
     }
+    // The speed limit: a slower velocity as is, a faster one along itself at the limit.
+    let v = Vec3::new(3.0, -4.0, 0.0);
+    assert_eq!(pbf2013::clamp_speed(v, None), v);
+    assert_eq!(pbf2013::clamp_speed(v, Some(6.0)), v);
+    assert!((pbf2013::clamp_speed(v, Some(2.5)) - 0.5 * v).length() < 1e-6);
 }
 
 #[test]

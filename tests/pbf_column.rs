@@ -207,3 +207,61 @@ fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
     }
     assert!(raised, "the speed rule never raised the substeps");
 }
+
+#[test]
+fn a_speed_limit_bounds_the_water_speed_and_the_frames_substeps() {
+    // The scene of the test above, with fast particles, under a speed limit the free water
+    // exceeds: every frame's v_max stays at the limit and its substeps at what the speed rule
+    // gives for the limit, never what the free particles would ask for.
+    let gpu = common::gpu();
+    let mut r = common::rng("a_speed_limit_bounds_the_water_speed_and_the_frames_substeps");
+    let base = PbfParams {
+        substeps: r.random_range(1..4),
+        ..Default::default()
+    };
+    let p0 = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(1.0)),
+        capacity: 600,
+        ..Default::default()
+    };
+    let dt = 1.0f32 / 60.0;
+    let threshold = base.substeps as f32 * base.max_move * p0.h / dt;
+    // Under the threshold less the frame's fall, so that the limit's count is the minimum;
+    // the particles start 1.3-2 x over it (as above, one of 500 is past 0.9 of the speed).
+    let limit = (threshold - 9.81 * dt) * r.random_range(0.3..0.95);
+    let s = PbfParams {
+        max_speed: Some(limit),
+        ..base
+    };
+    let p = FluidParams {
+        solver: Solver::Pbf(s),
+        ..p0
+    };
+    let free = pbf2013::substeps_for(1.3 * 0.9 * threshold, dt, &p, &s);
+    assert!(
+        free > s.substeps,
+        "the free water would not raise the count"
+    );
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    let pos = common::random_points(&mut r, 500, Vec3::splat(0.2), Vec3::splat(0.8));
+    let speed = threshold * r.random_range(1.3..2.0);
+    let vel = common::random_velocities(&mut r, 500, speed);
+    f.spawn(&pos, &vel).unwrap();
+    for frame in 0..6 {
+        let before = f.stats_sync().unwrap();
+        let owed = dt + before.time_debt.min(p.max_time_debt);
+        let bound = pbf2013::substeps_for(limit, owed, &p, &s);
+        f.step(dt).unwrap();
+        let after = f.stats_sync().unwrap();
+        let taken = after.substeps - before.substeps;
+        assert!(
+            taken <= bound as u64,
+            "frame {frame}: {taken} substeps, the limit's {bound}"
+        );
+        assert!(
+            after.v_max <= limit * (1.0 + 1e-5),
+            "frame {frame}: v_max {} over the limit {limit}",
+            after.v_max
+        );
+    }
+}

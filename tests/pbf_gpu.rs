@@ -33,6 +33,8 @@ fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
         wall_friction: r.random_range(0.0..400.0),
         // Past 0.5 the cap on the corrections' speed stops following it.
         max_move: r.random_range(0.3..2.0),
+        // The random velocities' speeds reach 2 sqrt(3) m/s: a limit under 2.5 bites.
+        max_speed: r.random_bool(0.5).then(|| r.random_range(0.5..2.5)),
         ..Default::default()
     })
 }
@@ -246,6 +248,14 @@ fn check_chain(
     .zip(&corrected)
     .map(|(&v, &x)| walls::wall_friction(x, v, p, s.wall_friction, dt))
     .collect();
+    if let Some(m) = s.max_speed {
+        let over = want.iter().filter(|v| v.length() > 1.01 * m).count();
+        assert!(over >= 10, "only {over} particles over the speed limit {m}");
+    }
+    let want: Vec<Vec3> = want
+        .iter()
+        .map(|&v| pbf2013::clamp_speed(v, s.max_speed))
+        .collect();
     let vmax = want.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     for i in 0..x.len() {
         let escaped = d.pos[i][3] != 0.0;

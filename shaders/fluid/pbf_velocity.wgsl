@@ -7,9 +7,9 @@
 // the particle but does not turn into speed 1/dt times larger, which would shorten the next
 // substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
 // and non-finite ones; reduces the substep's max |v|. Last, the closed walls' friction
-// (prelude `wall_friction`). XSPH sums over the substep's neighbour lists
+// (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
 // (pbf_neighbours.wgsl). CPU twin: `sph::pbf2013::velocities`, `xsph`,
-// `sph::walls::wall_friction`.
+// `sph::walls::wall_friction`, `sph::pbf2013::clamp_speed`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read_write> state: SimState;
@@ -63,7 +63,11 @@ fn pbf_velocity(
         if ls > state.v_cap {
             sm *= state.v_cap / ls;
         }
-        let v = wall_friction(xi, vp + vc + sm, P, state.dt);
+        var v = wall_friction(xi, vp + vc + sm, P, state.dt);
+        let speed = length(v);
+        if speed > P.pbf_max_speed {
+            v *= P.pbf_max_speed / speed;
+        }
         var escaped = false;
         for (var a = 0u; a < 3u; a++) {
             let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;

@@ -51,6 +51,7 @@ struct SimParams {
     pbf_cap_reach: f32,     // PBF: most a substep's corrections may move a particle (m)
     list_len: u32,          // PBF: entries of each particle's neighbour list
     list_stride: u32,       // PBF: the lists' stride (capacity): entry k of i at k stride + i
+    pbf_max_speed: f32,     // PBF: speed limit of the final velocities (m/s; f32 max: none)
 }
 
 // Per-step request (uniform, written by each step call).

@@ -54,6 +54,9 @@ pub struct SimParamsGpu {
     pub list_len: u32,
     /// PBF: the lists' stride, the capacity (list entry k of particle i at k stride + i).
     pub list_stride: u32,
+    /// PBF: [`PbfParams::max_speed`] (m/s; f32::MAX without one).
+    pub pbf_max_speed: f32,
+    pub _pad: [u32; 3],
 }
 
 impl SimParamsGpu {
@@ -103,6 +106,8 @@ impl SimParamsGpu {
             pbf_cap_reach: pbf2013::correction_reach(p, &s),
             list_len: pbf2013::list_len(p),
             list_stride: p.capacity,
+            pbf_max_speed: s.max_speed.unwrap_or(f32::MAX),
+            _pad: [0; 3],
         }
     }
 }

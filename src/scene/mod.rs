@@ -113,6 +113,8 @@ pub struct PbfSpec {
     /// Where the fixed boundaries' virtual fluid begins, in spacings in front of their faces
     /// ([`PbfParams::boundary_shift`]).
     pub boundary_shift: Option<f32>,
+    /// Speed limit of the water (m/s, [`PbfParams::max_speed`]; left out: none).
+    pub max_speed: Option<f32>,
 }
 
 /// Fluid parameters that differ from [`FluidParams::default`].
@@ -316,6 +318,7 @@ impl Scene {
                     xsph: s.xsph.unwrap_or(base.xsph),
                     wall_friction: s.wall_friction.unwrap_or(base.wall_friction),
                     boundary_shift: s.boundary_shift.unwrap_or(base.boundary_shift),
+                    max_speed: s.max_speed.or(base.max_speed),
                     ..base
                 })
             }

@@ -74,6 +74,13 @@ pub struct PbfParams {
     /// the 18 /s that brings it back within 10 % unsettles a floating box (README, model and
     /// limits). Moving bodies' faces keep their virtual fluid at the face.
     pub boundary_shift: f32,
+    /// Speed limit (m/s; 0.01..=1e4): each substep's final velocity is clamped to |v| <=
+    /// max_speed ([`clamp_speed`], last in `pbf_velocity.wgsl`). `None` (the default) leaves the
+    /// water free. With a limit the speed rule never asks for more than
+    /// [`substeps_for`]`(max_speed, ..)` substeps a frame: a bound on what a frame costs where
+    /// spray is fast (a tall column's collapse, a body dropped from high), at the price of
+    /// spray slower than ballistic (FleX's `maxSpeed` does the same).
+    pub max_speed: Option<f32>,
 }
 
 /// Default [`PbfParams::wall_friction`] (1/s).
@@ -93,6 +100,7 @@ impl Default for PbfParams {
             over_relaxation: 1.0,
             wall_friction: WALL_FRICTION,
             boundary_shift: 0.0,
+            max_speed: None,
         }
     }
 }
@@ -110,6 +118,9 @@ impl PbfParams {
         in_range("pbf.xsph", self.xsph, 0.0, 1.0)?;
         in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)?;
         in_range("pbf.boundary_shift", self.boundary_shift, 0.0, 0.5)?;
+        if let Some(v) = self.max_speed {
+            in_range("pbf.max_speed", v, 0.01, 1.0e4)?;
+        }
         in_range("pbf.wall_friction", self.wall_friction, 0.0, 1.0e4)
     }
 }
@@ -414,6 +425,14 @@ pub fn capped_velocities(
     (0..raw.len())
         .map(|i| predicted[i] + clamp(raw[i] - predicted[i]) + clamp(smoothed[i] - raw[i]))
         .collect()
+}
+
+/// v clamped to |v| <= `max_speed` (m/s; `None`: v as is), [`PbfParams::max_speed`].
+pub fn clamp_speed(v: Vec3, max_speed: Option<f32>) -> Vec3 {
+    match max_speed {
+        Some(m) if v.length() > m => v * (m / v.length()),
+        _ => v,
+    }
 }
 
 /// XSPH: v_i + c sum_j (m / rho_j) (v_j - v_i) W_poly6(r), from the velocities `vel` and
