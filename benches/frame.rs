@@ -28,7 +28,7 @@
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
-//! `CASCATA_BODIES=n` narrow it; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
+//! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
 //! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
@@ -342,7 +342,7 @@ fn run(
     };
     let mut scene: Box<dyn Scene> = match setup {
         "coupled" => {
-            let res = if cpu_adapter { 256 } else { 1024 };
+            let res = env_or("CASCATA_RESOLUTION", if cpu_adapter { 256 } else { 1024 });
             let cp = CouplingParams {
                 resolution: [res, res],
                 readback: Readback::Async,

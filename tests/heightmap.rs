@@ -235,6 +235,65 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
 }
 
 #[test]
+fn the_ground_layer_is_drawn_again_only_when_a_fixed_solid_changes() {
+    // The ground pass is left out while the fixed solids are those it was drawn with: the
+    // layer must still match the ray casts then, and be drawn again once one moves.
+    let gpu = common::gpu();
+    let mut r = common::rng("the_ground_layer_is_drawn_again_only_when_a_fixed_solid_changes");
+    let (mut bodies, mut colliders) = scene(&mut r);
+    let spec = HeightmapSpec {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(2.0, 1.0, 2.0)),
+        resolution: [256, 256],
+        y_margin: 1.0,
+    };
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let mut table = BodyTable::default();
+    let mut frame =
+        |raster: &mut HeightmapRaster, bodies: &RigidBodySet, colliders: &ColliderSet| {
+            let visible = visible_colliders(
+                bodies,
+                colliders,
+                InteractionGroups::all(),
+                &mut table,
+                &mut Vec::new(),
+            );
+            let solids = solids(colliders, &visible);
+            let mut enc = gpu.device.create_command_encoder(&Default::default());
+            raster.encode(&mut enc, &solids);
+            gpu.submit([enc.finish()]);
+            let compared = compare(raster, &spec, &solids, Layer::Ground);
+            assert!(compared > 400, "only {compared} ground texels compared");
+        };
+    frame(&mut raster, &bodies, &colliders);
+    frame(&mut raster, &bodies, &colliders);
+    assert_eq!(
+        raster.ground_draws(),
+        1,
+        "the same fixed solids drawn again"
+    );
+    // A dynamic body moves: the ground stays.
+    let (b, _) = bodies.iter().find(|(_, b)| b.is_dynamic()).unwrap();
+    let t = bodies[b].translation() + Vector::new(0.0, 0.1, 0.0);
+    bodies[b].set_translation(t, true);
+    bodies.propagate_modified_body_positions_to_colliders(&mut colliders);
+    frame(&mut raster, &bodies, &colliders);
+    assert_eq!(raster.ground_draws(), 1, "a moving body redrew the ground");
+    // The terrain (a fixed collider) moves by up to a tenth of a metre: drawn again, and right.
+    let (h, _) = colliders
+        .iter()
+        .find(|(_, c)| c.shape().as_heightfield().is_some())
+        .unwrap();
+    let shift = Vector::new(r.random_range(-0.1..0.1), r.random_range(0.01..0.1), 0.0);
+    let t = colliders[h].translation() + shift;
+    colliders[h].set_translation(t);
+    frame(&mut raster, &bodies, &colliders);
+    assert_eq!(raster.ground_draws(), 2, "the moved terrain was not drawn");
+    raster.redraw_ground();
+    frame(&mut raster, &bodies, &colliders);
+    assert_eq!(raster.ground_draws(), 3, "redraw_ground was not heeded");
+}
+
+#[test]
 fn bodies_over_one_another_keep_the_water_between_them() {
     // 2..=MOVING_SLOTS moving boxes and balls stacked in one column with gaps of 0.05-0.1 m
     // between them (a pile under a faucet): each is drawn into its own slot, GPU and ray casts

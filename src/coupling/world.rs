@@ -252,7 +252,11 @@ impl WaterWorld {
         if self.ring.record(f.gpu(), enc, b.sums(), batch) {
             b.clear_sums(enc);
         }
-        f.end_frame(frame)?;
+        if let Err(e) = f.end_frame(frame) {
+            // The frame may not have drawn what the raster recorded.
+            self.raster.redraw_ground();
+            return Err(e);
+        }
         self.ring.submitted();
         match self.params.readback {
             Readback::Async => {

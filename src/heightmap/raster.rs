@@ -49,6 +49,9 @@ pub struct Instance {
     pub _p: [u32; 3],
 }
 
+/// A fixed solid as the ground layer sees it: shape key, owner, model matrix.
+type GroundSolid = (u64, u32, [[f32; 4]; 4]);
+
 /// Per shape key: its range in the vertex buffer.
 struct Cached {
     first: u32,
@@ -75,6 +78,10 @@ pub struct HeightmapRaster {
     vertices: Option<wgpu::Buffer>,
     instances: Option<wgpu::Buffer>,
     skipped: Vec<(u64, &'static str)>,
+    /// The fixed solids (key, owner, model matrix) the ground layer was last drawn from: while
+    /// they stay the same the ground pass is skipped (fixed colliders rarely move).
+    ground_drawn: Option<Vec<GroundSolid>>,
+    ground_draws: u64,
     sample_layout: GroupLayout,
     sample_group: wgpu::BindGroup,
     reader: TextureReader,
@@ -274,6 +281,8 @@ impl HeightmapRaster {
             vertices: None,
             instances: None,
             skipped: Vec::new(),
+            ground_drawn: None,
+            ground_draws: 0,
             sample_layout,
             sample_group,
             reader: TextureReader::default(),
@@ -360,9 +369,22 @@ impl HeightmapRaster {
     }
 
     /// Records the layer passes for this frame's solids: the ground, then each moving slot in
-    /// use ([`moving_slots`]), top and bottom.
+    /// use ([`moving_slots`]), top and bottom. The ground pass is left out while the fixed
+    /// solids (keys, owners, poses, in order) are those it was last recorded with: the
+    /// recorded commands must be submitted (a frame dropped unsubmitted leaves the ground
+    /// layer behind its record; [`HeightmapRaster::redraw_ground`] forgets it).
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
         self.encode_timed(enc, solids, None);
+    }
+
+    /// How many times the ground layer's pass was recorded (diagnostics and tests).
+    pub fn ground_draws(&self) -> u64 {
+        self.ground_draws
+    }
+
+    /// Makes the next [`HeightmapRaster::encode`] draw the ground layer whatever it holds.
+    pub fn redraw_ground(&mut self) {
+        self.ground_drawn = None;
     }
 
     /// [`HeightmapRaster::encode`], each layer's render pass timed as `heightmap` by
@@ -404,7 +426,22 @@ impl HeightmapRaster {
                 .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
         }
         let vb = self.vertices.as_ref().unwrap();
-        let passes = (0..3).flat_map(|l| (0..if l == 0 { 1 } else { used }).map(move |k| (l, k)));
+        // The ground layer only where its fixed solids changed since it was last drawn.
+        let ground: Vec<GroundSolid> = solids
+            .iter()
+            .zip(&inst)
+            .filter(|(v, _)| !v.moving)
+            .map(|(v, i)| (v.key, v.owner, i.model))
+            .collect();
+        let ground_passes = if self.ground_drawn.as_ref() == Some(&ground) {
+            0
+        } else {
+            self.ground_drawn = Some(ground);
+            self.ground_draws += 1;
+            1
+        };
+        let passes = (0..3)
+            .flat_map(|l| (0..if l == 0 { ground_passes } else { used }).map(move |k| (l, k)));
         for (layer, slot) in passes {
             let (sv, ov) = &self.views[layer][slot as usize];
             let empty = if layer == 2 { NO_BOTTOM } else { NO_SURFACE } as f64;
