@@ -9,6 +9,7 @@ use crate::fluid::buffers::{FrameGpu, SimParamsGpu, StateGpu};
 use crate::fluid::passes::SpawnBatchGpu;
 use crate::fluid::queries::QueryFrame;
 use crate::fluid::sources::{EmitFrame, FaucetGpu, SinkGpu};
+use crate::heightmap::clear::ClearParams;
 use crate::heightmap::raster::{HeightmapGrid, RasterParams};
 use crate::render::Globals;
 use crate::surface::{SurfaceParamsGpu, SurfaceState};
@@ -187,6 +188,7 @@ fn mirrors() -> Vec<Mirror> {
             "RasterParams",
             [min_xz, inv_size, y_lo, y_hi, mode]
         ),
+        mirror!(ClearParams, "ClearParams", [empty]),
         mirror!(
             Globals,
             "Globals",
@@ -223,6 +225,10 @@ fn modules() -> Vec<(String, String)> {
     out.push((
         "heightmap/raster".into(),
         crate::heightmap::raster::SOURCE.into(),
+    ));
+    out.push((
+        "heightmap/clear".into(),
+        crate::heightmap::clear::SOURCE.into(),
     ));
     use crate::render::{PRELUDE, SOLID, WATER};
     out.push(("render/solid".into(), format!("{PRELUDE}\n{SOLID}")));

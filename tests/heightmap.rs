@@ -293,6 +293,110 @@ fn the_ground_layer_is_drawn_again_only_when_a_fixed_solid_changes() {
     assert_eq!(raster.ground_draws(), 3, "redraw_ground was not heeded");
 }
 
+/// Asserts that every texel `cpu` leaves empty with nothing within 2 texels is empty in `gpu`
+/// (owner 0, height `empty`), slot by slot; returns how many were checked.
+fn check_empty(gpu: &[Texel], cpu: &[Texel], [nx, nz]: [u32; 2], layer: Layer, empty: f32) -> u32 {
+    let (nx, nz) = (nx as i64, nz as i64);
+    let n = (nx * nz) as usize;
+    let mut checked = 0;
+    for (gs, cs) in gpu.chunks(n).zip(cpu.chunks(n)) {
+        for k in 2..nz - 2 {
+            for i in 2..nx - 2 {
+                let near = |di: i64, dk: i64| cs[((k + dk) * nx + i + di) as usize].owner;
+                if (-2..=2).any(|dk| (-2..=2).any(|di| near(di, dk) != 0)) {
+                    continue;
+                }
+                let t = &gs[(k * nx + i) as usize];
+                assert!(
+                    t.owner == 0 && t.height == empty,
+                    "{layer:?} texel ({i}, {k}): owner {}, height {} where nothing is",
+                    t.owner,
+                    t.height
+                );
+                checked += 1;
+            }
+        }
+    }
+    checked
+}
+
+#[test]
+fn texels_a_body_left_are_empty_the_next_frame() {
+    // The layers are cleared before each frame's passes draw into them: where the moving
+    // bodies were last frame and are no longer, the moving layers read empty (owner 0, no
+    // surface), as the ray casts of the new poses say.
+    let gpu = common::gpu();
+    let mut r = common::rng("texels_a_body_left_are_empty_the_next_frame");
+    let (mut bodies, mut colliders) = scene(&mut r);
+    let spec = HeightmapSpec {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(2.0, 1.0, 2.0)),
+        resolution: [256, 256],
+        y_margin: 1.0,
+    };
+    let mut raster = HeightmapRaster::new(&gpu, spec).unwrap();
+    let mut table = BodyTable::default();
+    let mut frame =
+        |raster: &mut HeightmapRaster, bodies: &RigidBodySet, colliders: &ColliderSet| {
+            let visible = visible_colliders(
+                bodies,
+                colliders,
+                InteractionGroups::all(),
+                &mut table,
+                &mut Vec::new(),
+            );
+            let solids = solids(colliders, &visible);
+            let mut enc = gpu.device.create_command_encoder(&Default::default());
+            raster.encode(&mut enc, &solids);
+            gpu.submit([enc.finish()]);
+            let (top, bottom) = (
+                compare(raster, &spec, &solids, Layer::MovingTop),
+                compare(raster, &spec, &solids, Layer::MovingBottom),
+            );
+            assert!(
+                top > 400 && bottom > 400,
+                "{top} / {bottom} texels compared"
+            );
+            // Texels the ray casts leave empty, 2 texels clear of any surface (the
+            // tessellation's silhouette band): empty on the GPU too, owner 0 and the layer's
+            // empty height (a layer not cleared keeps the last frame's bodies, or zeros).
+            let mut checked = 0;
+            for (layer, empty) in [
+                (Layer::MovingTop, NO_SURFACE),
+                (Layer::MovingBottom, NO_BOTTOM),
+            ] {
+                let g = raster.read_layer(layer).unwrap();
+                let c = cpu_heightmap(&spec, &solids, layer);
+                checked += check_empty(&g, &c, spec.resolution, layer, empty);
+            }
+            checked
+        };
+    let before = frame(&mut raster, &bodies, &colliders);
+    // Every dynamic body 0.1-0.12 m along x or z: a strip of its old footprint is left (the
+    // shapes are 0.14-0.26 m across), and it stays inside the domain (cells 0.5 m apart, the
+    // nearest centre 0.25 m from an edge).
+    let moved: Vec<RigidBodyHandle> = bodies
+        .iter()
+        .filter(|(_, b)| b.is_dynamic())
+        .map(|(h, _)| h)
+        .collect();
+    for h in moved {
+        let d = r.random_range(0.1..0.12) * if r.random_bool(0.5) { 1.0 } else { -1.0 };
+        let step = if r.random_bool(0.5) {
+            Vector::new(d, 0.0, 0.0)
+        } else {
+            Vector::new(0.0, 0.0, d)
+        };
+        let t = bodies[h].translation() + step;
+        bodies[h].set_translation(t, true);
+    }
+    bodies.propagate_modified_body_positions_to_colliders(&mut colliders);
+    let after = frame(&mut raster, &bodies, &colliders);
+    assert!(
+        before > 1000 && after > 1000,
+        "{before} / {after} empty texels"
+    );
+}
+
 #[test]
 fn bodies_over_one_another_keep_the_water_between_them() {
     // 2..=MOVING_SLOTS moving boxes and balls stacked in one column with gaps of 0.05-0.1 m

@@ -19,6 +19,8 @@
 //! (`coupling::bodies`) and the bevy plugin build it from their own sets; nothing here knows
 //! rapier's sets.
 
+#[doc(hidden)]
+pub mod clear;
 pub mod cpu;
 pub mod raster;
 pub mod shapes;

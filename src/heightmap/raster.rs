@@ -2,10 +2,9 @@
 //! moving tops and bottoms in [`MOVING_SLOTS`] slots (array layers), and the group through
 //! which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
 
+use super::clear::LayerClear;
 use super::shapes::{ShapeMesh, tessellate};
-use super::{
-    HeightmapSpec, Layer, MOVING_SLOTS, NO_BOTTOM, NO_SURFACE, Solid, Texel, moving_slots,
-};
+use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Profiler, Slot, TextureReader};
 use bytemuck::{Pod, Zeroable};
@@ -82,6 +81,7 @@ pub struct HeightmapRaster {
     /// they stay the same the ground pass is skipped (fixed colliders rarely move).
     ground_drawn: Option<Vec<GroundSolid>>,
     ground_draws: u64,
+    clear: LayerClear,
     sample_layout: GroupLayout,
     sample_group: wgpu::BindGroup,
     reader: TextureReader,
@@ -97,7 +97,7 @@ impl HeightmapRaster {
         let scope = gpu.scope();
         let d = &gpu.device;
         let [nx, nz] = spec.resolution;
-        let tex = |label, format, layers| {
+        let tex = |label, format, layers, usage| {
             d.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size: wgpu::Extent3d {
@@ -111,14 +111,23 @@ impl HeightmapRaster {
                 format,
                 usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                     | wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::COPY_SRC,
+                    | wgpu::TextureUsages::COPY_SRC
+                    | usage,
                 view_formats: &[],
             })
         };
         let slots = [1, MOVING_SLOTS, MOVING_SLOTS];
-        let surface = slots.map(|n| tex("heightmap surface", SURFACE, n));
-        let owner = slots.map(|n| tex("heightmap owner", OWNER, n));
-        let depth = tex("heightmap depth", wgpu::TextureFormat::Depth32Float, 1);
+        // Surface and owner are cleared by compute (`clear.rs`), hence storage.
+        let storage = wgpu::TextureUsages::STORAGE_BINDING;
+        let surface = slots.map(|n| tex("heightmap surface", SURFACE, n, storage));
+        let owner = slots.map(|n| tex("heightmap owner", OWNER, n, storage));
+        let depth = tex(
+            "heightmap depth",
+            wgpu::TextureFormat::Depth32Float,
+            1,
+            wgpu::TextureUsages::empty(),
+        );
+        let clear = LayerClear::new(gpu, &surface, &owner);
         let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("heightmap"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -283,6 +292,7 @@ impl HeightmapRaster {
             skipped: Vec::new(),
             ground_drawn: None,
             ground_draws: 0,
+            clear,
             sample_layout,
             sample_group,
             reader: TextureReader::default(),
@@ -440,11 +450,18 @@ impl HeightmapRaster {
             self.ground_draws += 1;
             1
         };
+        // The layers' slots cleared by compute; their passes then load them.
+        for (layer, n) in [
+            (Layer::Ground, ground_passes),
+            (Layer::MovingTop, used),
+            (Layer::MovingBottom, used),
+        ] {
+            self.clear.encode(enc, layer, n, profiler.as_deref_mut());
+        }
         let passes = (0..3)
             .flat_map(|l| (0..if l == 0 { ground_passes } else { used }).map(move |k| (l, k)));
         for (layer, slot) in passes {
             let (sv, ov) = &self.views[layer][slot as usize];
-            let empty = if layer == 2 { NO_BOTTOM } else { NO_SURFACE } as f64;
             let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("heightmap layer"),
                 color_attachments: &[
@@ -453,12 +470,7 @@ impl HeightmapRaster {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: 0.0,
-                                g: 0.0,
-                                b: 0.0,
-                                a: empty,
-                            }),
+                            load: wgpu::LoadOp::Load,
                             store: wgpu::StoreOp::Store,
                         },
                     }),
@@ -467,7 +479,7 @@ impl HeightmapRaster {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            load: wgpu::LoadOp::Load,
                             store: wgpu::StoreOp::Store,
                         },
                     }),
