@@ -283,7 +283,12 @@ fn the_ground_layer_is_drawn_again_only_when_a_fixed_solid_changes() {
         .iter()
         .find(|(_, c)| c.shape().as_heightfield().is_some())
         .unwrap();
-    let shift = Vector::new(r.random_range(-0.1..0.1), r.random_range(0.01..0.1), 0.0);
+    // Along x by whole texels, so that its triangles' edges fall where they fell at the start
+    // (a texel centre on a shallow crease sees either side's normal, which the comparison's
+    // 5 degrees do not allow: CI's seed 127466063822929 moved it by a fraction of a texel).
+    let texel = spec.domain.extent().x / spec.resolution[0] as f32;
+    let texels = r.random_range(1..=12) as f32 * if r.random_bool(0.5) { 1.0 } else { -1.0 };
+    let shift = Vector::new(texels * texel, r.random_range(0.01..0.1), 0.0);
     let t = colliders[h].translation() + shift;
     colliders[h].set_translation(t);
     frame(&mut raster, &bodies, &colliders);
