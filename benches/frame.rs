@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them). Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -67,7 +67,10 @@ struct Row {
 }
 
 const WARM: u32 = 20;
-const FRAMES: u32 = 30;
+/// Timed frames a row (`CASCATA_FRAMES`, default 30; more for a CPU profile).
+fn frames() -> u32 {
+    env_or("CASCATA_FRAMES", 30)
+}
 const PROFILED: u32 = 5;
 const DT: f32 = 1.0 / 60.0;
 
@@ -198,7 +201,7 @@ struct Measured {
     debt: f32,
 }
 
-/// Runs WARM + FRAMES frames (timing the last FRAMES), then PROFILED with timestamps on, and
+/// Runs WARM + [`frames`] frames (timing the last of them), then PROFILED with timestamps on, and
 /// prints the profiled frames' per-pass table.
 fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     for _ in 0..WARM {
@@ -207,7 +210,8 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     s.fluid().wait()?;
     let s0 = s.fluid().stats_sync()?.substeps;
     let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
-    for _ in 0..FRAMES {
+    let frames = frames();
+    for _ in 0..frames {
         let c = Instant::now();
         let apart = s.frame()?;
         let e = c.elapsed().as_secs_f64();
@@ -220,11 +224,11 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         // they could not cover as debt that the next frames pay back.
         s.fluid().wait()?;
     }
-    let wall = t.elapsed().as_secs_f64() * 1e3 / FRAMES as f64;
+    let wall = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
     let st = s.fluid().stats_sync()?;
     let (s1, debt) = (st.substeps, st.time_debt);
     let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
-    let timed = (s1 - s0) as f64 / FRAMES as f64;
+    let timed = (s1 - s0) as f64 / frames as f64;
     let (mut gpu, mut sub) = (wall, timed);
     if s.set_profiling(true) {
         s.reset_timings();
@@ -242,7 +246,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         println!("passes of {PROFILED} profiled frames:\n{text}");
         s.set_profiling(false);
     }
-    let us = 1e6 / FRAMES as f64;
+    let us = 1e6 / frames as f64;
     Ok(Measured {
         substeps: sub,
         timed_substeps: timed,

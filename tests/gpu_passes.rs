@@ -2,7 +2,7 @@
 
 mod common;
 use cascata::fluid::{Rows, Stage};
-use cascata::gpu::{GpuArray, PrefixScan, compute_pass};
+use cascata::gpu::{GpuArray, PrefixScan, ReadbackRing, compute_pass};
 use cascata::sph::grid::{GridSpec, NeighbourGrid, exclusive_scan};
 use cascata::sph::muller2003::{self, flag};
 use cascata::{FluidParams, GpuFluid, OpenSides, Solver};
@@ -29,6 +29,40 @@ fn prefix_scan_matches_cpu() {
         let mut want = data.clone();
         exclusive_scan(&mut want);
         assert_eq!(got, want, "n = {n} ({} levels)", scan.levels());
+    }
+}
+
+#[test]
+fn readback_ring_returns_the_prefix_recorded() {
+    // A ring of 3 slots over a buffer of random words; each frame records a random prefix
+    // (bytes not a multiple of 4 round up) or the whole buffer, with new contents, and gets
+    // back exactly those bytes, oldest first, tagged with their frame.
+    let gpu = common::gpu();
+    let mut r = common::rng("readback_ring_returns_the_prefix_recorded");
+    let words = r.random_range(1..5000u64);
+    let mut ring = ReadbackRing::new("ring test", words * 4, 3);
+    for frame in 0..6u32 {
+        let data: Vec<u32> = (0..words).map(|_| r.random()).collect();
+        let buf = GpuArray::from_slice(&gpu, "ring src", &data, wgpu::BufferUsages::empty());
+        let bytes = if frame % 3 == 2 {
+            words * 4
+        } else {
+            r.random_range(1..=words * 4)
+        };
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        assert!(ring.record_prefix(&gpu, &mut enc, buf.raw(), bytes, (frame, bytes)));
+        gpu.submit([enc.finish()]);
+        ring.submitted();
+        gpu.wait().unwrap();
+        ring.settle(&gpu).unwrap();
+        let mut got = Vec::new();
+        ring.drain(|meta, b| got.push((meta, b.to_vec())));
+        assert_eq!(got.len(), 1, "frame {frame}: {} copies came back", got.len());
+        let ((f, n), b) = &got[0];
+        assert_eq!((*f, *n), (frame, bytes));
+        let want: &[u8] = bytemuck::cast_slice(&data);
+        assert_eq!(b.len() as u64, bytes.div_ceil(4) * 4, "frame {frame}");
+        assert_eq!(&b[..], &want[..b.len()], "frame {frame}: bytes differ");
     }
 }
 

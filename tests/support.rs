@@ -349,6 +349,23 @@ fn body_support_matches_cpu() {
         "body terms: {agree} of {n} agree"
     );
     let got = gpu_bodies.read_impulses(&gpu).unwrap();
+    // The fused pass (ground, then bodies, one dispatch) from the same density: the same terms
+    // bit for bit, and the same impulses again (integer sums: exactly twice the first's).
+    f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    let t2 = f.debug_read().unwrap();
+    assert_eq!(t2.pos, t0.pos, "the particles moved between the passes");
+    common::once(&mut f, dt, |f, frame| {
+        support.add_solid_constraints(frame, f, raster, gpu_bodies, true, true)
+    });
+    let t3 = f.debug_read().unwrap();
+    assert_eq!(t3.density, t1.density, "fused pass: densities differ");
+    assert_eq!(t3.accel, t1.accel, "fused pass: constraint terms differ");
+    let twice = gpu_bodies.read_impulses(&gpu).unwrap();
+    for k in 0..body_data.len() {
+        for a in 0..6 {
+            assert_eq!(twice[k][a], 2.0 * got[k][a], "fused pass: body {k} sum {a}");
+        }
+    }
     for k in 0..body_data.len() {
         assert!(
             adds[k] > 20,

@@ -21,6 +21,12 @@
 // the contact pass alone (stopping only the velocity into the face) loses: a ball of
 // 800 kg/m^3 sank to the floor without this. CPU twin: `coupling::support::body_terms`.
 
+// `solids_constraint` is the ground's terms (prelude `add_ground_constraint`, the stage
+// ground_constraint of ground_support.wgsl) and then these, in one pass, for a frame with both
+// fixed solids and moving bodies: each thread reads and writes only its own particle's terms,
+// so the one pass gives what the two give, bit for bit, one dispatch (and one sweep over the
+// particles) fewer per iteration.
+
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
 
 @compute @workgroup_size(256)
@@ -30,9 +36,26 @@ fn body_constraint(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    if !alive(i) {
-        return;
+    if alive(i) {
+        add_body_constraint(i);
     }
+}
+
+@compute @workgroup_size(256)
+fn solids_constraint(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if alive(i) {
+        add_ground_constraint(i);
+        add_body_constraint(i);
+    }
+}
+
+// The moving bodies' share of live particle i's terms, and their impulses.
+fn add_body_constraint(i: u32) {
     let x = pos[i].xyz;
     // The walls' and the ground's share, the density and the terms: read at the first body
     // face within h (most particles have none, and leave after one texel read a slot).

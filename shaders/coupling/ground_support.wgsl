@@ -64,16 +64,7 @@ fn ground_constraint(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    if !alive(i) {
-        return;
+    if alive(i) {
+        add_ground_constraint(i);
     }
-    let x = pos[i].xyz;
-    let g = ground_plane(x);
-    if g.w >= P.h {
-        return;
-    }
-    let share = 1.0 - wall_terms(x, P).w;
-    density[i] += P.rest_density * share * boundary_fraction(g.w, P);
-    let t = accel[i];
-    accel[i] = vec4<f32>(t.xyz - share * boundary_slope(g.w, P) * g.xyz, t.w);
 }

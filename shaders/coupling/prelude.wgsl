@@ -103,6 +103,21 @@ fn ground_plane(x: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(n, (x.y - g.w) * abs(n.y));
 }
 
+// The ground's share of live particle i's PBF density and constraint gradient (the stage
+// `ground_constraint` of ground_support.wgsl; also the first half of body_support.wgsl's
+// `solids_constraint`): rho += rho0 s Phi(d), grad += -s (-dPhi/dd) n, s = prod_walls (1 - Phi_w).
+fn add_ground_constraint(i: u32) {
+    let x = pos[i].xyz;
+    let g = ground_plane(x);
+    if g.w >= P.h {
+        return;
+    }
+    let share = 1.0 - wall_terms(x, P).w;
+    density[i] += P.rest_density * share * boundary_fraction(g.w, P);
+    let t = accel[i];
+    accel[i] = vec4<f32>(t.xyz - share * boundary_slope(g.w, P) * g.xyz, t.w);
+}
+
 fn alive(i: u32) -> bool {
     return i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
 }

@@ -217,6 +217,8 @@ pub struct SupportPass {
     constraint: ComputeKernel,
     /// `body_support.wgsl`, also over the coupling's bodies.
     bodies: super::BodyKernel,
+    /// `body_support.wgsl`'s `solids_constraint`: the ground's terms, then the bodies'.
+    solids: super::BodyKernel,
 }
 
 impl SupportPass {
@@ -235,6 +237,31 @@ impl SupportPass {
             forces: ComputeKernel::with_groups(gpu, &m, "ground_forces", &groups),
             constraint: ComputeKernel::with_groups(gpu, &m, "ground_constraint", &groups),
             bodies: super::BodyKernel::new(fluid, raster, bodies, b, "body_constraint"),
+            solids: super::BodyKernel::new(fluid, raster, bodies, b, "solids_constraint"),
+        }
+    }
+
+    /// Stage (PBF), after each iteration's density, last before the correction: the fixed
+    /// solids' share of each particle's density and constraint gradient where `ground`, the
+    /// moving bodies' (and their impulses) where `moving`, in one pass when both (what
+    /// [`SupportPass::add_solid_density`] then [`SupportPass::add_body_constraint`] give).
+    /// Under WCSPH: the fixed solids' density only.
+    pub fn add_solid_constraints(
+        &self,
+        frame: &mut Frame,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        bodies: &BodyBuffers,
+        ground: bool,
+        moving: bool,
+    ) {
+        match (fluid.params().solver, ground, moving) {
+            (Solver::Pbf(_), true, true) => {
+                self.solids
+                    .record(frame, "solids_constraint", fluid, raster, bodies)
+            }
+            (_, true, _) => self.add_solid_density(frame, fluid, raster),
+            (_, false, _) => self.add_body_constraint(frame, fluid, raster, bodies),
         }
     }
 

@@ -131,8 +131,7 @@ impl WaterData {
         let Some(k) = self.layouts.iter().position(|(s, _)| *s == serial) else {
             return;
         };
-        let (_, probed) = self.layouts[k].clone();
-        self.layouts.drain(..=k);
+        let probed = self.layouts.drain(..=k).last().map(|(_, p)| p).unwrap_or_default();
         let probes = answers.get(self.user.len()..).unwrap_or(&[]);
         for (i, bh) in probed.iter().enumerate() {
             let Some(rb) = bodies.get(*bh) else {
@@ -195,11 +194,18 @@ impl WaterData {
             let inv_dy = 1.0 / dy;
             let cell = (step.x * step.y * step.z) as f64;
             let ty = pose.translation.y;
-            let mut share = 0.0f32;
-            for p in pts.iter() {
-                let y = row.dot(*p) + ty;
-                share += ((level - y) * inv_dy + 0.5).clamp(0.0, 1.0);
-            }
+            // Every cell centre lies in the shape's box: a level half a cell clear of it
+            // leaves each share at 0 or 1 (what the sum below would give, without the loop).
+            let b = c.shape().compute_aabb(&pose);
+            let share = if level - b.maxs.y >= 0.5 * dy {
+                pts.len() as f32
+            } else if b.mins.y - level >= 0.5 * dy {
+                0.0
+            } else {
+                pts.iter()
+                    .map(|p| ((level - (row.dot(*p) + ty)) * inv_dy + 0.5).clamp(0.0, 1.0))
+                    .sum()
+            };
             all += cell * pts.len() as f64;
             below += cell * share as f64;
         }

@@ -208,11 +208,9 @@ impl WaterWorld {
                     f.build_grid(&mut frame);
                     for _ in 0..frame.iterations() {
                         f.compute_density(&mut frame);
-                        if self.ground {
-                            self.support.add_solid_density(&mut frame, f, r);
-                        }
-                        if self.moving {
-                            self.support.add_body_constraint(&mut frame, f, r, b);
+                        if self.ground || self.moving {
+                            let (g, m) = (self.ground, self.moving);
+                            self.support.add_solid_constraints(&mut frame, f, r, b, g, m);
                         }
                         f.correct_positions(&mut frame);
                     }
@@ -249,7 +247,9 @@ impl WaterWorld {
         // they stay on the GPU and keep accumulating).
         let enc = frame.recorder().encoder();
         let predicted = batch.predicted.clone();
-        if self.ring.record(f.gpu(), enc, b.sums(), batch) {
+        // Only the ids this frame's bodies hold come back.
+        let used = batch.handles.len() as u64 * WORDS_PER_BODY * 4;
+        if self.ring.record_prefix(f.gpu(), enc, b.sums(), used, batch) {
             b.clear_sums(enc);
         }
         if let Err(e) = f.end_frame(frame) {
@@ -312,7 +312,10 @@ impl WaterWorld {
         self.ring.drain(|batch, bytes| {
             // Rapier stepped the frames since the batch's without it.
             let late = frame.saturating_sub(batch.frame) as f32 * dt;
-            let words: Vec<u32> = bytemuck::pod_collect_to_vec(bytes);
+            let words: std::borrow::Cow<[u32]> = match bytemuck::try_cast_slice(bytes) {
+                Ok(w) => w.into(),
+                Err(_) => bytemuck::pod_collect_to_vec(bytes).into(),
+            };
             let impulses = decode_impulses(&words);
             data.set_impulses(&batch.handles, &impulses, dt);
             applier.correct(bodies, &batch, &impulses, late);

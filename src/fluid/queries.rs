@@ -156,10 +156,8 @@ impl GpuFluid {
             q.kernel.dispatch(p, g, n * crate::gpu::WORKGROUP)
         });
         let meta = (self.serial, Arc::clone(&q.list));
-        if !q
-            .ring
-            .record(&self.gpu, frame.recorder().encoder(), q.answers.raw(), meta)
-        {
+        let enc = frame.recorder().encoder();
+        if !q.ring.record_prefix(&self.gpu, enc, q.answers.raw(), n as u64 * 16, meta) {
             log::debug!("cascata: query answers of frame {} skipped", self.serial);
         }
     }

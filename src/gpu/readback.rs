@@ -18,6 +18,8 @@ struct Slot<M> {
     /// What the caller attached to this copy (its frame, the bodies it covers, ...).
     meta: Option<M>,
     serial: u64,
+    /// Bytes the last copy into this slot filled (a prefix of the slot).
+    used: u64,
 }
 
 /// A ring of up to `max_slots` staging buffers of `size` bytes, made on first use. A copy is
@@ -59,6 +61,21 @@ impl<M> ReadbackRing<M> {
         src: &wgpu::Buffer,
         meta: M,
     ) -> bool {
+        self.record_prefix(gpu, enc, src, self.size, meta)
+    }
+
+    /// [`ReadbackRing::record`] of only the first `bytes` of `src` (rounded up to 4, at most
+    /// [`ReadbackRing::size`]): [`ReadbackRing::drain`] then hands back only those, so a ring
+    /// sized for the most it may hold costs what it holds this frame.
+    pub fn record_prefix(
+        &mut self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        src: &wgpu::Buffer,
+        bytes: u64,
+        meta: M,
+    ) -> bool {
+        let used = (bytes.div_ceil(4) * 4).clamp(4, self.size);
         let i = match self.slots.iter().position(|s| s.state() == FREE) {
             Some(i) => i,
             None if self.slots.len() < self.max_slots => {
@@ -72,15 +89,17 @@ impl<M> ReadbackRing<M> {
                     status: Arc::new(AtomicU8::new(FREE)),
                     meta: None,
                     serial: 0,
+                    used: 0,
                 });
                 self.slots.len() - 1
             }
             None => return false,
         };
-        enc.copy_buffer_to_buffer(src, 0, &self.slots[i].buffer, 0, self.size);
+        enc.copy_buffer_to_buffer(src, 0, &self.slots[i].buffer, 0, used);
         self.serial += 1;
         let s = &mut self.slots[i];
         s.serial = self.serial;
+        s.used = used;
         s.meta = Some(meta);
         s.status.store(RECORDED, Ordering::Release);
         true
@@ -95,7 +114,7 @@ impl<M> ReadbackRing<M> {
             }
             s.status.store(PENDING, Ordering::Release);
             let st = s.status.clone();
-            s.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            s.buffer.slice(..s.used).map_async(wgpu::MapMode::Read, move |r| {
                 st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
             });
         }
@@ -122,7 +141,8 @@ impl<M> ReadbackRing<M> {
         Ok(())
     }
 
-    /// Hands every mapped copy to `f`, oldest first, and frees its slot. Call
+    /// Hands every mapped copy (the bytes its record filled) to `f`, oldest first, and frees
+    /// its slot. Call
     /// [`Gpu::poll`] or [`Gpu::wait`] first for the map callbacks to have run.
     pub fn drain(&mut self, mut f: impl FnMut(M, &[u8])) {
         let mut ready: Vec<usize> = (0..self.slots.len())
@@ -133,7 +153,7 @@ impl<M> ReadbackRing<M> {
             let s = &mut self.slots[i];
             let meta = s.meta.take();
             {
-                let view = s.buffer.slice(..).get_mapped_range();
+                let view = s.buffer.slice(..s.used).get_mapped_range();
                 if let Some(m) = meta {
                     f(m, &view);
                 }
