@@ -57,7 +57,12 @@ fn readback_ring_returns_the_prefix_recorded() {
         ring.settle(&gpu).unwrap();
         let mut got = Vec::new();
         ring.drain(|meta, b| got.push((meta, b.to_vec())));
-        assert_eq!(got.len(), 1, "frame {frame}: {} copies came back", got.len());
+        assert_eq!(
+            got.len(),
+            1,
+            "frame {frame}: {} copies came back",
+            got.len()
+        );
         let ((f, n), b) = &got[0];
         assert_eq!((*f, *n), (frame, bytes));
         let want: &[u8] = bytemuck::cast_slice(&data);

@@ -131,7 +131,12 @@ impl WaterData {
         let Some(k) = self.layouts.iter().position(|(s, _)| *s == serial) else {
             return;
         };
-        let probed = self.layouts.drain(..=k).last().map(|(_, p)| p).unwrap_or_default();
+        let probed = self
+            .layouts
+            .drain(..=k)
+            .next_back()
+            .map(|(_, p)| p)
+            .unwrap_or_default();
         let probes = answers.get(self.user.len()..).unwrap_or(&[]);
         for (i, bh) in probed.iter().enumerate() {
             let Some(rb) = bodies.get(*bh) else {

@@ -210,7 +210,8 @@ impl WaterWorld {
                         f.compute_density(&mut frame);
                         if self.ground || self.moving {
                             let (g, m) = (self.ground, self.moving);
-                            self.support.add_solid_constraints(&mut frame, f, r, b, g, m);
+                            self.support
+                                .add_solid_constraints(&mut frame, f, r, b, g, m);
                         }
                         f.correct_positions(&mut frame);
                     }

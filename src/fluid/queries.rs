@@ -157,7 +157,10 @@ impl GpuFluid {
         });
         let meta = (self.serial, Arc::clone(&q.list));
         let enc = frame.recorder().encoder();
-        if !q.ring.record_prefix(&self.gpu, enc, q.answers.raw(), n as u64 * 16, meta) {
+        if !q
+            .ring
+            .record_prefix(&self.gpu, enc, q.answers.raw(), n as u64 * 16, meta)
+        {
             log::debug!("cascata: query answers of frame {} skipped", self.serial);
         }
     }

@@ -114,9 +114,11 @@ impl<M> ReadbackRing<M> {
             }
             s.status.store(PENDING, Ordering::Release);
             let st = s.status.clone();
-            s.buffer.slice(..s.used).map_async(wgpu::MapMode::Read, move |r| {
-                st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
-            });
+            s.buffer
+                .slice(..s.used)
+                .map_async(wgpu::MapMode::Read, move |r| {
+                    st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
+                });
         }
     }
 

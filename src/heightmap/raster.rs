@@ -458,10 +458,13 @@ impl HeightmapRaster {
         ] {
             self.clear.encode(enc, layer, n, profiler.as_deref_mut());
         }
-        let passes = (0..3)
-            .flat_map(|l| (0..if l == 0 { ground_passes } else { used }).map(move |k| (l, k)));
-        for (layer, slot) in passes {
+        let passes: Vec<(usize, u32)> = (0..3)
+            .flat_map(|l| (0..if l == 0 { ground_passes } else { used }).map(move |k| (l, k)))
+            .collect();
+        let count = passes.len();
+        for (pass, &(layer, slot)) in passes.iter().enumerate() {
             let (sv, ov) = &self.views[layer][slot as usize];
+            let (near, far) = depth_band(pass, count);
             let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("heightmap layer"),
                 color_attachments: &[
@@ -486,9 +489,19 @@ impl HeightmapRaster {
                 ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &self.depth_view,
+                    // One clear a frame: each pass draws in a depth band nearer than every
+                    // earlier pass's ([`depth_band`]), so what they left never hides it.
                     depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
+                        load: if pass == 0 {
+                            wgpu::LoadOp::Clear(1.0)
+                        } else {
+                            wgpu::LoadOp::Load
+                        },
+                        store: if pass + 1 == count {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     }),
                     stencil_ops: None,
                 }),
@@ -498,6 +511,8 @@ impl HeightmapRaster {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+            let [nx, nz] = self.spec.resolution;
+            rp.set_viewport(0.0, 0.0, nx as f32, nz as f32, near, far);
             rp.set_pipeline(&self.pipeline);
             rp.set_bind_group(0, &self.groups[layer], &[]);
             rp.set_vertex_buffer(0, vb.slice(..));
@@ -533,4 +548,20 @@ impl HeightmapRaster {
         }
         Ok(out)
     }
+}
+
+/// The depth range (near, far) of layer pass `pass` of `count` in a frame: the bands run from
+/// [1 - 1/count, 1] for the first pass towards 0, each strictly nearer than all before it
+/// (its far end a thousandth of a band short of the previous band's near end). The depth
+/// attachment is cleared once, by the first pass; a later pass's fragments (depth test
+/// `Less`) then always pass against what the earlier passes left and are tested only against
+/// each other, as after a clear of their own. A render pass's depth clear costs 82 us at
+/// 1024^2 on an H100 (BENCHMARKS.md run 21a), one a pass. The narrowest band, 1/9 (a ground
+/// pass and two for each of the [`super::MOVING_SLOTS`] slots), holds about 10^6 float depths
+/// near 1: over the layers' depth range (the domain's height plus 20 m) that is a few
+/// hundredths of a millimetre, the finest height difference the depth test tells apart.
+pub fn depth_band(pass: usize, count: usize) -> (f32, f32) {
+    let band = 1.0 / count.max(1) as f32;
+    let far = 1.0 - pass as f32 * band;
+    (far - band * (1.0 - 1e-3), far)
 }
