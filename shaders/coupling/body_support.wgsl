@@ -100,8 +100,7 @@ fn add_body_constraint(i: u32) {
     }
     density[i] = rho;
     accel[i] = t;
-    let c = max(rho / P.rest_density - 1.0, 0.0);
-    let lambda = -c / (dot(t.xyz, t.xyz) + t.w + P.pbf_eps);
+    let lambda = pbf_lambda_of(rho, t, P);
     if lambda == 0.0 {
         return;
     }

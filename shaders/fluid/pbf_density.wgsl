@@ -3,8 +3,10 @@
 //   rho_i = m sum_j W_poly6(r) + rho0 Phi_walls (kg/m^3), j = i included;
 //   grad_i = d C_i / d x_i = (m / rho0) sum_j grad W_spiky(x_i - x_j) - sum_walls Phi'(d) n (1/m);
 //   others_i = sum_{j != i} |(m / rho0) grad W_spiky|^2 (1/m^2);
-// stored as density, neighbours and terms = (grad, others). lambda_i follows from these
-// (pbf_lambda.wgsl), so a solid's share can be added in between (coupling/ground_support).
+// stored as density, neighbours and terms = (grad, others), with lambda_i from them (prelude
+// `pbf_lambda_of`): water alone needs no pass between the density and the correction. A
+// coupling that adds the solids' share to the terms (coupling/ground_support.wgsl,
+// body_support.wgsl) computes lambda again after it (pbf_lambda.wgsl).
 // Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
 // cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
 // with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,
@@ -22,6 +24,7 @@
 @group(0) @binding(6) var<storage, read_write> list: array<u32>;
 @group(0) @binding(7) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(8) var<storage, read_write> state: SimState;
+@group(0) @binding(9) var<storage, read_write> lambda: array<f32>;
 
 // The sums of particle i: poly6 (without its factor), neighbours within h (itself included),
 // the constraint gradient over the neighbours and its squares.
@@ -49,9 +52,12 @@ fn add_pair(s: ptr<function, Sums>, i: u32, j: u32, d: vec3<f32>, r2: f32) {
 
 fn store(i: u32, xi: vec3<f32>, s: Sums) {
     let walls = wall_terms(xi, P);
-    density[i] = P.mass * P.poly6 * s.w + P.rest_density * walls.w;
+    let rho = P.mass * P.poly6 * s.w + P.rest_density * walls.w;
+    let t = vec4<f32>(s.grad - walls.xyz, s.others);
+    density[i] = rho;
     neighbours[i] = s.count;
-    terms[i] = vec4<f32>(s.grad - walls.xyz, s.others);
+    terms[i] = t;
+    lambda[i] = pbf_lambda_of(rho, t, P);
 }
 
 var<workgroup> wg_most: atomic<u32>;

@@ -1,5 +1,6 @@
-// PBF constraint multiplier (Macklin and Müller 2013), once per particle and iteration, from
-// the terms of pbf_density.wgsl (plus any solid's share added after it):
+// PBF constraint multiplier (Macklin and Müller 2013) again, after a coupling added the solids'
+// share to the terms of pbf_density.wgsl (which writes lambda from its own terms; prelude
+// `pbf_lambda_of`):
 //   lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2), C_i = max(rho_i / rho0 - 1, 0),
 // so that pbf_correct.wgsl reads one number per neighbour instead of recomputing it from five.
 // CPU twin: the lambda of `sph::pbf2013::corrections` (`tests/pbf_gpu.rs` reads the corrected
@@ -21,7 +22,5 @@ fn pbf_lambda(
     if i >= cell_start[P.num_cells] {
         return;
     }
-    let c = max(density[i] / P.rest_density - 1.0, 0.0);
-    let t = terms[i];
-    lambda[i] = -c / (dot(t.xyz, t.xyz) + t.w + P.pbf_eps);
+    lambda[i] = pbf_lambda_of(density[i], terms[i], P);
 }

@@ -200,22 +200,28 @@ impl WaterData {
             let cell = (step.x * step.y * step.z) as f64;
             let ty = pose.translation.y;
             // Every cell centre lies in the shape's box: a level half a cell clear of it
-            // leaves each share at 0 or 1 (what the sum below would give, without the loop).
+            // leaves each share at 0 or 1 (what the sum gives, to rounding, without the loop).
             let b = c.shape().compute_aabb(&pose);
             let share = if level - b.maxs.y >= 0.5 * dy {
                 pts.len() as f32
             } else if b.mins.y - level >= 0.5 * dy {
                 0.0
             } else {
-                pts.iter()
-                    .map(|p| ((level - (row.dot(*p) + ty)) * inv_dy + 0.5).clamp(0.0, 1.0))
-                    .sum()
+                share_below(pts, row, ty, inv_dy, level)
             };
             all += cell * pts.len() as f64;
             below += cell * share as f64;
         }
         if all > 0.0 { (below / all) as f32 } else { 0.0 }
     }
+}
+
+/// Sum over the cells (local centres `pts`) of the share of each one's vertical extent
+/// 1 / `inv_dy` below `level`, for heights y = row . p + ty.
+fn share_below(pts: &[Vec3], row: Vec3, ty: f32, inv_dy: f32, level: f32) -> f32 {
+    pts.iter()
+        .map(|p| ((level - (row.dot(*p) + ty)) * inv_dy + 0.5).clamp(0.0, 1.0))
+        .sum()
 }
 
 /// Centres of the cells of a 6 x 6 x 6 lattice over the shape's local box that lie inside
@@ -239,4 +245,51 @@ fn interior_lattice(shape: &dyn rapier3d::parry::shape::Shape) -> (Vec<Vec3>, Ve
         }
     }
     (pts, step)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    use rapier3d::parry::shape::{Ball, Capsule, Cuboid, Shape};
+
+    /// A level half a cell above a collider's box (or below it) gives every cell its whole
+    /// share (or none), as the loop `fraction_below` skips there would: random shapes, sizes,
+    /// turns and heights, 1e-5 of the cells for rounding.
+    #[test]
+    fn a_level_clear_of_the_box_gives_whole_shares() {
+        let mut r = rand::rng();
+        for _ in 0..200 {
+            let a = r.random_range(0.02..0.5f32);
+            let shape: Box<dyn Shape> = match r.random_range(0..3) {
+                0 => Box::new(Cuboid::new(Vec3::new(
+                    a,
+                    r.random_range(0.02..0.5),
+                    a * 0.7,
+                ))),
+                1 => Box::new(Ball::new(a)),
+                _ => Box::new(Capsule::new_y(a, a * 0.5)),
+            };
+            let (pts, step) = interior_lattice(shape.as_ref());
+            assert!(!pts.is_empty());
+            let axis = Vec3::new(r.random(), r.random(), r.random()) - 0.5;
+            let rot =
+                glam::Quat::from_axis_angle(axis.normalize_or(Vec3::Y), r.random_range(0.0..6.3));
+            let pose = rapier3d::math::Pose::from_parts(
+                Vec3::new(r.random_range(-5.0..5.0), r.random_range(-5.0..5.0), 0.3),
+                rot,
+            );
+            let m = glam::Mat3::from_quat(pose.rotation);
+            let row = Vec3::new(m.x_axis.y, m.y_axis.y, m.z_axis.y);
+            let dy = row.abs().dot(step).max(1e-9);
+            let b = shape.compute_aabb(&pose);
+            let (ty, n) = (pose.translation.y, pts.len() as f32);
+            let above = b.maxs.y + 0.5 * dy + r.random_range(0.0..0.1);
+            let below = b.mins.y - 0.5 * dy - r.random_range(0.0..0.1);
+            let full = share_below(&pts, row, ty, 1.0 / dy, above);
+            let none = share_below(&pts, row, ty, 1.0 / dy, below);
+            assert!((full - n).abs() <= 1e-5 * n, "above: {full} of {n}");
+            assert!(none.abs() <= 1e-5 * n, "below: {none} of {n}");
+        }
+    }
 }

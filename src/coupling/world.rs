@@ -212,6 +212,7 @@ impl WaterWorld {
                             let (g, m) = (self.ground, self.moving);
                             self.support
                                 .add_solid_constraints(&mut frame, f, r, b, g, m);
+                            f.update_lambda(&mut frame);
                         }
                         f.correct_positions(&mut frame);
                     }

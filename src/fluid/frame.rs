@@ -14,8 +14,8 @@
 //!     predict_positions            x* = x + dt (v + dt g)
 //!     build_grid                   counting sort of x* (the start x carried along)
 //!     per iteration:
-//!         compute_density          density and constraint gradients at x*
-//!         correct_positions        lambda, dx, walls; the result over x*
+//!         compute_density          density, constraint gradients and lambda at x*
+//!         correct_positions        dx, walls; the result over x*
 //!     update_velocities            v = (x* - x) / dt, XSPH
 //! answer_queries                   water queries, their answers into a read-back ring
 //! end_frame                        statistics into the read-back ring, submit
@@ -73,6 +73,7 @@ pub enum Stage {
     Forces,
     Integrate,
     Predict,
+    Lambda,
     Correct,
     Velocity,
     Sources,
@@ -225,7 +226,7 @@ impl GpuFluid {
     }
 
     /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's
-    /// gradients, the first sweep after the grid writing the neighbour lists.
+    /// gradients and lambda, the first sweep after the grid writing the neighbour lists.
     pub fn compute_density(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
         match &self.pbf {
@@ -257,15 +258,24 @@ impl GpuFluid {
         }
     }
 
-    /// Stage (PBF): one Jacobi correction of the density constraints: lambda per particle,
-    /// then its position correction with the walls applied, the corrected positions copied
-    /// over the current ones by a dispatch (a buffer copy would end the frame's compute pass).
-    pub fn correct_positions(&self, frame: &mut Frame) {
+    /// Stage (PBF), for a coupling that added to the density and constraint terms after
+    /// [`GpuFluid::compute_density`] (which writes lambda from its own): lambda of every
+    /// particle again, from the terms as they are now.
+    pub fn update_lambda(&self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
-            let (cur, upper) = (self.cur, self.upper);
+            let upper = self.upper;
             frame
                 .rec
                 .stage("pbf_lambda", |p| pbf.encode_lambda(p, upper));
+        }
+    }
+
+    /// Stage (PBF): one Jacobi correction of the density constraints from each particle's
+    /// lambda, the walls applied, the corrected positions copied over the current ones by a
+    /// dispatch (a buffer copy would end the frame's compute pass).
+    pub fn correct_positions(&self, frame: &mut Frame) {
+        if let Some(pbf) = &self.pbf {
+            let (cur, upper) = (self.cur, self.upper);
             frame
                 .rec
                 .stage("pbf_correct", |p| pbf.encode_correct(p, cur, upper));
@@ -328,6 +338,7 @@ impl GpuFluid {
                 Stage::Forces => self.compute_forces(&mut frame),
                 Stage::Integrate => self.integrate(&mut frame),
                 Stage::Predict => self.predict_positions(&mut frame),
+                Stage::Lambda => self.update_lambda(&mut frame),
                 Stage::Correct => self.correct_positions(&mut frame),
                 Stage::Velocity => self.update_velocities(&mut frame),
                 Stage::Sources => self.run_sources(&mut frame),

@@ -43,6 +43,8 @@ pub struct DebugArrays {
     /// WCSPH.
     pub lists: Vec<Vec<u32>>,
     pub list_counts: Vec<u32>,
+    /// PBF: each particle's lambda (empty under WCSPH).
+    pub lambda: Vec<f32>,
 }
 
 /// SPH water simulated entirely on the GPU (Müller 2003). Particle data never leaves the GPU
@@ -96,7 +98,7 @@ pub fn required_limits(params: &FluidParams) -> Requirements {
 pub const SPLIT_BELOW: u32 = 400_000;
 
 /// Storage buffers the fluid's passes bind in one stage at most.
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 8;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 9;
 
 impl GpuFluid {
     /// Validates `params`, checks the device limits, allocates and builds the pipelines.
@@ -412,8 +414,9 @@ impl GpuFluid {
         let n = self.known.count as u64;
         let c = self.cur;
         let g = &self.gpu;
-        let (mut lists, mut list_counts) = (Vec::new(), Vec::new());
+        let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
         if self.pbf.is_some() {
+            lambda = self.bufs.lambda.read(g, n)?;
             let (len, stride) = (
                 crate::sph::pbf2013::list_len(&self.params) as usize,
                 self.params.capacity as usize,
@@ -440,6 +443,7 @@ impl GpuFluid {
             state: self.known,
             lists,
             list_counts,
+            lambda,
         })
     }
 }

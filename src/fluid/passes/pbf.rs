@@ -64,13 +64,14 @@ impl PbfPasses {
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
         let (ru, wu) = (Slot::read::<u32>(), Slot::read_write::<u32>());
         let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
-        // Both density sweeps bind the same: the listing one writes the lists and the state.
+        // Both density sweeps bind the same: the listing one writes the lists and the state;
+        // both write lambda.
         let density = |entry| {
             ParticlePass::with_constants(
                 gpu,
                 "pbf_density",
                 entry,
-                &[uniform, ru, r4, wf, wu, w4, wu, wu, state],
+                &[uniform, ru, r4, wf, wu, w4, wu, wu, state, wf],
                 &[],
                 |c| {
                     vec![
@@ -83,6 +84,7 @@ impl PbfPasses {
                         b.list.raw(),
                         b.list_count.raw(),
                         b.state.raw(),
+                        b.lambda.raw(),
                     ]
                 },
             )
@@ -198,7 +200,8 @@ impl PbfPasses {
         p.encode(pass, cur, upper);
     }
 
-    /// lambda_i of every particle, from its density and constraint terms.
+    /// lambda_i of every particle, from its density and constraint terms (again: the density
+    /// sweeps write it too, before a coupling adds to the terms).
     pub(crate) fn encode_lambda(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
         self.lambda.encode(pass, 0, upper);
     }
