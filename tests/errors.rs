@@ -263,3 +263,93 @@ fn invalid_buffer(gpu: &cascata::Gpu) {
         mapped_at_creation: false,
     });
 }
+
+/// A device of its own on the first Vulkan adapter (lavapipe here) with the adapter's limits,
+/// but only `storage` storage buffers per shader stage.
+fn device_with_storage_buffers(storage: u32) -> cascata::Gpu {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+        .into_iter()
+        .min_by_key(|a| (a.get_info().backend != wgpu::Backend::Vulkan) as u32)
+        .expect("no adapter");
+    let limits = wgpu::Limits {
+        max_storage_buffers_per_shader_stage: storage,
+        ..adapter.limits()
+    };
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("storage-buffer limit"),
+        required_features: wgpu::Features::empty(),
+        required_limits: limits,
+        experimental_features: wgpu::ExperimentalFeatures::disabled(),
+        memory_hints: wgpu::MemoryHints::Performance,
+        trace: wgpu::Trace::Off,
+    }))
+    .unwrap();
+    cascata::Gpu::from_device(device, queue)
+}
+
+/// The storage-buffer counts the crate asks of a device are what its passes bind: on a device
+/// with exactly `fluid::STORAGE_BUFFERS_PER_STAGE` the water alone builds and steps, and with
+/// `coupling::world::STORAGE_BUFFERS_PER_STAGE` a world with fixed and moving solids (every
+/// coupling pass) does; one fewer is refused by the check, naming the limit. A pass that binds
+/// more than its module declares fails here (wgpu refuses its pipeline layout).
+fn declared_storage_buffers_suffice(solver: cascata::Solver) {
+    use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+    use rapier3d::prelude::*;
+    let p = FluidParams {
+        solver,
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(0.3)),
+        capacity: 600,
+        ..Default::default()
+    };
+    let fluid_need = cascata::fluid::STORAGE_BUFFERS_PER_STAGE;
+    let gpu = device_with_storage_buffers(fluid_need);
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn_block(Vec3::splat(0.03), [6, 6, 6]).unwrap();
+    for _ in 0..3 {
+        f.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(f.particles().unwrap().len(), 216);
+
+    let world_need = cascata::coupling::world::STORAGE_BUFFERS_PER_STAGE;
+    let mut w = common::world::World::new(Vector::new(0.0, -9.81, 0.0));
+    w.colliders.insert(
+        ColliderBuilder::cuboid(0.05, 0.02, 0.05).translation(Vector::new(0.22, 0.02, 0.22)),
+    );
+    let b = w
+        .bodies
+        .insert(RigidBodyBuilder::dynamic().translation(Vector::new(0.1, 0.15, 0.1)));
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.03, 0.02, 0.03).density(500.0),
+        b,
+        &mut w.bodies,
+    );
+    let cp = CouplingParams {
+        resolution: [32, 32],
+        readback: Readback::Sync,
+        ..Default::default()
+    };
+    let few = device_with_storage_buffers(world_need - 1);
+    let e = WaterWorld::new(&few, p, cp)
+        .err()
+        .expect("too few storage buffers");
+    assert!(
+        e.to_string()
+            .contains("max_storage_buffers_per_shader_stage"),
+        "{e}"
+    );
+    let gpu = device_with_storage_buffers(world_need);
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    water
+        .fluid
+        .spawn_block(Vec3::new(0.03, 0.0, 0.03), [8, 6, 8])
+        .unwrap();
+    for _ in 0..3 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    assert_eq!(water.fluid.particles().unwrap().len(), 384);
+}
+
+common::both_solvers!(declared_storage_buffers_suffice);

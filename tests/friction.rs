@@ -1,8 +1,9 @@
 //! The water's friction on moving bodies (`body_friction.wgsl`) against its CPU twin, with
-//! bodies and water in motion, and its effect: a plate floating at rest reads at rest.
+//! bodies and water in motion, and the pass that runs it inside the contact pass against the
+//! two passes.
 
 mod common;
-use cascata::coupling::contact::ContactSettings;
+use cascata::coupling::contact::{ContactPass, ContactSettings};
 use cascata::coupling::friction::{FrictionPass, body_friction};
 use cascata::fluid::Stage;
 use glam::Vec3;
@@ -84,4 +85,74 @@ fn body_friction_matches_cpu() {
             );
         }
     }
+}
+
+/// The contact pass with the bodies' friction in it (`contact_friction`, what a world with
+/// moving bodies records each substep) against the contact pass and then the friction pass,
+/// on twin fluids built from the same draws, the particles moved by a predicted substep, some
+/// inside the solids: the same positions and
+/// velocities bit for bit, and the same impulse sums (integer adds, in any order).
+#[test]
+fn contact_with_friction_is_the_two_passes() {
+    let gpu = common::gpu();
+    let mut r = common::rng("contact_with_friction_is_the_two_passes");
+    let dt = r.random_range(2e-3..4e-3);
+    let settings = ContactSettings {
+        friction: Some(r.random_range(5.0..150.0)),
+        ..Default::default()
+    };
+    let mut draws = r.clone();
+    let (a, mut fa) = common::bodies::slab_box_and_ball(&gpu, &mut r, true, &settings);
+    let (b, mut fb) = common::bodies::slab_box_and_ball(&gpu, &mut draws, true, &settings);
+    // And particles inside the solids (as where a body moved into the water), which the
+    // contact pushes out, the same in both.
+    let (layers, d) = (a.layers(), a.params.domain);
+    let inside: Vec<Vec3> = (0..20_000)
+        .map(|_| {
+            let t = Vec3::new(r.random(), r.random(), r.random());
+            d.min + t * (d.max - d.min)
+        })
+        .filter(|x| layers.solid_at(*x) != 0)
+        .take(200)
+        .collect();
+    assert!(inside.len() >= 100, "only {} points inside", inside.len());
+    let still = vec![Vec3::ZERO; inside.len()];
+    fa.spawn(&inside, &still).unwrap();
+    fb.spawn(&inside, &still).unwrap();
+    let contact = ContactPass::new(&fa, &a.raster, &a.bodies);
+    let friction = FrictionPass::new(&fa, &a.raster, &a.bodies);
+    let fused = ContactPass::new(&fb, &b.raster, &b.bodies);
+    fa.debug_stages(dt, &[Stage::Predict, Stage::Grid]).unwrap();
+    fb.debug_stages(dt, &[Stage::Predict, Stage::Grid]).unwrap();
+    let t0 = fa.debug_read().unwrap();
+    assert_eq!(t0.pos, fb.debug_read().unwrap().pos, "the twins differ");
+    common::once(&mut fa, dt, |f, frame| {
+        contact.resolve_contacts(frame, f, &a.raster, &a.bodies)
+    });
+    let contacted = fa.debug_read().unwrap();
+    common::once(&mut fa, dt, |f, frame| {
+        friction.drag_bodies(frame, f, &a.raster, &a.bodies)
+    });
+    let two = fa.debug_read().unwrap();
+    common::once(&mut fb, dt, |f, frame| {
+        fused.resolve_contacts_with_friction(frame, f, &b.raster, &b.bodies)
+    });
+    let one = fb.debug_read().unwrap();
+    let n = t0.count as usize;
+    let moved = (0..n).filter(|&i| contacted.pos[i] != t0.pos[i]).count();
+    let dragged = (0..n).filter(|&i| two.vel[i] != contacted.vel[i]).count();
+    eprintln!("of {n} particles {moved} met a solid, {dragged} were dragged");
+    assert!(
+        moved >= inside.len() / 2,
+        "only {moved} particles met a solid"
+    );
+    assert!(dragged > 200, "only {dragged} particles were dragged");
+    assert!(one.pos == two.pos, "positions differ");
+    assert!(one.vel == two.vel, "velocities differ");
+    let (ja, jb) = (
+        a.bodies.read_impulses(&gpu).unwrap(),
+        b.bodies.read_impulses(&gpu).unwrap(),
+    );
+    assert!(ja.iter().any(|j| j.iter().any(|&x| x != 0.0)), "no impulse");
+    assert_eq!(ja, jb, "impulse sums differ");
 }

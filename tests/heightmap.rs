@@ -503,13 +503,13 @@ fn bodies_over_one_another_keep_the_water_between_them() {
 
 #[test]
 fn each_layer_pass_draws_nearer_than_every_pass_before_it() {
-    // The layer passes share one depth clear a frame (`raster::depth_band`): for every pass
+    // The layer passes share one depth clear a frame (`passes::depth_band`): for every pass
     // count a frame can have (a ground pass and two a moving slot), each band lies in [0, 1],
     // is wide, and ends strictly nearer than the previous band begins (every count checked).
     for count in 1..=1 + 2 * MOVING_SLOTS as usize {
         let mut before = f32::INFINITY;
         for pass in 0..count {
-            let (near, far) = raster::depth_band(pass, count);
+            let (near, far) = passes::depth_band(pass, count);
             assert!(
                 (0.0..=1.0).contains(&near) && (0.0..=1.0).contains(&far),
                 "pass {pass} of {count}: [{near}, {far}]"

@@ -213,9 +213,7 @@ fn check_chain(
         "only {lambdas} compressed particles: the test did not test lambda"
     );
     // The sweep writes lambda from its own terms (the CPU's formula on the GPU's terms, the
-    // same f32 operations but for a fused multiply-add: 1e-5 of it), as the separate pass
-    // that a coupling runs after adding to the terms does (the same WGSL function on the same
-    // stored values; 1e-6 of it, should a driver contract the two differently).
+    // same f32 operations but for a fused multiply-add: 1e-5 of it).
     let eps = pbf2013::epsilon(p, s);
     for i in 0..x.len() {
         let own = pbf2013::ConstraintTerms {
@@ -229,14 +227,6 @@ fn check_chain(
             (d.lambda[i] - own).abs() <= 1e-5 * own.abs() + 1e-12,
             "lambda of {i}: gpu {} cpu {own}",
             d.lambda[i]
-        );
-    }
-    f.debug_stages(dt, &[Stage::Lambda]).unwrap();
-    let again = f.debug_read().unwrap().lambda;
-    for (i, (a, b)) in again.iter().zip(&d.lambda).enumerate() {
-        assert!(
-            (a - b).abs() <= 1e-6 * b.abs(),
-            "lambda of {i}: the pass {a}, the density sweep {b}"
         );
     }
 

@@ -202,6 +202,9 @@ fn support_terms_and_body_update_match_cpu() {
         agree as f64 >= 0.995 * n as f64,
         "PBF constraint terms: {agree} of {n} agree"
     );
+    // (This band is too sparse to be compressed, so its lambdas stay 0: the ground's lambdas
+    // are tested in body_support_matches_cpu, whose water is.)
+    lambdas_follow_terms(&t0, &t1, &pp);
     // Forces: the added acceleration.
     f.debug_stages(dt, &[Stage::Forces]).unwrap();
     let a0 = f.debug_read().unwrap();
@@ -296,10 +299,14 @@ fn body_support_matches_cpu() {
     let support = SupportPass::new(&f, raster, gpu_bodies);
     let dt = 2e-4;
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    let swept = f.debug_read().unwrap();
     common::once(&mut f, dt, |f, frame| {
         support.add_solid_density(frame, f, raster)
     });
     let t0 = f.debug_read().unwrap();
+    let changed = lambdas_follow_terms(&swept, &t0, &p);
+    eprintln!("the ground changed {changed} lambdas");
+    assert!(changed > 50, "the ground changed only {changed} lambdas");
     common::once(&mut f, dt, |f, frame| {
         support.add_body_constraint(frame, f, raster, gpu_bodies)
     });
@@ -343,6 +350,9 @@ fn body_support_matches_cpu() {
     }
     eprintln!("{touched} of {n} particles near the bodies; pushes per body {adds:?}");
     assert!(touched > 200, "only {touched} particles near the bodies");
+    let changed = lambdas_follow_terms(&t0, &t1, &p);
+    eprintln!("the bodies changed {changed} lambdas");
+    assert!(changed > 100, "the bodies changed only {changed} lambdas");
     // A texel lookup right at a texel edge may round the other way: 0.5 % may differ.
     assert!(
         agree as f64 >= 0.995 * n as f64,
@@ -360,6 +370,7 @@ fn body_support_matches_cpu() {
     let t3 = f.debug_read().unwrap();
     assert_eq!(t3.density, t1.density, "fused pass: densities differ");
     assert_eq!(t3.accel, t1.accel, "fused pass: constraint terms differ");
+    assert_eq!(t3.lambda, t1.lambda, "fused pass: lambdas differ");
     let twice = gpu_bodies.read_impulses(&gpu).unwrap();
     for k in 0..body_data.len() {
         for a in 0..6 {
@@ -384,4 +395,39 @@ fn body_support_matches_cpu() {
             );
         }
     }
+}
+
+/// Every particle's lambda after a solids pass is the one its stored terms give, the pass
+/// having written it again where it added to them (the correction reads lambda, not the
+/// terms): the CPU's formula on the GPU's density and terms, within 1e-5 of it (the same f32
+/// operations but for a fused multiply-add). Returns how many lambdas the pass changed.
+fn lambdas_follow_terms(
+    before: &cascata::fluid::DebugArrays,
+    after: &cascata::fluid::DebugArrays,
+    p: &FluidParams,
+) -> usize {
+    let Solver::Pbf(s) = &p.solver else {
+        panic!("lambda is PBF's");
+    };
+    let eps = cascata::sph::pbf2013::epsilon(p, s);
+    let n = after.count as usize;
+    assert_eq!(after.lambda.len(), before.lambda.len());
+    for i in 0..n {
+        let t = &after.accel[i];
+        let own = ConstraintTerms {
+            rho: after.density[i],
+            grad: Vec3::new(t[0], t[1], t[2]),
+            others: t[3],
+            neighbours: after.neighbours[i],
+        }
+        .lambda(p.rest_density, eps);
+        assert!(
+            (after.lambda[i] - own).abs() <= 1e-5 * own.abs() + 1e-12,
+            "lambda of {i}: gpu {} from its terms {own}",
+            after.lambda[i]
+        );
+    }
+    (0..n)
+        .filter(|&i| after.lambda[i] != before.lambda[i])
+        .count()
 }

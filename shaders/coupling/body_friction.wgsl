@@ -7,7 +7,9 @@
 // slot by slot, and the body receives the opposite momentum, J = -m dv (N s), at the face
 // point, summed as the contact pass sums (its contact count untouched). Without it nothing
 // but pressure couples a body to the water beside it: a floating plate drifted sideways, rocked
-// and spun freely. Run after the contact pass. CPU twin: `coupling::friction::body_friction`.
+// and spun freely. Run after the contact pass, or in it (contact.wgsl's `contact_friction`):
+// the per-particle step is the coupling prelude's `add_body_friction`. CPU twin:
+// `coupling::friction::body_friction`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`), 1 the heightmap, 2 the coupling's bodies.
 
@@ -18,34 +20,7 @@ fn body_friction(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    if !alive(i) {
-        return;
-    }
-    let x = pos[i].xyz;
-    let v0 = vel[i].xyz;
-    var v = v0;
-    for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
-        let m = moving_in(x, k);
-        let face = body_face(x, m);
-        if face.w >= P.h {
-            continue;
-        }
-        let n = face.xyz;
-        let cpt = x - face.w * n;
-        let body = bodies[m.owner - 1u];
-        let vr = v - body.linvel.xyz - cross(body.angvel.xyz, cpt - body.com.xyz);
-        let vt = vr - dot(vr, n) * n;
-        let c = footprint_cover(x - m.off, k, m.owner);
-        let keep = max(1.0 - C.friction * c * wall_density_fraction(face.w, P.h) * state.dt, 0.0);
-        let dv = (keep - 1.0) * vt;
-        let j = -C.mass * dv; // on the body (N s)
-        if !finite3(j) {
-            continue;
-        }
-        v += dv;
-        add_impulse(m.owner, j, cross(cpt - body.com.xyz, j));
-    }
-    if any(v != v0) {
-        vel[i] = vec4<f32>(v, vel[i].w);
+    if alive(i) {
+        add_body_friction(i);
     }
 }

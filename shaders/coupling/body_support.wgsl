@@ -100,8 +100,9 @@ fn add_body_constraint(i: u32) {
     }
     density[i] = rho;
     accel[i] = t;
-    let lambda = pbf_lambda_of(rho, t, P);
-    if lambda == 0.0 {
+    let lambda_i = pbf_lambda_of(rho, t, P);
+    lambda[i] = lambda_i;
+    if lambda_i == 0.0 {
         return;
     }
     for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
@@ -109,7 +110,7 @@ fn add_body_constraint(i: u32) {
         if owner == 0u {
             continue;
         }
-        let j = -C.mass * P.omega * lambda * grads[k].xyz / state.dt; // on the body (N s)
+        let j = -C.mass * P.omega * lambda_i * grads[k].xyz / state.dt; // on the body (N s)
         if !finite3(j) {
             continue;
         }

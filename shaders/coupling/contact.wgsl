@@ -53,9 +53,31 @@ fn contact_pass(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    if i >= cell_start[P.num_cells] || pos[i].w != FLAG_ALIVE {
-        return;
+    if alive(i) {
+        resolve_contact(i);
     }
+}
+
+// The contact and then the moving bodies' friction (body_friction.wgsl, prelude
+// `add_body_friction`) in one pass, for a world whose bodies have friction: each thread reads
+// and writes only its own particle (the bodies' data it reads is not written here; impulses
+// are integer sums), so the one pass gives what the two give, bit for bit, one dispatch (and
+// one sweep over the particles) fewer per substep.
+@compute @workgroup_size(256)
+fn contact_friction(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let i = linear_id(wid, nwg, lid);
+    if alive(i) {
+        resolve_contact(i);
+        add_body_friction(i);
+    }
+}
+
+// The contact of live particle i.
+fn resolve_contact(i: u32) {
     let b = pos[i].xyz;
     let kind_b = solid_at(b);
     if kind_b == 0u {

@@ -105,7 +105,8 @@ fn ground_plane(x: vec3<f32>) -> vec4<f32> {
 
 // The ground's share of live particle i's PBF density and constraint gradient (the stage
 // `ground_constraint` of ground_support.wgsl; also the first half of body_support.wgsl's
-// `solids_constraint`): rho += rho0 s Phi(d), grad += -s (-dPhi/dd) n, s = prod_walls (1 - Phi_w).
+// `solids_constraint`): rho += rho0 s Phi(d), grad += -s (-dPhi/dd) n, s = prod_walls (1 - Phi_w),
+// and lambda_i again from them (fluid prelude `pbf_lambda_of`).
 fn add_ground_constraint(i: u32) {
     let x = pos[i].xyz;
     let g = ground_plane(x);
@@ -113,9 +114,12 @@ fn add_ground_constraint(i: u32) {
         return;
     }
     let share = 1.0 - wall_terms(x, P).w;
-    density[i] += P.rest_density * share * boundary_fraction(g.w, P);
-    let t = accel[i];
-    accel[i] = vec4<f32>(t.xyz - share * boundary_slope(g.w, P) * g.xyz, t.w);
+    let rho = density[i] + P.rest_density * share * boundary_fraction(g.w, P);
+    let t0 = accel[i];
+    let t = vec4<f32>(t0.xyz - share * boundary_slope(g.w, P) * g.xyz, t0.w);
+    density[i] = rho;
+    accel[i] = t;
+    lambda[i] = pbf_lambda_of(rho, t, P);
 }
 
 fn alive(i: u32) -> bool {
@@ -203,4 +207,37 @@ fn footprint_cover(q: vec3<f32>, k: u32, owner: u32) -> f32 {
         n += select(0u, 1u, textureLoad(top_o, texel_of(q + around[a]), k, 0).x == owner);
     }
     return f32(n) / 9.0;
+}
+
+// The moving bodies' friction on live particle i and its impulses on them (the stage
+// `body_friction` of body_friction.wgsl, whose header gives the rule; also the second half of
+// contact.wgsl's `contact_friction`).
+fn add_body_friction(i: u32) {
+    let x = pos[i].xyz;
+    let v0 = vel[i].xyz;
+    var v = v0;
+    for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
+        let m = moving_in(x, k);
+        let face = body_face(x, m);
+        if face.w >= P.h {
+            continue;
+        }
+        let n = face.xyz;
+        let cpt = x - face.w * n;
+        let body = bodies[m.owner - 1u];
+        let vr = v - body.linvel.xyz - cross(body.angvel.xyz, cpt - body.com.xyz);
+        let vt = vr - dot(vr, n) * n;
+        let c = footprint_cover(x - m.off, k, m.owner);
+        let keep = max(1.0 - C.friction * c * wall_density_fraction(face.w, P.h) * state.dt, 0.0);
+        let dv = (keep - 1.0) * vt;
+        let j = -C.mass * dv; // on the body (N s)
+        if !finite3(j) {
+            continue;
+        }
+        v += dv;
+        add_impulse(m.owner, j, cross(cpt - body.com.xyz, j));
+    }
+    if any(v != v0) {
+        vel[i] = vec4<f32>(v, vel[i].w);
+    }
 }

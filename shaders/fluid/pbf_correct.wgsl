@@ -1,6 +1,6 @@
-// PBF position correction (Macklin and Müller 2013), Jacobi: from the multipliers of
-// pbf_lambda.wgsl, lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2), and the
-// constraint terms of pbf_density (plus any solid's share),
+// PBF position correction (Macklin and Müller 2013), Jacobi: from the multipliers
+// lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2) of pbf_density.wgsl (written again
+// by a coupling pass that adds a solid's share) and the constraint terms (the same),
 //   dx_i = omega (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
 //   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;

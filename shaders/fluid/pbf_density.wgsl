@@ -4,9 +4,9 @@
 //   grad_i = d C_i / d x_i = (m / rho0) sum_j grad W_spiky(x_i - x_j) - sum_walls Phi'(d) n (1/m);
 //   others_i = sum_{j != i} |(m / rho0) grad W_spiky|^2 (1/m^2);
 // stored as density, neighbours and terms = (grad, others), with lambda_i from them (prelude
-// `pbf_lambda_of`): water alone needs no pass between the density and the correction. A
-// coupling that adds the solids' share to the terms (coupling/ground_support.wgsl,
-// body_support.wgsl) computes lambda again after it (pbf_lambda.wgsl).
+// `pbf_lambda_of`): no pass runs between the density and the correction. A coupling pass
+// that adds the solids' share to a particle's terms (coupling/ground_support.wgsl,
+// body_support.wgsl) writes that particle's lambda again from them.
 // Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
 // cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
 // with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,

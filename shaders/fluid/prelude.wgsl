@@ -265,7 +265,7 @@ fn pbf_grad(i: u32, j: u32, d: vec3<f32>, r2: f32, sp: SimParams) -> vec3<f32> {
 
 // PBF: the constraint multiplier lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2),
 // C_i = max(rho_i / rho0 - 1, 0), from the density and the constraint terms t = (grad, others)
-// (pbf_density.wgsl, after any solid's share: pbf_lambda.wgsl, coupling/body_support.wgsl).
+// (pbf_density.wgsl; after a solid's share, coupling/prelude.wgsl and body_support.wgsl).
 fn pbf_lambda_of(rho: f32, t: vec4<f32>, sp: SimParams) -> f32 {
     let c = max(rho / sp.rest_density - 1.0, 0.0);
     return -c / (dot(t.xyz, t.xyz) + t.w + sp.pbf_eps);

@@ -107,6 +107,8 @@ impl ContactSettings {
 /// the heightmap's group and the coupling's bodies.
 pub struct ContactPass {
     kernel: super::BodyKernel,
+    /// `contact_friction`: the contact, then the bodies' friction, in one pass.
+    with_friction: super::BodyKernel,
 }
 
 impl ContactPass {
@@ -115,7 +117,22 @@ impl ContactPass {
         let src = include_str!("../../shaders/coupling/contact.wgsl");
         Self {
             kernel: super::BodyKernel::new(fluid, raster, bodies, src, "contact_pass"),
+            with_friction: super::BodyKernel::new(fluid, raster, bodies, src, "contact_friction"),
         }
+    }
+
+    /// Stage, for bodies with friction: [`ContactPass::resolve_contacts`] and then the water's
+    /// friction on the moving bodies ([`super::friction::FrictionPass::drag_bodies`]) in one
+    /// pass, which gives what the two give, one dispatch a substep fewer.
+    pub fn resolve_contacts_with_friction(
+        &self,
+        frame: &mut Frame,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        bodies: &BodyBuffers,
+    ) {
+        self.with_friction
+            .record(frame, "contact_friction", fluid, raster, bodies);
     }
 
     /// Stage: the contact search after integrate; moves particles out of solids and sums their

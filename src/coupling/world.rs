@@ -5,7 +5,6 @@ use super::bodies::{
     Batch, BodyTable, ImpulseApplier, Quarantine, Visible, pack_body, solids, visible_colliders,
 };
 use super::contact::{ContactPass, ContactSettings};
-use super::friction::FrictionPass;
 use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
 use super::water_data::{BodyWater, WaterData, WaterEvent};
@@ -66,9 +65,9 @@ impl Default for CouplingParams {
     }
 }
 
-/// Storage buffers the coupling's passes bind in one stage: the fluid's read-write group (7)
+/// Storage buffers the coupling's passes bind in one stage: the fluid's read-write group (8)
 /// and the bodies' group (3).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 10;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
 
 /// SPH water coupled to a rapier world.
 pub struct WaterWorld {
@@ -77,7 +76,6 @@ pub struct WaterWorld {
     raster: HeightmapRaster,
     support: SupportPass,
     contact: ContactPass,
-    friction: FrictionPass,
     bodies: BodyBuffers,
     table: BodyTable,
     params: CouplingParams,
@@ -117,7 +115,6 @@ impl WaterWorld {
         let world = Self {
             support: SupportPass::new(&f, &raster, &bodies),
             contact: ContactPass::new(&f, &raster, &bodies),
-            friction: FrictionPass::new(&f, &raster, &bodies),
             ring: ReadbackRing::new("cascata impulse ring", bodies.sums_bytes(), 3),
             fluid: f,
             raster,
@@ -212,15 +209,16 @@ impl WaterWorld {
                             let (g, m) = (self.ground, self.moving);
                             self.support
                                 .add_solid_constraints(&mut frame, f, r, b, g, m);
-                            f.update_lambda(&mut frame);
                         }
                         f.correct_positions(&mut frame);
                     }
                     f.update_velocities(&mut frame);
                     b.update_bodies(&mut frame, f, r);
-                    self.contact.resolve_contacts(&mut frame, f, r, b);
                     if drag {
-                        self.friction.drag_bodies(&mut frame, f, r, b);
+                        self.contact
+                            .resolve_contacts_with_friction(&mut frame, f, r, b);
+                    } else {
+                        self.contact.resolve_contacts(&mut frame, f, r, b);
                     }
                 }
                 Solver::Wcsph => {
@@ -236,9 +234,11 @@ impl WaterWorld {
                     }
                     f.integrate(&mut frame);
                     b.update_bodies(&mut frame, f, r);
-                    self.contact.resolve_contacts(&mut frame, f, r, b);
                     if drag {
-                        self.friction.drag_bodies(&mut frame, f, r, b);
+                        self.contact
+                            .resolve_contacts_with_friction(&mut frame, f, r, b);
+                    } else {
+                        self.contact.resolve_contacts(&mut frame, f, r, b);
                     }
                 }
             }

@@ -295,8 +295,9 @@ fn list_entries(p: &FluidParams) -> u64 {
 /// - **read** (`shaders/fluid/view.wgsl`, read-only): params, cell starts, positions,
 ///   densities; for passes that only look (the surface);
 /// - **access** (`shaders/fluid/access.wgsl`, read-write): params, state, cell starts,
-///   positions, velocities, previous positions, densities, accelerations; for passes that act
-///   on the particles inside a substep (the coupling).
+///   positions, velocities, previous positions, densities, accelerations (PBF: constraint
+///   terms), lambda (PBF); for passes that act on the particles inside a substep (the
+///   coupling).
 pub struct FluidGroups {
     read_layout: GroupLayout,
     access_layout: GroupLayout,
@@ -329,6 +330,7 @@ impl FluidGroups {
                 v4,
                 Slot::read_write::<f32>(),
                 v4,
+                Slot::read_write::<f32>(),
             ],
         );
         let read = [0, 1].map(|c| {
@@ -354,6 +356,7 @@ impl FluidGroups {
                     b.prev.raw(),
                     b.density.raw(),
                     b.accel.raw(),
+                    b.lambda.raw(),
                 ],
             )
         });

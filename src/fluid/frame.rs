@@ -73,7 +73,6 @@ pub enum Stage {
     Forces,
     Integrate,
     Predict,
-    Lambda,
     Correct,
     Velocity,
     Sources,
@@ -258,18 +257,6 @@ impl GpuFluid {
         }
     }
 
-    /// Stage (PBF), for a coupling that added to the density and constraint terms after
-    /// [`GpuFluid::compute_density`] (which writes lambda from its own): lambda of every
-    /// particle again, from the terms as they are now.
-    pub fn update_lambda(&self, frame: &mut Frame) {
-        if let Some(pbf) = &self.pbf {
-            let upper = self.upper;
-            frame
-                .rec
-                .stage("pbf_lambda", |p| pbf.encode_lambda(p, upper));
-        }
-    }
-
     /// Stage (PBF): one Jacobi correction of the density constraints from each particle's
     /// lambda, the walls applied, the corrected positions copied over the current ones by a
     /// dispatch (a buffer copy would end the frame's compute pass).
@@ -338,7 +325,6 @@ impl GpuFluid {
                 Stage::Forces => self.compute_forces(&mut frame),
                 Stage::Integrate => self.integrate(&mut frame),
                 Stage::Predict => self.predict_positions(&mut frame),
-                Stage::Lambda => self.update_lambda(&mut frame),
                 Stage::Correct => self.correct_positions(&mut frame),
                 Stage::Velocity => self.update_velocities(&mut frame),
                 Stage::Sources => self.run_sources(&mut frame),

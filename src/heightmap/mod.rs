@@ -1,6 +1,6 @@
 //! The collision heightmap: three layers rasterized on the GPU every frame from the solids the
-//! water sees ([`raster`]), their CPU reader and ray-cast twin ([`cpu`]), and the tessellation
-//! of parry shapes ([`shapes`]).
+//! water sees ([`raster`], its passes' draw calls and depth bands in [`passes`]), their CPU
+//! reader and ray-cast twin ([`cpu`]), and the tessellation of parry shapes ([`shapes`]).
 //!
 //! - **ground**: top surface of fixed solids, one-sided;
 //! - **moving top / moving bottom**: highest and lowest surface of dynamic and kinematic
@@ -22,6 +22,7 @@
 #[doc(hidden)]
 pub mod clear;
 pub mod cpu;
+pub mod passes;
 pub mod raster;
 pub mod shapes;
 

@@ -3,6 +3,7 @@
 //! which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
 
 use super::clear::LayerClear;
+use super::passes::{PassOf, depth_band, plan_draws};
 use super::shapes::{ShapeMesh, tessellate};
 use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
@@ -39,13 +40,16 @@ pub struct RasterParams {
     pub _p: u32,
 }
 
-/// Per-solid instance data of the rasterizer (model matrix, owner).
+/// Per-solid instance data of the rasterizer: model matrix, owner, and its mesh's range in
+/// the mesh buffer (first vertex, vertex count), which the vertex shader reads itself.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct Instance {
     pub model: [[f32; 4]; 4],
     pub owner: u32,
-    pub _p: [u32; 3],
+    pub first: u32,
+    pub count: u32,
+    pub _p: u32,
 }
 
 /// A fixed solid as the ground layer sees it: shape key, owner, model matrix.
@@ -74,7 +78,9 @@ pub struct HeightmapRaster {
     grid: wgpu::Buffer,
     used: u32,
     cache: HashMap<u64, Cached>,
-    vertices: Option<wgpu::Buffer>,
+    /// The meshes' vertices (`raster.wgsl`'s `meshes`) and their group, made with the cache.
+    mesh_layout: wgpu::BindGroupLayout,
+    meshes: Option<wgpu::BindGroup>,
     instances: Option<wgpu::Buffer>,
     skipped: Vec<(u64, &'static str)>,
     /// The fixed solids (key, owner, model matrix) the ground layer was last drawn from: while
@@ -141,6 +147,19 @@ impl HeightmapRaster {
                 count: None,
             }],
         });
+        let mesh_layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("heightmap meshes"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(24),
+                },
+                count: None,
+            }],
+        });
         let e = spec.domain.extent();
         let (y_lo, y_hi) = spec.y_range();
         let groups = [Layer::Ground, Layer::MovingTop, Layer::MovingBottom].map(|layer| {
@@ -168,7 +187,7 @@ impl HeightmapRaster {
         });
         let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("heightmap"),
-            bind_group_layouts: &[Some(&layout)],
+            bind_group_layouts: &[Some(&layout), Some(&mesh_layout)],
             immediate_size: 0,
         });
         let pipeline = d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -178,18 +197,11 @@ impl HeightmapRaster {
                 module: &module,
                 entry_point: Some("raster_vs"),
                 compilation_options: Default::default(),
-                buffers: &[
-                    wgpu::VertexBufferLayout {
-                        array_stride: 24,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
-                    },
-                    wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Instance>() as u64,
-                        step_mode: wgpu::VertexStepMode::Instance,
-                        attributes: &wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Uint32],
-                    },
-                ],
+                buffers: &[wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Instance>() as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Uint32, 7 => Uint32x2],
+                }],
             },
             primitive: wgpu::PrimitiveState {
                 cull_mode: None,
@@ -287,7 +299,8 @@ impl HeightmapRaster {
             surface,
             owner,
             cache: HashMap::new(),
-            vertices: None,
+            mesh_layout,
+            meshes: None,
             instances: None,
             skipped: Vec::new(),
             ground_drawn: None,
@@ -329,12 +342,14 @@ impl HeightmapRaster {
         keys.dedup();
         let stale =
             self.cache.len() != keys.len() || keys.iter().any(|k| !self.cache.contains_key(k));
-        if !stale && self.vertices.is_some() {
+        if !stale && self.meshes.is_some() {
             return;
         }
         self.cache.clear();
         self.skipped.clear();
         let mut data: Vec<f32> = Vec::new();
+        // The meshes are one storage binding: what does not fit the device's is skipped.
+        let room = self.gpu.device.limits().max_storage_buffer_binding_size / 4;
         for v in solids {
             if self.cache.contains_key(&v.key) {
                 continue;
@@ -346,6 +361,15 @@ impl HeightmapRaster {
                     v.key
                 );
                 self.skipped.push((v.key, why));
+            }
+            if (data.len() + 6 * m.positions.len()) as u64 > room {
+                let why = "its mesh passes the device's max_storage_buffer_binding_size";
+                log::warn!(
+                    "cascata: shape {:#x} skipped by the heightmap: {why}",
+                    v.key
+                );
+                self.skipped.push((v.key, why));
+                m = ShapeMesh::default();
             }
             let first = (data.len() / 6) as u32;
             for (p, n) in m.positions.iter().zip(&m.normals) {
@@ -362,14 +386,23 @@ impl HeightmapRaster {
         if data.is_empty() {
             data.extend([0.0; 6]);
         }
-        self.vertices = Some(
-            GpuArray::from_slice(
-                &self.gpu,
-                "heightmap meshes",
-                &data,
-                wgpu::BufferUsages::VERTEX,
-            )
-            .buffer,
+        let vertices = GpuArray::from_slice(
+            &self.gpu,
+            "heightmap meshes",
+            &data,
+            wgpu::BufferUsages::empty(),
+        );
+        self.meshes = Some(
+            self.gpu
+                .device
+                .create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("heightmap meshes"),
+                    layout: &self.mesh_layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: vertices.binding(),
+                    }],
+                }),
         );
     }
 
@@ -412,12 +445,26 @@ impl HeightmapRaster {
         self.gpu
             .queue
             .write_buffer(&self.grid, slots_offset, bytemuck::bytes_of(&used));
-        let inst: Vec<Instance> = solids
+        // The instances in the order of the draw calls: by pass, then by mesh size.
+        let classes: Vec<(PassOf, u32)> = (solids.iter().zip(&slot_of))
+            .map(|(v, &slot)| {
+                let pass = [PassOf::Ground, PassOf::Slot(slot)][v.moving as usize];
+                (pass, self.cache[&v.key].count)
+            })
+            .collect();
+        let (order, draws) = plan_draws(&classes);
+        let model = |v: &Solid| v.pose.to_mat4().to_cols_array_2d();
+        let inst: Vec<Instance> = order
             .iter()
-            .map(|v| Instance {
-                model: v.pose.to_mat4().to_cols_array_2d(),
-                owner: v.owner,
-                _p: [0; 3],
+            .map(|&k| {
+                let (v, c) = (&solids[k], &self.cache[&solids[k].key]);
+                Instance {
+                    model: model(v),
+                    owner: v.owner,
+                    first: c.first,
+                    count: c.count,
+                    _p: 0,
+                }
             })
             .collect();
         let bytes = (inst.len().max(1) * std::mem::size_of::<Instance>()) as u64;
@@ -435,13 +482,12 @@ impl HeightmapRaster {
                 .queue
                 .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
         }
-        let vb = self.vertices.as_ref().unwrap();
+        let meshes = self.meshes.as_ref().unwrap();
         // The ground layer only where its fixed solids changed since it was last drawn.
         let ground: Vec<GroundSolid> = solids
             .iter()
-            .zip(&inst)
-            .filter(|(v, _)| !v.moving)
-            .map(|(v, i)| (v.key, v.owner, i.model))
+            .filter(|v| !v.moving)
+            .map(|v| (v.key, v.owner, model(v)))
             .collect();
         let ground_passes = if self.ground_drawn.as_ref() == Some(&ground) {
             0
@@ -515,16 +561,15 @@ impl HeightmapRaster {
             rp.set_viewport(0.0, 0.0, nx as f32, nz as f32, near, far);
             rp.set_pipeline(&self.pipeline);
             rp.set_bind_group(0, &self.groups[layer], &[]);
-            rp.set_vertex_buffer(0, vb.slice(..));
-            rp.set_vertex_buffer(1, ib.slice(..));
-            for (k, v) in solids.iter().enumerate() {
-                if v.moving != (layer != 0) || (v.moving && slot_of[k] != slot) {
-                    continue;
-                }
-                let c = &self.cache[&v.key];
-                if c.count > 0 {
-                    rp.draw(c.first..c.first + c.count, k as u32..k as u32 + 1);
-                }
+            rp.set_bind_group(1, meshes, &[]);
+            rp.set_vertex_buffer(0, ib.slice(..));
+            let this = if layer == 0 {
+                PassOf::Ground
+            } else {
+                PassOf::Slot(slot)
+            };
+            for d in draws.iter().filter(|d| d.pass == this) {
+                rp.draw(0..d.vertices, d.instances.clone());
             }
         }
     }
@@ -548,20 +593,4 @@ impl HeightmapRaster {
         }
         Ok(out)
     }
-}
-
-/// The depth range (near, far) of layer pass `pass` of `count` in a frame: the bands run from
-/// [1 - 1/count, 1] for the first pass towards 0, each strictly nearer than all before it
-/// (its far end a thousandth of a band short of the previous band's near end). The depth
-/// attachment is cleared once, by the first pass; a later pass's fragments (depth test
-/// `Less`) then always pass against what the earlier passes left and are tested only against
-/// each other, as after a clear of their own. A render pass's depth clear costs 82 us at
-/// 1024^2 on an H100 (BENCHMARKS.md run 21a), one a pass. The narrowest band, 1/9 (a ground
-/// pass and two for each of the [`super::MOVING_SLOTS`] slots), holds about 10^6 float depths
-/// near 1: over the layers' depth range (the domain's height plus 20 m) that is a few
-/// hundredths of a millimetre, the finest height difference the depth test tells apart.
-pub fn depth_band(pass: usize, count: usize) -> (f32, f32) {
-    let band = 1.0 / count.max(1) as f32;
-    let far = 1.0 - pass as f32 * band;
-    (far - band * (1.0 - 1e-3), far)
 }

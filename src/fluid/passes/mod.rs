@@ -35,7 +35,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 22] = [
+pub(crate) const SOURCES: [(&str, &str); 21] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -90,10 +90,6 @@ pub(crate) const SOURCES: [(&str, &str); 22] = [
     (
         "pbf_correct",
         include_str!("../../../shaders/fluid/pbf_correct.wgsl"),
-    ),
-    (
-        "pbf_lambda",
-        include_str!("../../../shaders/fluid/pbf_lambda.wgsl"),
     ),
     (
         "pbf_commit",

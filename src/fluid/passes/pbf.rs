@@ -50,7 +50,6 @@ pub(crate) struct PbfPasses {
     carry: ParticlePass,
     listing: ParticlePass,
     density: ParticlePass,
-    lambda: ParticlePass,
     correct: ParticlePass,
     commit: ParticlePass,
     velocity: ParticlePass,
@@ -116,15 +115,6 @@ impl PbfPasses {
             ),
             listing: density("pbf_density_listing"),
             density: density("pbf_density"),
-            lambda: ParticlePass::new(gpu, "pbf_lambda", &[uniform, ru, rf, r4, wf], |_| {
-                vec![
-                    b.params.raw(),
-                    b.cells.raw(),
-                    b.density.raw(),
-                    b.accel.raw(),
-                    b.lambda.raw(),
-                ]
-            }),
             correct: ParticlePass::with_constants(
                 gpu,
                 "pbf_correct",
@@ -198,12 +188,6 @@ impl PbfPasses {
             &self.density
         };
         p.encode(pass, cur, upper);
-    }
-
-    /// lambda_i of every particle, from its density and constraint terms (again: the density
-    /// sweeps write it too, before a coupling adds to the terms).
-    pub(crate) fn encode_lambda(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
-        self.lambda.encode(pass, 0, upper);
     }
 
     /// Corrected positions of particles `[cur]` into the scratch array.
