@@ -290,3 +290,54 @@ fn check_chain(
         );
     }
 }
+
+/// The Jacobi iterations alternate between the particle array and the scratch one, with no
+/// copy between them: k of them in one frame (k from 2 to 5, so the last lands in either
+/// array) against the CPU twin's k iterations over the same neighbour lists. Each iteration
+/// carries the single pass's 1e-3 of its largest correction (check_chain), so the bound is
+/// 2e-3 of the sum of the iterations' largest corrections, plus 1e-5 m of rounding.
+#[test]
+fn iterations_in_one_frame_match_cpu() {
+    let mut r = common::rng("iterations_in_one_frame_match_cpu");
+    let solver = random_settings(&mut r);
+    let (mut f, p, _, _) = common::random_fluid(
+        "iterations_in_one_frame_match_cpu",
+        1500,
+        OpenSides::default(),
+        solver,
+    );
+    let s = pbf_of(&p);
+    let dt = r.random_range(5e-4..2e-3);
+    let k = r.random_range(2..=5);
+    f.debug_stages(dt, &[Stage::Predict, Stage::Grid, Stage::Density])
+        .unwrap();
+    let d = f.debug_read().unwrap();
+    let lists = d.lists.clone();
+    let mut x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    let mut stages = vec![Stage::Correct];
+    for _ in 1..k {
+        stages.extend([Stage::Density, Stage::Correct]);
+    }
+    f.debug_stages(dt, &stages).unwrap();
+    let got: Vec<Vec3> = f.debug_read().unwrap().pos.iter().map(v3).collect();
+    let mut moved = 0.0f32;
+    for _ in 0..k {
+        let terms = pbf2013::constraint_terms(&lists, &x, &p);
+        let dx = pbf2013::corrections(&lists, &x, &terms, &p, &s);
+        moved += dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+        x = x
+            .iter()
+            .zip(&dx)
+            .map(|(&a, &b)| pbf2013::clamp_to_walls(a + b, &p))
+            .collect();
+    }
+    assert!(moved > 1e-5, "no correction at all ({moved} m)");
+    for i in 0..x.len() {
+        assert!(
+            (got[i] - x[i]).length() <= 2e-3 * moved + 1e-5,
+            "x of {i} after {k} iterations: gpu {} cpu {}",
+            got[i],
+            x[i]
+        );
+    }
+}

@@ -1,7 +1,8 @@
-// PBF: the end of one Jacobi iteration, x*_i = out_i for every live particle i: the corrected
-// positions of pbf_correct.wgsl over the predicted ones. A dispatch inside the frame's compute
-// pass rather than a buffer copy, which would end the pass (about 50 us of CPU a copy on an
-// H200, three a substep at three iterations). CPU twin: the corrected positions of
+// PBF: x*_i = corrected_i for every particle i, the positions an odd count of Jacobi
+// iterations left in the scratch array (pbf_correct.wgsl writes to the other of the particle
+// and scratch arrays, so the iterations alternate) back into the particle array, once a
+// substep. A dispatch inside the frame's compute pass rather than a buffer copy, which would
+// end the pass (about 50 us of CPU a copy on an H200). CPU twin: the corrected positions of
 // `sph::pbf2013::corrections` (`tests/pbf_gpu.rs` reads them back after the whole stage).
 
 @group(0) @binding(0) var<uniform> P: SimParams;

@@ -4,7 +4,9 @@
 //   dx_i = omega (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
 //   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
-// then x* + dx moved back inside the closed walls, into `out` (copied back over the positions).
+// then x* + dx moved back inside the closed walls, into `out`: the scratch array when `pos` is
+// the particle array, the particle array when `pos` is the scratch array (the iterations
+// alternate between them; pbf_commit.wgsl copies back after an odd count).
 // The sum runs over the substep's neighbour lists (pbf_neighbours.wgsl).
 // A non-finite correction is dropped. CPU twin: `sph::pbf2013::corrections`, `clamp_to_walls`.
 

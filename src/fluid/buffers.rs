@@ -303,6 +303,8 @@ pub struct FluidGroups {
     access_layout: GroupLayout,
     read: [wgpu::BindGroup; 2],
     access: [wgpu::BindGroup; 2],
+    /// `access` with the scratch array as the positions (PBF, between two corrections).
+    access_in_scratch: [wgpu::BindGroup; 2],
 }
 
 impl FluidGroups {
@@ -344,14 +346,14 @@ impl FluidGroups {
                 ],
             )
         });
-        let access = [0, 1].map(|c| {
+        let access_over = |c: usize, pos: &wgpu::Buffer| {
             access_layout.bind_buffers(
                 gpu,
                 &[
                     b.params.raw(),
                     b.state.raw(),
                     b.cells.raw(),
-                    b.pos[c].raw(),
+                    pos,
                     b.vel[c].raw(),
                     b.prev.raw(),
                     b.density.raw(),
@@ -359,12 +361,15 @@ impl FluidGroups {
                     b.lambda.raw(),
                 ],
             )
-        });
+        };
+        let access = [0, 1].map(|c| access_over(c, b.pos[c].raw()));
+        let access_in_scratch = [0, 1].map(|c| access_over(c, b.scratch.raw()));
         Self {
             read_layout,
             access_layout,
             read,
             access,
+            access_in_scratch,
         }
     }
 
@@ -386,5 +391,11 @@ impl FluidGroups {
     /// The read-write group over particle array `cur`.
     pub(crate) fn access(&self, cur: usize) -> &wgpu::BindGroup {
         &self.access[cur]
+    }
+
+    /// The read-write group over particle array `cur` but for the positions, taken from the
+    /// scratch array.
+    pub(crate) fn access_in_scratch(&self, cur: usize) -> &wgpu::BindGroup {
+        &self.access_in_scratch[cur]
     }
 }

@@ -15,8 +15,11 @@
 //!     build_grid                   counting sort of x* (the start x carried along)
 //!     per iteration:
 //!         compute_density          density, constraint gradients and lambda at x*
-//!         correct_positions        dx, walls; the result over x*
-//!     update_velocities            v = (x* - x) / dt, XSPH
+//!         correct_positions        dx, walls; x* + dx into the other of the particle
+//!                                  and scratch arrays (the iterations alternate)
+//!     update_velocities            x* back into the particle array if the last
+//!                                  correction left it in the scratch one;
+//!                                  v = (x* - x) / dt, XSPH
 //! answer_queries                   water queries, their answers into a read-back ring
 //! end_frame                        statistics into the read-back ring, submit
 //! ```
@@ -166,6 +169,9 @@ impl GpuFluid {
 
     fn open(&mut self, dt: f32, substeps: u32, mode: StepMode) -> Frame {
         self.serial = self.serial.wrapping_add(1);
+        // A frame dropped unsubmitted left its corrections unrun: the particle array holds
+        // the latest positions.
+        self.in_scratch = false;
         let scope = self.gpu.scope();
         let frame = FrameGpu {
             dt,
@@ -205,6 +211,7 @@ impl GpuFluid {
     /// density sweep writes the substep's neighbour lists, which the later sweeps, the
     /// correction and the velocity update read.
     pub fn build_grid(&mut self, frame: &mut Frame) {
+        self.settle_positions(frame);
         let (cur, upper) = (self.cur, self.upper);
         frame
             .rec
@@ -228,16 +235,20 @@ impl GpuFluid {
     /// gradients and lambda, the first sweep after the grid writing the neighbour lists.
     pub fn compute_density(&mut self, frame: &mut Frame) {
         let (cur, upper) = (self.cur, self.upper);
+        if self.lists_stale {
+            self.settle_positions(frame);
+        }
+        let in_scratch = self.in_scratch;
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
                 frame.rec.stage("pbf_density_listing", |p| {
-                    pbf.encode_density(p, cur, upper, true)
+                    pbf.encode_density(p, cur, upper, true, false)
                 })
             }
-            Some(pbf) => frame
-                .rec
-                .stage("pbf_density", |p| pbf.encode_density(p, cur, upper, false)),
+            Some(pbf) => frame.rec.stage("pbf_density", |p| {
+                pbf.encode_density(p, cur, upper, false, in_scratch)
+            }),
             None => {
                 let rows = self.rows();
                 frame
@@ -248,7 +259,8 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): x* = x + dt (v + dt g); the start x is carried through the next grid.
-    pub fn predict_positions(&self, frame: &mut Frame) {
+    pub fn predict_positions(&mut self, frame: &mut Frame) {
+        self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);
             frame
@@ -258,22 +270,37 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): one Jacobi correction of the density constraints from each particle's
-    /// lambda, the walls applied, the corrected positions copied over the current ones by a
-    /// dispatch (a buffer copy would end the frame's compute pass).
-    pub fn correct_positions(&self, frame: &mut Frame) {
+    /// lambda, the walls applied. The corrected positions go to the other of the particle
+    /// array and the scratch array, so the iterations alternate between the two (the later
+    /// density sweeps, the correction and [`GpuFluid::access_group`] follow them); the stages
+    /// after the iterations copy them back when the last one left them in the scratch array
+    /// (one copy a substep at an odd iteration count, none at an even one, instead of one an
+    /// iteration).
+    pub fn correct_positions(&mut self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
+            let (cur, upper, from_scratch) = (self.cur, self.upper, self.in_scratch);
+            frame.rec.stage("pbf_correct", |p| {
+                pbf.encode_correct(p, cur, upper, from_scratch)
+            });
+            self.in_scratch = !from_scratch;
+        }
+    }
+
+    /// The positions back into the particle array where the last correction left them in the
+    /// scratch array: a dispatch (a buffer copy would end the frame's compute pass).
+    pub(super) fn settle_positions(&mut self, frame: &mut Frame) {
+        if let (Some(pbf), true) = (&self.pbf, self.in_scratch) {
             let (cur, upper) = (self.cur, self.upper);
-            frame
-                .rec
-                .stage("pbf_correct", |p| pbf.encode_correct(p, cur, upper));
             frame
                 .rec
                 .stage("pbf_commit", |p| pbf.encode_commit(p, cur, upper));
         }
+        self.in_scratch = false;
     }
 
     /// Stage (PBF): v = (x* - x) / dt with XSPH, escapes and non-finite particles flagged.
-    pub fn update_velocities(&self, frame: &mut Frame) {
+    pub fn update_velocities(&mut self, frame: &mut Frame) {
+        self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);
             frame
@@ -299,6 +326,7 @@ impl GpuFluid {
 
     /// Ends the frame: copies the statistics into the read-back ring and submits.
     pub fn end_frame(&mut self, mut frame: Frame) -> Result<()> {
+        self.settle_positions(&mut frame);
         let serial = self.serial;
         self.ring.record(
             &self.gpu,

@@ -64,6 +64,10 @@ pub struct GpuFluid {
     /// PBF: the grid was rebuilt since the neighbour lists were written (the next density
     /// sweep writes them).
     lists_stale: bool,
+    /// PBF, inside a substep's iterations: the latest positions x* are in the scratch array
+    /// (a correction wrote them there), not in the particle array; the next correction writes
+    /// them back ([`GpuFluid::correct_positions`]).
+    in_scratch: bool,
     spawner: SpawnPass,
     sources: Sources,
     queries: queries::Queries,
@@ -121,6 +125,7 @@ impl GpuFluid {
                 crate::params::Solver::Wcsph => None,
             },
             lists_stale: true,
+            in_scratch: false,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
             queries: queries::Queries::new(gpu, &bufs),
@@ -195,9 +200,13 @@ impl GpuFluid {
         self.groups.read(self.cur)
     }
 
-    /// The read-write group over the particle arrays holding the latest data.
+    /// The read-write group over the particle arrays holding the latest data (inside PBF's
+    /// iterations, the positions where the last correction left them).
     pub fn access_group(&self) -> &wgpu::BindGroup {
-        self.groups.access(self.cur)
+        match self.in_scratch {
+            false => self.groups.access(self.cur),
+            true => self.groups.access_in_scratch(self.cur),
+        }
     }
 
     /// Sorted particle positions (`vec4<f32>`: xyz in m, w the flag, 0 alive), the first

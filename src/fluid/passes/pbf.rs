@@ -39,8 +39,27 @@ impl ParticlePass {
         Self { kernel, groups }
     }
 
+    /// Bind groups of this pass over other buffers, for both parities.
+    fn bind<'b>(
+        &self,
+        gpu: &Gpu,
+        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
+    ) -> [wgpu::BindGroup; 2] {
+        [0, 1].map(|c| self.kernel.bind(gpu, &buffers(c)))
+    }
+
     fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);
+    }
+
+    fn encode_over(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        groups: &[wgpu::BindGroup; 2],
+        cur: usize,
+        upper: u32,
+    ) {
+        self.kernel.dispatch(pass, &groups[cur], upper);
     }
 }
 
@@ -51,6 +70,10 @@ pub(crate) struct PbfPasses {
     listing: ParticlePass,
     density: ParticlePass,
     correct: ParticlePass,
+    /// The later density sweeps and the correction with the scratch array as the positions:
+    /// the iterations alternate between the particle array and the scratch one.
+    density_in_scratch: [wgpu::BindGroup; 2],
+    correct_in_scratch: [wgpu::BindGroup; 2],
     commit: ParticlePass,
     velocity: ParticlePass,
 }
@@ -65,6 +88,24 @@ impl PbfPasses {
         let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
         // Both density sweeps bind the same: the listing one writes the lists and the state;
         // both write lambda.
+        let density_over = |c: usize, scratch: bool| {
+            vec![
+                b.params.raw(),
+                b.cells.raw(),
+                if scratch {
+                    b.scratch.raw()
+                } else {
+                    b.pos[c].raw()
+                },
+                b.density.raw(),
+                b.neighbours.raw(),
+                b.accel.raw(),
+                b.list.raw(),
+                b.list_count.raw(),
+                b.state.raw(),
+                b.lambda.raw(),
+            ]
+        };
         let density = |entry| {
             ParticlePass::with_constants(
                 gpu,
@@ -72,22 +113,37 @@ impl PbfPasses {
                 entry,
                 &[uniform, ru, r4, wf, wu, w4, wu, wu, state, wf],
                 &[],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.density.raw(),
-                        b.neighbours.raw(),
-                        b.accel.raw(),
-                        b.list.raw(),
-                        b.list_count.raw(),
-                        b.state.raw(),
-                        b.lambda.raw(),
-                    ]
-                },
+                |c| density_over(c, false),
             )
         };
+        let correct_over = |c: usize, scratch: bool| {
+            let (from, to) = if scratch {
+                (b.scratch.raw(), b.pos[c].raw())
+            } else {
+                (b.pos[c].raw(), b.scratch.raw())
+            };
+            vec![
+                b.params.raw(),
+                b.cells.raw(),
+                from,
+                b.lambda.raw(),
+                b.accel.raw(),
+                to,
+                b.list.raw(),
+                b.list_count.raw(),
+            ]
+        };
+        let correct = ParticlePass::with_constants(
+            gpu,
+            "pbf_correct",
+            "pbf_correct",
+            &[uniform, ru, r4, rf, r4, w4, ru, ru],
+            &[("SCORR_N", s.scorr_n as f64)],
+            |c| correct_over(c, false),
+        );
+        let later = density("pbf_density");
+        let density_in_scratch = later.bind(gpu, |c| density_over(c, true));
+        let correct_in_scratch = correct.bind(gpu, |c| correct_over(c, true));
         Self {
             predict: ParticlePass::new(gpu, "pbf_predict", &[uniform, state, w4, w4, w4], |c| {
                 vec![
@@ -114,26 +170,10 @@ impl PbfPasses {
                 },
             ),
             listing: density("pbf_density_listing"),
-            density: density("pbf_density"),
-            correct: ParticlePass::with_constants(
-                gpu,
-                "pbf_correct",
-                "pbf_correct",
-                &[uniform, ru, r4, rf, r4, w4, ru, ru],
-                &[("SCORR_N", s.scorr_n as f64)],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.lambda.raw(),
-                        b.accel.raw(),
-                        b.scratch.raw(),
-                        b.list.raw(),
-                        b.list_count.raw(),
-                    ]
-                },
-            ),
+            density: later,
+            correct,
+            density_in_scratch,
+            correct_in_scratch,
             commit: ParticlePass::new(gpu, "pbf_commit", &[uniform, ru, r4, w4], |c| {
                 vec![
                     b.params.raw(),
@@ -174,28 +214,43 @@ impl PbfPasses {
     }
 
     /// Density and constraint gradients of particles `[cur]`: with `listing`, from the grid,
-    /// writing the neighbour lists (the first sweep after the grid); else over the lists.
+    /// writing the neighbour lists (the first sweep after the grid, at the particle array);
+    /// else over the lists, at the positions in the scratch array when `in_scratch`.
     pub(crate) fn encode_density(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
         listing: bool,
+        in_scratch: bool,
     ) {
-        let p = if listing {
-            &self.listing
-        } else {
-            &self.density
-        };
-        p.encode(pass, cur, upper);
+        match (listing, in_scratch) {
+            (true, _) => self.listing.encode(pass, cur, upper),
+            (false, false) => self.density.encode(pass, cur, upper),
+            (false, true) => self
+                .density
+                .encode_over(pass, &self.density_in_scratch, cur, upper),
+        }
     }
 
-    /// Corrected positions of particles `[cur]` into the scratch array.
-    pub(crate) fn encode_correct(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.correct.encode(pass, cur, upper);
+    /// Corrected positions of particles `[cur]`: from the particle array into the scratch
+    /// array, or, when `in_scratch`, from the scratch array back into the particle array.
+    pub(crate) fn encode_correct(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        cur: usize,
+        upper: u32,
+        in_scratch: bool,
+    ) {
+        match in_scratch {
+            false => self.correct.encode(pass, cur, upper),
+            true => self
+                .correct
+                .encode_over(pass, &self.correct_in_scratch, cur, upper),
+        }
     }
 
-    /// The corrected positions over particles `[cur]`.
+    /// The corrected positions in the scratch array over particles `[cur]`.
     pub(crate) fn encode_commit(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.commit.encode(pass, cur, upper);
     }
