@@ -213,13 +213,6 @@ impl WaterWorld {
                         f.correct_positions(&mut frame);
                     }
                     f.update_velocities(&mut frame);
-                    b.update_bodies(&mut frame, f, r);
-                    if drag {
-                        self.contact
-                            .resolve_contacts_with_friction(&mut frame, f, r, b);
-                    } else {
-                        self.contact.resolve_contacts(&mut frame, f, r, b);
-                    }
                 }
                 Solver::Wcsph => {
                     f.plan_substep(&mut frame);
@@ -233,14 +226,16 @@ impl WaterWorld {
                         self.support.add_solid_forces(&mut frame, f, r);
                     }
                     f.integrate(&mut frame);
-                    b.update_bodies(&mut frame, f, r);
-                    if drag {
-                        self.contact
-                            .resolve_contacts_with_friction(&mut frame, f, r, b);
-                    } else {
-                        self.contact.resolve_contacts(&mut frame, f, r, b);
-                    }
                 }
+            }
+            // Both solvers: the bodies to the end of the substep, then the contacts (with the
+            // bodies' friction in the same pass when it is on).
+            b.update_bodies(&mut frame, f, r);
+            if drag {
+                self.contact
+                    .resolve_contacts_with_friction(&mut frame, f, r, b);
+            } else {
+                self.contact.resolve_contacts(&mut frame, f, r, b);
             }
         }
         // Water queries.

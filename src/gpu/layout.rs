@@ -46,7 +46,7 @@ impl Slot {
         matches!(self, Self::Read(_) | Self::ReadWrite(_))
     }
 
-    fn entry(&self, binding: u32) -> wgpu::BindGroupLayoutEntry {
+    fn entry(&self, binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
         let buffer = |ty, size: u64| wgpu::BindingType::Buffer {
             ty,
             has_dynamic_offset: false,
@@ -73,7 +73,7 @@ impl Slot {
         };
         wgpu::BindGroupLayoutEntry {
             binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
+            visibility,
             ty,
             count: None,
         }
@@ -89,9 +89,22 @@ pub struct GroupLayout {
 }
 
 impl GroupLayout {
-    /// Declares the group.
+    /// Declares the group, for compute passes.
     pub fn new(gpu: &Gpu, label: &'static str, slots: &[Slot]) -> Self {
-        let entries: Vec<_> = (0u32..).zip(slots).map(|(i, s)| s.entry(i)).collect();
+        Self::for_stages(gpu, label, slots, wgpu::ShaderStages::COMPUTE)
+    }
+
+    /// Declares the group, visible to the shader stages `visibility` (a render pipeline's).
+    pub fn for_stages(
+        gpu: &Gpu,
+        label: &'static str,
+        slots: &[Slot],
+        visibility: wgpu::ShaderStages,
+    ) -> Self {
+        let entries: Vec<_> = (0u32..)
+            .zip(slots)
+            .map(|(i, s)| s.entry(i, visibility))
+            .collect();
         let layout = gpu
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {

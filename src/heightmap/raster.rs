@@ -79,7 +79,7 @@ pub struct HeightmapRaster {
     used: u32,
     cache: HashMap<u64, Cached>,
     /// The meshes' vertices (`raster.wgsl`'s `meshes`) and their group, made with the cache.
-    mesh_layout: wgpu::BindGroupLayout,
+    mesh_layout: GroupLayout,
     meshes: Option<wgpu::BindGroup>,
     instances: Option<wgpu::Buffer>,
     skipped: Vec<(u64, &'static str)>,
@@ -134,32 +134,19 @@ impl HeightmapRaster {
             wgpu::TextureUsages::empty(),
         );
         let clear = LayerClear::new(gpu, &surface, &owner);
-        let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("heightmap"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
-        let mesh_layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("heightmap meshes"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Storage { read_only: true },
-                    has_dynamic_offset: false,
-                    min_binding_size: wgpu::BufferSize::new(24),
-                },
-                count: None,
-            }],
-        });
+        let layout = GroupLayout::for_stages(
+            gpu,
+            "heightmap",
+            &[Slot::uniform::<RasterParams>()],
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+        );
+        // Every mesh's vertices, 6 floats each (position, normal).
+        let mesh_layout = GroupLayout::for_stages(
+            gpu,
+            "heightmap meshes",
+            &[Slot::read::<[f32; 6]>()],
+            wgpu::ShaderStages::VERTEX,
+        );
         let e = spec.domain.extent();
         let (y_lo, y_hi) = spec.y_range();
         let groups = [Layer::Ground, Layer::MovingTop, Layer::MovingBottom].map(|layer| {
@@ -172,14 +159,7 @@ impl HeightmapRaster {
                 _p: 0,
             };
             let b = GpuArray::from_slice(gpu, "raster params", &[p], wgpu::BufferUsages::UNIFORM);
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("heightmap"),
-                layout: &layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: b.binding(),
-                }],
-            })
+            layout.bind_buffers(gpu, &[b.raw()])
         });
         let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("heightmap"),
@@ -187,7 +167,7 @@ impl HeightmapRaster {
         });
         let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("heightmap"),
-            bind_group_layouts: &[Some(&layout), Some(&mesh_layout)],
+            bind_group_layouts: &[Some(layout.raw()), Some(mesh_layout.raw())],
             immediate_size: 0,
         });
         let pipeline = d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -392,18 +372,7 @@ impl HeightmapRaster {
             &data,
             wgpu::BufferUsages::empty(),
         );
-        self.meshes = Some(
-            self.gpu
-                .device
-                .create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("heightmap meshes"),
-                    layout: &self.mesh_layout,
-                    entries: &[wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: vertices.binding(),
-                    }],
-                }),
-        );
+        self.meshes = Some(self.mesh_layout.bind_buffers(&self.gpu, &[vertices.raw()]));
     }
 
     /// Moving slots in use at the last [`HeightmapRaster::encode`].

@@ -49,9 +49,10 @@ impl ParticlePass {
     }
 
     fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.kernel.dispatch(pass, &self.groups[cur], upper);
+        self.encode_over(pass, &self.groups, cur, upper);
     }
 
+    /// [`ParticlePass::encode`] over groups made by [`ParticlePass::bind`].
     fn encode_over(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
