@@ -29,14 +29,15 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
 
 use common::{Column, Shape};
 
-use cascata::coupling::{CouplingParams, Readback, WaterWorld};
+use cascata::coupling::{CouplingParams, Readback, StepTimings, WaterWorld};
+use cascata::fluid::Rows;
 use cascata::scene::RapierWorld;
 use cascata::sph::grid::{GridSpec, NeighbourGrid};
 use cascata::sph::muller2003;
@@ -74,6 +75,14 @@ fn frames() -> u32 {
 const PROFILED: u32 = 5;
 const DT: f32 = 1.0 / 60.0;
 
+/// `CASCATA_SPLIT=0/1` forces one invocation a particle or several in the neighbour sweeps
+/// ([`Rows`]); unset, the particle count decides.
+fn forced_rows() -> Option<Rows> {
+    std::env::var("CASCATA_SPLIT")
+        .ok()
+        .map(|v| if v == "1" { Rows::Split } else { Rows::Whole })
+}
+
 /// Interior density error (mean, p95) in %, recomputed on the CPU.
 fn density_error(f: &mut GpuFluid, p: &FluidParams) -> cascata::Result<(f64, f64)> {
     let x = f.particles()?.positions;
@@ -99,6 +108,8 @@ fn density_error(f: &mut GpuFluid, p: &FluidParams) -> cascata::Result<(f64, f64
 struct Apart {
     wait: f64,
     rapier: f64,
+    /// The coupled call's CPU time by stage.
+    stages: Option<StepTimings>,
 }
 
 /// One set-up's frame and its fluid.
@@ -176,6 +187,7 @@ impl Scene for Coupled {
         Ok(Apart {
             wait: self.water.last_wait().as_secs_f64(),
             rapier: t.elapsed().as_secs_f64(),
+            stages: Some(self.water.last_timings()),
         })
     }
     fn fluid(&mut self) -> &mut GpuFluid {
@@ -211,11 +223,14 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     let s0 = s.fluid().stats_sync()?.substeps;
     let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
     let frames = frames();
+    let (mut per_frame, mut stages) = (Vec::new(), Vec::new());
     for _ in 0..frames {
         let c = Instant::now();
         let apart = s.frame()?;
         let e = c.elapsed().as_secs_f64();
         cpu += e - apart.wait - apart.rapier;
+        per_frame.push(e - apart.wait - apart.rapier);
+        stages.extend(apart.stages);
         wait += apart.wait;
         rapier += apart.rapier;
         // Each frame finished before the next is planned: its speed rule then reads the last
@@ -225,6 +240,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         s.fluid().wait()?;
     }
     let wall = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
+    print_cpu(&mut per_frame, &stages);
     let st = s.fluid().stats_sync()?;
     let (s1, debt) = (st.substeps, st.time_debt);
     let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
@@ -259,6 +275,33 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         most_neighbours,
         debt,
     })
+}
+
+/// The frame call's CPU us per frame (median, 90th percentile) and, for a coupled row, the
+/// mean of each of its stages ([`StepTimings`]).
+fn print_cpu(per_frame: &mut [f64], stages: &[StepTimings]) {
+    per_frame.sort_by(f64::total_cmp);
+    let at = |q: usize| {
+        per_frame
+            .get(per_frame.len() * q / 100)
+            .map_or(0.0, |v| v * 1e6)
+    };
+    let mut line = format!("CPU us per frame: median {:.0}, p90 {:.0}", at(50), at(90));
+    if !stages.is_empty() {
+        let mean = |f: fn(&StepTimings) -> std::time::Duration| {
+            stages.iter().map(|t| f(t).as_secs_f64()).sum::<f64>() * 1e6 / stages.len() as f64
+        };
+        line += &format!(
+            "; stages (mean): impulses in {:.0}, bodies to GPU {:.0}, begin {:.0}, raster {:.0}, stages {:.0}, submit {:.0}",
+            mean(|t| t.impulses_in),
+            mean(|t| t.bodies_to_gpu),
+            mean(|t| t.begin),
+            mean(|t| t.raster),
+            mean(|t| t.stages),
+            mean(|t| t.submit)
+        );
+    }
+    println!("{line}");
 }
 
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
@@ -353,6 +396,7 @@ fn run(
                 ..Default::default()
             };
             let mut water = WaterWorld::new(gpu, params, cp)?;
+            water.fluid.set_rows(forced_rows());
             water.fluid.spawn_block(corner, counts)?;
             Box::new(Coupled {
                 water,
@@ -365,6 +409,7 @@ fn run(
         }
         _ => {
             let mut f = GpuFluid::new(gpu, params)?;
+            f.set_rows(forced_rows());
             f.spawn_block(corner, counts)?;
             let surface = if setup == "surface" {
                 let k = row.n.max(1 << 16);

@@ -388,6 +388,11 @@ fn shared_constants_agree() {
             vec![3.0 * crate::surface::tables::MAX_TRIANGLES as f64],
         ),
         ("SCAN_BLOCK", vec![crate::gpu::scan::SCAN_BLOCK as f64]),
+        ("LANES", vec![crate::fluid::passes::LANES as f64]),
+        (
+            "PER_LANE_GROUP",
+            vec![crate::fluid::passes::PER_LANE_GROUP as f64],
+        ),
         (
             "WORDS_PER_BODY",
             vec![crate::coupling::gpu_bodies::WORDS_PER_BODY as f64],

@@ -407,3 +407,51 @@ common::both_solvers!(
     a_stream_falling_off_centre_pushes_a_ball_away,
     body_buffers_grow_past_their_first_capacity,
 );
+
+/// `WaterWorld::last_timings`: every stage of a frame with a body in the water is timed, and
+/// the stages add up to no more than the call took.
+#[test]
+fn a_frame_reports_where_its_cpu_time_went() {
+    let gpu = common::gpu();
+    let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
+    let body = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.2, 0.1, 0.2))
+            .can_sleep(false),
+    );
+    w.colliders
+        .insert_with_parent(ColliderBuilder::ball(0.05), body, &mut w.bodies);
+    let p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.4, 0.3, 0.4)),
+        capacity: 1000,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [64, 64],
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    water
+        .fluid
+        .spawn_block(Vec3::splat(0.02), [10, 5, 10])
+        .unwrap();
+    assert_eq!(water.last_timings().total(), std::time::Duration::ZERO);
+    for _ in 0..3 {
+        let t = std::time::Instant::now();
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        let call = t.elapsed();
+        w.step();
+        let s = water.last_timings();
+        assert!(s.total() <= call, "stages {s:?} past the call's {call:?}");
+        for (name, d) in [
+            ("impulses in", s.impulses_in),
+            ("bodies to GPU", s.bodies_to_gpu),
+            ("begin", s.begin),
+            ("raster", s.raster),
+            ("stages", s.stages),
+            ("submit", s.submit),
+        ] {
+            assert!(d > std::time::Duration::ZERO, "{name} not timed: {s:?}");
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! random input, each pass run on exactly the GPU state its twin is given.
 
 mod common;
-use cascata::fluid::Stage;
+use cascata::fluid::{Rows, Stage};
 use cascata::sph::grid::{GridSpec, NeighbourGrid};
 use cascata::sph::pbf2013::{self, PbfParams};
 use cascata::sph::walls;
@@ -59,10 +59,15 @@ fn pbf_passes_match_cpu() {
             r.random::<u64>();
         }
         let solver = random_settings(&mut r);
-        let (mut f, p, pos, vel) = common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
-        let s = pbf_of(&p);
         let dt = r.random_range(5e-4..2e-3);
-        check_chain(&mut f, &p, &s, dt, &pos, &vel);
+        // Both spreads of the list sweeps: one invocation a particle, and LANES of them.
+        for rows in [Rows::Whole, Rows::Split] {
+            let (mut f, p, pos, vel) =
+                common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
+            f.set_rows(Some(rows));
+            let s = pbf_of(&p);
+            check_chain(&mut f, &p, &s, dt, &pos, &vel);
+        }
     }
 }
 
@@ -300,15 +305,22 @@ fn check_chain(
 fn iterations_in_one_frame_match_cpu() {
     let mut r = common::rng("iterations_in_one_frame_match_cpu");
     let solver = random_settings(&mut r);
+    let dt = r.random_range(5e-4..2e-3);
+    let k = r.random_range(2..=5);
+    for rows in [Rows::Whole, Rows::Split] {
+        iterations_match_cpu(solver, dt, k, rows);
+    }
+}
+
+fn iterations_match_cpu(solver: Solver, dt: f32, k: usize, rows: Rows) {
     let (mut f, p, _, _) = common::random_fluid(
         "iterations_in_one_frame_match_cpu",
         1500,
         OpenSides::default(),
         solver,
     );
+    f.set_rows(Some(rows));
     let s = pbf_of(&p);
-    let dt = r.random_range(5e-4..2e-3);
-    let k = r.random_range(2..=5);
     f.debug_stages(dt, &[Stage::Predict, Stage::Grid, Stage::Density])
         .unwrap();
     let d = f.debug_read().unwrap();

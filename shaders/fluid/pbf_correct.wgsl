@@ -60,3 +60,61 @@ fn pbf_correct(
     }
     out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
 }
+
+// The same correction with LANES invocations a particle (lane l takes list entries l,
+// l + LANES, ...; pbf_density.wgsl's `pbf_density_lanes`), for small particle counts; the
+// first lane adds the partial sums in lane order.
+var<workgroup> part_dx: array<vec3<f32>, 256>;
+var<workgroup> part_own: array<vec3<f32>, 256>;
+
+@compute @workgroup_size(256)
+fn pbf_correct_lanes(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let lp = lid % PER_LANE_GROUP;
+    let lane = lid / PER_LANE_GROUP;
+    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
+    let valid = i < cell_start[P.num_cells];
+    var dx = vec3<f32>(0.0);
+    var own = vec3<f32>(0.0);
+    var xi = vec3<f32>(0.0);
+    var li = 0.0;
+    if valid {
+        xi = pos[i].xyz;
+        li = lambda[i];
+        let scale = P.mass / P.rest_density;
+        let n = list_kept(list_count[i], P);
+        for (var k = lane; k < n; k += LANES) {
+            let j = list[list_word(i, k, P)];
+            let d = xi - pos[j].xyz;
+            let r2 = dot(d, d);
+            if r2 < P.h2 {
+                let g = pbf_grad(i, j, d, r2, P) * scale;
+                let q = (P.h2 - r2) * P.scorr_inv;
+                var s = 1.0;
+                for (var e = 0u; e < SCORR_N; e++) {
+                    s *= q * q * q;
+                }
+                dx += (li + lambda[j] - P.scorr_k * s) * g;
+                own += g;
+            }
+        }
+    }
+    part_dx[lid] = dx;
+    part_own[lid] = own;
+    workgroupBarrier();
+    if valid && lane == 0u {
+        for (var q = 1u; q < LANES; q++) {
+            dx += part_dx[lp + q * PER_LANE_GROUP];
+            own += part_own[lp + q * PER_LANE_GROUP];
+        }
+        dx = P.omega * (dx + li * (terms[i].xyz - own));
+        var x = xi + dx;
+        if !finite3(x) {
+            x = xi;
+        }
+        out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+    }
+}

@@ -127,3 +127,54 @@ fn pbf_density(
     }
     store(i, xi, s);
 }
+
+// The later sweeps with LANES invocations a particle, for small particle counts, where one
+// invocation a particle leaves the GPU mostly idle, each waiting on its own loads (as
+// density.wgsl's `density_split`): lane l (invocations l PER_LANE_GROUP ..) takes list entries
+// l, l + LANES, ..., so a subgroup reads consecutive particles' entries. The lanes' partial
+// sums go through workgroup memory and the first lane adds them in lane order: deterministic,
+// and the sums of `pbf_density` up to rounding.
+var<workgroup> part_w: array<f32, 256>;
+var<workgroup> part_g: array<vec4<f32>, 256>;
+var<workgroup> part_n: array<u32, 256>;
+
+@compute @workgroup_size(256)
+fn pbf_density_lanes(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let lp = lid % PER_LANE_GROUP;
+    let lane = lid / PER_LANE_GROUP;
+    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
+    let valid = i < cell_start[P.num_cells];
+    var xi = vec3<f32>(0.0);
+    var s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
+    if valid {
+        xi = pos[i].xyz;
+        let n = list_kept(list_count[i], P);
+        for (var k = lane; k < n; k += LANES) {
+            let j = list[list_word(i, k, P)];
+            let d = xi - pos[j].xyz;
+            let r2 = dot(d, d);
+            if r2 < P.h2 {
+                add_pair(&s, i, j, d, r2);
+            }
+        }
+    }
+    part_w[lid] = s.w;
+    part_g[lid] = vec4<f32>(s.grad, s.others);
+    part_n[lid] = s.count;
+    workgroupBarrier();
+    if valid && lane == 0u {
+        var t = own_sums();
+        for (var q = 0u; q < LANES; q++) {
+            let l = lp + q * PER_LANE_GROUP;
+            t.w += part_w[l];
+            t.grad += part_g[l].xyz;
+            t.others += part_g[l].w;
+            t.count += part_n[l];
+        }
+        store(i, xi, t);
+    }
+}

@@ -23,6 +23,85 @@
 
 var<workgroup> wg_vmax: atomic<u32>;
 
+// v_i = (x*_i - x_i) / dt of particle i (m/s).
+fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
+    return (pos[i].xyz - prev[i].xyz) * inv_dt;
+}
+
+// XSPH's sum over list entries first, first + step, ... of particle i:
+// sum_j (m / rho_j) (v_j - v_i) W_poly6(r) without the factor c (m/s).
+fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step: u32) -> vec3<f32> {
+    var dv = vec3<f32>(0.0);
+    let n = list_kept(list_count[i], P);
+    for (var k = first; k < n; k += step) {
+        let j = list[list_word(i, k, P)];
+        let xj = pos[j].xyz;
+        let d = xi - xj;
+        let r2 = dot(d, d);
+        if r2 < P.h2 {
+            let rhoj = density[j];
+            if rhoj > 0.0 {
+                let w = P.h2 - r2;
+                let vj = (xj - prev[j].xyz) * inv_dt;
+                dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
+            }
+        }
+    }
+    return dv;
+}
+
+// The new velocity of particle i from its raw velocity vi and XSPH's sum dv: the caps, the
+// walls' friction, the speed limit and the flags; returns |v| of a particle still alive
+// (0 else).
+fn finish_velocity(i: u32, xi: vec3<f32>, vi: vec3<f32>, dv: vec3<f32>) -> f32 {
+    let vp = vel[i].xyz;
+    var vc = vi - vp;
+    let lc = length(vc);
+    if lc > state.v_cap {
+        vc *= state.v_cap / lc;
+    }
+    // XSPH's share is capped likewise: it smooths the neighbours' raw velocities.
+    var sm = P.xsph * dv;
+    let ls = length(sm);
+    if ls > state.v_cap {
+        sm *= state.v_cap / ls;
+    }
+    var v = wall_friction(xi, vp + vc + sm, P, state.dt);
+    let speed = length(v);
+    if speed > P.pbf_max_speed {
+        v *= P.pbf_max_speed / speed;
+    }
+    var escaped = false;
+    for (var a = 0u; a < 3u; a++) {
+        let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;
+        let above = xi[a] > P.domain_max[a] && (P.open_mask & (1u << (2u * a + 1u))) != 0u;
+        escaped = escaped || below || above;
+    }
+    var vmax = 0.0;
+    if !(finite3(xi) && finite3(v)) {
+        pos[i].w = FLAG_NON_FINITE;
+        atomicAdd(&state.removed_non_finite, 1u);
+        atomicAdd(&state.pending, 1u);
+    } else if escaped {
+        pos[i].w = FLAG_ESCAPED;
+        atomicAdd(&state.removed_escaped, 1u);
+        atomicAdd(&state.pending, 1u);
+    } else {
+        vmax = length(v);
+    }
+    vel[i] = vec4<f32>(v, 0.0);
+    return vmax;
+}
+
+// The workgroup's largest |v| into the substep's.
+fn reduce_vmax(lid: u32, vmax: f32) {
+    atomicMax(&wg_vmax, bitcast<u32>(vmax));
+    workgroupBarrier();
+    if lid == 0u {
+        atomicMax(&state.v_max, atomicLoad(&wg_vmax));
+    }
+}
+
 @compute @workgroup_size(256)
 fn pbf_velocity(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -34,62 +113,44 @@ fn pbf_velocity(
     if i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE {
         let inv_dt = 1.0 / state.dt;
         let xi = pos[i].xyz;
-        let vi = (xi - prev[i].xyz) * inv_dt;
-        let vp = vel[i].xyz;
-        var vc = vi - vp;
-        let lc = length(vc);
-        if lc > state.v_cap {
-            vc *= state.v_cap / lc;
-        }
-        var dv = vec3<f32>(0.0);
-        let n = list_kept(list_count[i], P);
-        for (var k = 0u; k < n; k++) {
-            let j = list[list_word(i, k, P)];
-            let xj = pos[j].xyz;
-            let d = xi - xj;
-            let r2 = dot(d, d);
-            if r2 < P.h2 {
-                let rhoj = density[j];
-                if rhoj > 0.0 {
-                    let w = P.h2 - r2;
-                    let vj = (xj - prev[j].xyz) * inv_dt;
-                    dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
-                }
-            }
-        }
-        // XSPH's share is capped likewise: it smooths the neighbours' raw velocities.
-        var sm = P.xsph * dv;
-        let ls = length(sm);
-        if ls > state.v_cap {
-            sm *= state.v_cap / ls;
-        }
-        var v = wall_friction(xi, vp + vc + sm, P, state.dt);
-        let speed = length(v);
-        if speed > P.pbf_max_speed {
-            v *= P.pbf_max_speed / speed;
-        }
-        var escaped = false;
-        for (var a = 0u; a < 3u; a++) {
-            let below = xi[a] < P.domain_min[a] && (P.open_mask & (1u << (2u * a))) != 0u;
-            let above = xi[a] > P.domain_max[a] && (P.open_mask & (1u << (2u * a + 1u))) != 0u;
-            escaped = escaped || below || above;
-        }
-        if !(finite3(xi) && finite3(v)) {
-            pos[i].w = FLAG_NON_FINITE;
-            atomicAdd(&state.removed_non_finite, 1u);
-            atomicAdd(&state.pending, 1u);
-        } else if escaped {
-            pos[i].w = FLAG_ESCAPED;
-            atomicAdd(&state.removed_escaped, 1u);
-            atomicAdd(&state.pending, 1u);
-        } else {
-            vmax = length(v);
-        }
-        vel[i] = vec4<f32>(v, 0.0);
+        let vi = raw_velocity(i, inv_dt);
+        vmax = finish_velocity(i, xi, vi, xsph_sum(i, xi, vi, inv_dt, 0u, 1u));
     }
-    atomicMax(&wg_vmax, bitcast<u32>(vmax));
+    reduce_vmax(lid, vmax);
+}
+
+// The same update with LANES invocations a particle (lane l takes list entries l, l + LANES,
+// ...; pbf_density.wgsl's `pbf_density_lanes`), for small particle counts; the first lane adds
+// the partial sums in lane order and finishes.
+var<workgroup> part_dv: array<vec3<f32>, 256>;
+
+@compute @workgroup_size(256)
+fn pbf_velocity_lanes(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let lp = lid % PER_LANE_GROUP;
+    let lane = lid / PER_LANE_GROUP;
+    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
+    let valid = i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
+    let inv_dt = 1.0 / state.dt;
+    var xi = vec3<f32>(0.0);
+    var vi = vec3<f32>(0.0);
+    var dv = vec3<f32>(0.0);
+    if valid {
+        xi = pos[i].xyz;
+        vi = raw_velocity(i, inv_dt);
+        dv = xsph_sum(i, xi, vi, inv_dt, lane, LANES);
+    }
+    part_dv[lid] = dv;
     workgroupBarrier();
-    if lid == 0u {
-        atomicMax(&state.v_max, atomicLoad(&wg_vmax));
+    var vmax = 0.0;
+    if valid && lane == 0u {
+        for (var q = 1u; q < LANES; q++) {
+            dv += part_dv[lp + q * PER_LANE_GROUP];
+        }
+        vmax = finish_velocity(i, xi, vi, dv);
     }
+    reduce_vmax(lid, vmax);
 }

@@ -12,6 +12,10 @@ const SINK_SPHERE: u32 = 1u;
 const QUERY_COLUMN: f32 = 1.0;
 const BIG: f32 = 1.0e30;
 const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
+// The PBF list sweeps' `_lanes` entry points: invocations a particle, particles a workgroup
+// (`fluid::passes::pbf`).
+const LANES: u32 = 4u;
+const PER_LANE_GROUP: u32 = 64u;
 
 // Simulation constants, SI units (uniform, written once).
 struct SimParams {

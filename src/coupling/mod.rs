@@ -12,10 +12,12 @@ pub mod contact;
 pub mod friction;
 pub mod gpu_bodies;
 pub mod support;
+pub mod timings;
 pub mod water_data;
 pub mod world;
 
 pub use gpu_bodies::BodyGpu;
+pub use timings::StepTimings;
 pub use water_data::{BodyWater, WaterEvent};
 pub use world::{CouplingParams, Readback, WaterWorld};
 

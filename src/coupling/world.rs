@@ -7,6 +7,7 @@ use super::bodies::{
 use super::contact::{ContactPass, ContactSettings};
 use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
+use super::timings::{Lap, StepTimings};
 use super::water_data::{BodyWater, WaterData, WaterEvent};
 use crate::error::Result;
 use crate::fluid::Answers;
@@ -91,6 +92,8 @@ pub struct WaterWorld {
     water_data: WaterData,
     /// Time the last `step` spent blocked on the GPU.
     waited: Duration,
+    /// The last `step`'s CPU time by stage.
+    timings: StepTimings,
 }
 
 impl WaterWorld {
@@ -128,6 +131,7 @@ impl WaterWorld {
             frame: 0,
             water_data: WaterData::default(),
             waited: Duration::ZERO,
+            timings: StepTimings::default(),
         };
         scope.finish("creating the coupling")?;
         Ok(world)
@@ -155,6 +159,11 @@ impl WaterWorld {
         self.waited
     }
 
+    /// The last [`WaterWorld::step`]'s CPU time by stage (what a game's main thread paid).
+    pub fn last_timings(&self) -> StepTimings {
+        self.timings
+    }
+
     /// Bodies left out of the last frame because their pose, velocity or mass properties were
     /// not finite (they are warned about once, and come back when they are finite again).
     pub fn quarantined(&self) -> &[RigidBodyHandle] {
@@ -170,13 +179,17 @@ impl WaterWorld {
         ip: &IntegrationParameters,
     ) -> Result<()> {
         self.waited = Duration::ZERO;
+        let mut t = StepTimings::default();
+        let mut lap = Lap::start();
         // Impulses in: the sums that came back, applied to the bodies; the answers that came
         // back, read into the bodies' water data.
         self.impulses_in(bodies, ip.dt)?;
         self.answers_in(bodies, colliders)?;
+        lap.lap(&mut t.impulses_in);
         // The bodies the water sees this frame, as plain data.
         let visible = self.bodies_to_gpu(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
+        lap.lap(&mut t.bodies_to_gpu);
         let mut frame = self.fluid.begin_frame(ip.dt)?;
         // The queries this frame answers: the game's, then probes beside the moving bodies.
         let h = self.fluid.params().h;
@@ -190,10 +203,12 @@ impl WaterWorld {
         self.fluid.set_queries(&queries)?;
         // Sinks and faucets.
         self.fluid.run_sources(&mut frame);
+        lap.lap(&mut t.begin);
         // Rasterize the world.
         let solids = solids(colliders, &visible);
         let (enc, profiler) = frame.recorder().render_parts();
         self.raster.encode_timed(enc, &solids, profiler);
+        lap.lap(&mut t.raster);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
         let solver = f.params().solver;
         let drag = self.moving && b.params().friction > 0.0;
@@ -238,6 +253,7 @@ impl WaterWorld {
                 self.contact.resolve_contacts(&mut frame, f, r, b);
             }
         }
+        lap.lap(&mut t.stages);
         // Water queries.
         f.answer_queries(&mut frame);
         // Impulses out: the frame's sums into the read-back ring (when all slots are in flight
@@ -265,6 +281,8 @@ impl WaterWorld {
                 self.impulses_in(bodies, ip.dt)?;
             }
         }
+        lap.lap(&mut t.submit);
+        self.timings = t;
         self.frame += 1;
         Ok(())
     }

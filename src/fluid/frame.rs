@@ -238,23 +238,20 @@ impl GpuFluid {
         if self.lists_stale {
             self.settle_positions(frame);
         }
-        let in_scratch = self.in_scratch;
+        let (in_scratch, rows) = (self.in_scratch, self.rows());
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
                 frame.rec.stage("pbf_density_listing", |p| {
-                    pbf.encode_density(p, cur, upper, true, false)
+                    pbf.encode_density(p, cur, upper, true, false, rows)
                 })
             }
             Some(pbf) => frame.rec.stage("pbf_density", |p| {
-                pbf.encode_density(p, cur, upper, false, in_scratch)
+                pbf.encode_density(p, cur, upper, false, in_scratch, rows)
             }),
-            None => {
-                let rows = self.rows();
-                frame
-                    .rec
-                    .stage("density", |p| self.density.encode(p, cur, upper, rows))
-            }
+            None => frame
+                .rec
+                .stage("density", |p| self.density.encode(p, cur, upper, rows)),
         }
     }
 
@@ -279,8 +276,9 @@ impl GpuFluid {
     pub fn correct_positions(&mut self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
             let (cur, upper, from_scratch) = (self.cur, self.upper, self.in_scratch);
+            let rows = self.rows();
             frame.rec.stage("pbf_correct", |p| {
-                pbf.encode_correct(p, cur, upper, from_scratch)
+                pbf.encode_correct(p, cur, upper, from_scratch, rows)
             });
             self.in_scratch = !from_scratch;
         }
@@ -302,10 +300,10 @@ impl GpuFluid {
     pub fn update_velocities(&mut self, frame: &mut Frame) {
         self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
-            let (cur, upper) = (self.cur, self.upper);
+            let (cur, upper, rows) = (self.cur, self.upper, self.rows());
             frame
                 .rec
-                .stage("pbf_velocity", |p| pbf.encode_velocity(p, cur, upper));
+                .stage("pbf_velocity", |p| pbf.encode_velocity(p, cur, upper, rows));
         }
     }
 

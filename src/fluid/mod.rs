@@ -11,7 +11,7 @@ pub mod sources;
 
 pub use buffers::{FluidGroups, StepMode};
 pub use frame::{Frame, Stage};
-pub use passes::Rows;
+pub use passes::{LANES, Rows};
 pub use queries::Answers;
 pub use sources::{FaucetId, SinkId};
 
@@ -98,7 +98,8 @@ pub fn required_limits(params: &FluidParams) -> Requirements {
     }
 }
 
-/// Below this many particles the density and force passes use nine invocations per particle.
+/// Below this many particles the neighbour sweeps use several invocations per particle
+/// ([`Rows::Split`]).
 pub const SPLIT_BELOW: u32 = 400_000;
 
 /// Storage buffers the fluid's passes bind in one stage at most.

@@ -14,6 +14,9 @@ pub(crate) use density::density_pass;
 pub(crate) use forces::forces_pass;
 pub(crate) use grid::GridPass;
 pub(crate) use integrate::IntegratePass;
+pub use pbf::LANES;
+#[cfg(test)]
+pub(crate) use pbf::PER_LANE_GROUP;
 pub(crate) use pbf::PbfPasses;
 pub(crate) use plan::PlanPass;
 pub(crate) use rows::RowPass;
@@ -24,13 +27,16 @@ pub(crate) use spawn::{SpawnBatch, SpawnPass};
 /// The fluid's WGSL prelude (`shaders/fluid/prelude.wgsl`): its structs and helpers.
 pub const PRELUDE: &str = include_str!("../../../shaders/fluid/prelude.wgsl");
 
-/// How the density and force passes spread their work.
+/// How the neighbour sweeps spread their work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Rows {
     /// One invocation per particle.
     Whole,
-    /// Nine invocations per particle, one per neighbour row (faster below about 400k
-    /// particles on an H100).
+    /// Several invocations per particle: WCSPH's density and force passes take nine, one per
+    /// neighbour row; PBF's later density sweeps, its correction and its velocity update take
+    /// [`LANES`], each over every LANES-th entry of the particle's neighbour list (PBF's
+    /// listing sweep stays whole). Faster below about 400k particles on an H100 (BENCHMARKS
+    /// runs 11 and 24).
     Split,
 }
 

@@ -3,14 +3,22 @@
 //! the density constraint (the substep's first sweep writing the neighbour lists the others
 //! read), the position correction and the velocity update.
 
-use super::{shader, source};
+use super::{Rows, shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
-use crate::gpu::{ComputeKernel, Gpu, Slot};
+use crate::gpu::{ComputeKernel, Gpu, Slot, WORKGROUP};
 use crate::sph::pbf2013::PbfParams;
 
-/// One kernel over the particles with its bind groups for both parities.
+/// Invocations a particle of the list sweeps' `_lanes` entry points (WGSL `LANES`).
+pub const LANES: u32 = 4;
+/// Particles a workgroup of the `_lanes` entry points cover (WGSL `PER_LANE_GROUP`).
+pub(crate) const PER_LANE_GROUP: u32 = WORKGROUP / LANES;
+
+/// One kernel over the particles with its bind groups for both parities, and, for the list
+/// sweeps, the same sweep with several invocations a particle ([`Rows::Split`]).
 struct ParticlePass {
     kernel: ComputeKernel,
+    /// The spread kernel and the particles one of its workgroups covers.
+    spread: Option<(ComputeKernel, u32)>,
     groups: [wgpu::BindGroup; 2],
 }
 
@@ -21,22 +29,31 @@ impl ParticlePass {
         slots: &[Slot],
         buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
     ) -> Self {
-        Self::with_constants(gpu, name, name, slots, &[], buffers)
+        Self::with_constants(gpu, name, (name, None), slots, &[], buffers)
     }
 
-    /// Entry point `entry` of the pass file `name`, its pipeline constants set.
+    /// Entry point `entries.0` of the pass file `name`, and its spread twin `entries.1` (entry
+    /// point, particles a workgroup), their pipeline constants set.
     fn with_constants<'b>(
         gpu: &Gpu,
         name: &'static str,
-        entry: &'static str,
+        entries: (&'static str, Option<(&'static str, u32)>),
         slots: &[Slot],
         constants: &[(&str, f64)],
         buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
     ) -> Self {
         let m = shader(gpu, name, source(name));
-        let kernel = ComputeKernel::with_constants(gpu, &m, entry, slots, constants);
+        let kernel = ComputeKernel::with_constants(gpu, &m, entries.0, slots, constants);
+        let spread = entries.1.map(|(entry, per_group)| {
+            let k = ComputeKernel::with_constants(gpu, &m, entry, slots, constants);
+            (k, per_group)
+        });
         let groups = [0, 1].map(|c| kernel.bind(gpu, &buffers(c)));
-        Self { kernel, groups }
+        Self {
+            kernel,
+            spread,
+            groups,
+        }
     }
 
     /// Bind groups of this pass over other buffers, for both parities.
@@ -49,18 +66,25 @@ impl ParticlePass {
     }
 
     fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.encode_over(pass, &self.groups, cur, upper);
+        self.encode_over(pass, &self.groups, cur, upper, Rows::Whole);
     }
 
-    /// [`ParticlePass::encode`] over groups made by [`ParticlePass::bind`].
+    /// [`ParticlePass::encode`] over groups made by [`ParticlePass::bind`], through the spread
+    /// kernel under [`Rows::Split`] where the pass has one.
     fn encode_over(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         groups: &[wgpu::BindGroup; 2],
         cur: usize,
         upper: u32,
+        rows: Rows,
     ) {
-        self.kernel.dispatch(pass, &groups[cur], upper);
+        match (&self.spread, rows) {
+            (Some((k, per_group)), Rows::Split) => {
+                k.dispatch(pass, &groups[cur], upper.div_ceil(*per_group) * WORKGROUP)
+            }
+            _ => self.kernel.dispatch(pass, &groups[cur], upper),
+        }
     }
 }
 
@@ -107,11 +131,11 @@ impl PbfPasses {
                 b.lambda.raw(),
             ]
         };
-        let density = |entry| {
+        let density = |entries| {
             ParticlePass::with_constants(
                 gpu,
                 "pbf_density",
-                entry,
+                entries,
                 &[uniform, ru, r4, wf, wu, w4, wu, wu, state, wf],
                 &[],
                 |c| density_over(c, false),
@@ -137,12 +161,12 @@ impl PbfPasses {
         let correct = ParticlePass::with_constants(
             gpu,
             "pbf_correct",
-            "pbf_correct",
+            ("pbf_correct", Some(("pbf_correct_lanes", PER_LANE_GROUP))),
             &[uniform, ru, r4, rf, r4, w4, ru, ru],
             &[("SCORR_N", s.scorr_n as f64)],
             |c| correct_over(c, false),
         );
-        let later = density("pbf_density");
+        let later = density(("pbf_density", Some(("pbf_density_lanes", PER_LANE_GROUP))));
         let density_in_scratch = later.bind(gpu, |c| density_over(c, true));
         let correct_in_scratch = correct.bind(gpu, |c| correct_over(c, true));
         Self {
@@ -170,7 +194,7 @@ impl PbfPasses {
                     ]
                 },
             ),
-            listing: density("pbf_density_listing"),
+            listing: density(("pbf_density_listing", None)),
             density: later,
             correct,
             density_in_scratch,
@@ -183,10 +207,12 @@ impl PbfPasses {
                     b.pos[c].raw(),
                 ]
             }),
-            velocity: ParticlePass::new(
+            velocity: ParticlePass::with_constants(
                 gpu,
                 "pbf_velocity",
+                ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
                 &[uniform, state, ru, w4, r4, rf, w4, ru, ru],
+                &[],
                 |c| {
                     vec![
                         b.params.raw(),
@@ -224,14 +250,14 @@ impl PbfPasses {
         upper: u32,
         listing: bool,
         in_scratch: bool,
+        rows: Rows,
     ) {
-        match (listing, in_scratch) {
-            (true, _) => self.listing.encode(pass, cur, upper),
-            (false, false) => self.density.encode(pass, cur, upper),
-            (false, true) => self
-                .density
-                .encode_over(pass, &self.density_in_scratch, cur, upper),
-        }
+        let (p, groups) = match (listing, in_scratch) {
+            (true, _) => (&self.listing, &self.listing.groups),
+            (false, false) => (&self.density, &self.density.groups),
+            (false, true) => (&self.density, &self.density_in_scratch),
+        };
+        p.encode_over(pass, groups, cur, upper, rows);
     }
 
     /// Corrected positions of particles `[cur]`: from the particle array into the scratch
@@ -242,13 +268,13 @@ impl PbfPasses {
         cur: usize,
         upper: u32,
         in_scratch: bool,
+        rows: Rows,
     ) {
-        match in_scratch {
-            false => self.correct.encode(pass, cur, upper),
-            true => self
-                .correct
-                .encode_over(pass, &self.correct_in_scratch, cur, upper),
-        }
+        let groups = match in_scratch {
+            false => &self.correct.groups,
+            true => &self.correct_in_scratch,
+        };
+        self.correct.encode_over(pass, groups, cur, upper, rows);
     }
 
     /// The corrected positions in the scratch array over particles `[cur]`.
@@ -257,7 +283,14 @@ impl PbfPasses {
     }
 
     /// Velocities from the substep's displacement, with XSPH.
-    pub(crate) fn encode_velocity(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.velocity.encode(pass, cur, upper);
+    pub(crate) fn encode_velocity(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        cur: usize,
+        upper: u32,
+        rows: Rows,
+    ) {
+        let groups = &self.velocity.groups;
+        self.velocity.encode_over(pass, groups, cur, upper, rows);
     }
 }
