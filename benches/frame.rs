@@ -223,7 +223,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     let s0 = s.fluid().stats_sync()?.substeps;
     let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
     let frames = frames();
-    let (mut per_frame, mut stages) = (Vec::new(), Vec::new());
+    let (mut per_frame, mut stages, mut submit_thread) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..frames {
         let c = Instant::now();
         let apart = s.frame()?;
@@ -238,9 +238,10 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         // plan from older ones, too few substeps for a collapsing column, and carry the time
         // they could not cover as debt that the next frames pay back.
         s.fluid().wait()?;
+        submit_thread.push(s.fluid().gpu().last_submit_cpu().as_secs_f64());
     }
     let wall = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
-    print_cpu(&mut per_frame, &stages);
+    print_cpu(&mut per_frame, &mut submit_thread, &stages);
     let st = s.fluid().stats_sync()?;
     let (s1, debt) = (st.substeps, st.time_debt);
     let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
@@ -277,16 +278,21 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     })
 }
 
-/// The frame call's CPU us per frame (median, 90th percentile) and, for a coupled row, the
-/// mean of each of its stages ([`StepTimings`]).
-fn print_cpu(per_frame: &mut [f64], stages: &[StepTimings]) {
-    per_frame.sort_by(f64::total_cmp);
-    let at = |q: usize| {
-        per_frame
-            .get(per_frame.len() * q / 100)
-            .map_or(0.0, |v| v * 1e6)
+/// The frame call's CPU us per frame (median, 90th percentile), the submit thread's
+/// ([`cascata::Gpu::last_submit_cpu`]: finishing and submitting the frame off the caller's
+/// thread) and, for a coupled row, the mean of each of the call's stages ([`StepTimings`]).
+fn print_cpu(per_frame: &mut [f64], submit_thread: &mut [f64], stages: &[StepTimings]) {
+    let at = |v: &mut [f64], q: usize| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() * q / 100).map_or(0.0, |x| x * 1e6)
     };
-    let mut line = format!("CPU us per frame: median {:.0}, p90 {:.0}", at(50), at(90));
+    let mut line = format!(
+        "CPU us per frame: median {:.0}, p90 {:.0}; submit thread median {:.0}, p90 {:.0}",
+        at(per_frame, 50),
+        at(per_frame, 90),
+        at(submit_thread, 50),
+        at(submit_thread, 90)
+    );
     if !stages.is_empty() {
         let mean = |f: fn(&StepTimings) -> std::time::Duration| {
             stages.iter().map(|t| f(t).as_secs_f64()).sum::<f64>() * 1e6 / stages.len() as f64

@@ -296,12 +296,15 @@ fn ball_draft(r: f32, ratio: f32) -> f32 {
 #[test]
 fn a_ball_holds_its_draft_for_five_seconds() {
     // Three spacings' radius, 800 kg/m^3: Archimedes' cap is 1.43 r deep. Released at rest on
-    // the water; from 1.5 s after release on, for 5 s, the depth of its bottom under the risen
+    // the water; from 2 s after release on, for 5 s, the depth of its bottom under the risen
     // level stays within 10 % of its size (its diameter) of that draft. (Released one spacing
     // above the water, 0.13 m above its equilibrium, it first plunges to the floor 0.07 m
     // below that equilibrium, as an undamped heave would; README, limits of the coupling; the
-    // bodies' friction slows its way back up: 1 s after release it was still 0.019 m too deep,
-    // from 1.3 s on within 0.010 m.) Under PBF, whose
+    // bodies' friction slows its way back up: 1 s after release it was still 0.019 m too deep.
+    // How long the way back takes varies with rounding: with the PBF sweeps' sums added in
+    // another order (Rows::Split) it was still 0.016 m too deep 1.5 s after release, against
+    // 0.010 m with one invocation a particle; from 2 s on both bob by about 4 mm on PBF's
+    // resting jitter.) Under PBF, whose
     // bodies' virtual fluid carries the water's pressure on tilted faces; under WCSPH the
     // contact pass alone carries it and a ball sinks (README, limits of the coupling).
     let solver = Solver::Pbf(Default::default());
@@ -312,7 +315,7 @@ fn a_ball_holds_its_draft_for_five_seconds() {
         SharedShape::ball(r),
         r,
         ratio * 1000.0,
-        6.5,
+        7.0,
         5.0,
         Readback::Sync,
         Vec3::ZERO,

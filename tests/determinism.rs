@@ -11,7 +11,15 @@ use rapier3d::prelude::*;
 /// Water in a basin with a fixed ramp, a box and a ball dropped in; after `frames` frames:
 /// the particles and each body's (translation, rotation, linvel, angvel) as raw bits.
 fn run(solver: Solver, frames: u32) -> (Particles, Vec<Vec<u32>>) {
-    let gpu = common::gpu();
+    run_on(&common::gpu(), solver, frames, Readback::Sync)
+}
+
+fn run_on(
+    gpu: &cascata::Gpu,
+    solver: Solver,
+    frames: u32,
+    readback: Readback,
+) -> (Particles, Vec<Vec<u32>>) {
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     w.colliders.insert(
         ColliderBuilder::cuboid(0.12, 0.02, 0.1)
@@ -40,10 +48,10 @@ fn run(solver: Solver, frames: u32) -> (Particles, Vec<Vec<u32>>) {
     };
     let cp = CouplingParams {
         resolution: [64, 64],
-        readback: Readback::Sync,
+        readback,
         ..Default::default()
     };
-    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    let mut water = WaterWorld::new(gpu, p, cp).unwrap();
     water
         .fluid
         .spawn_block(Vec3::new(0.02, 0.0, 0.02), [12, 7, 12])
@@ -72,6 +80,12 @@ fn run(solver: Solver, frames: u32) -> (Particles, Vec<Vec<u32>>) {
     (water.fluid.particles().unwrap(), bodies)
 }
 
+fn bits(v: &[Vec3]) -> Vec<[u32; 3]> {
+    v.iter()
+        .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+        .collect()
+}
+
 fn same_scene_twice_is_bit_identical(solver: Solver) {
     let frames = match solver {
         Solver::Pbf(_) => 100,
@@ -81,11 +95,6 @@ fn same_scene_twice_is_bit_identical(solver: Solver) {
     let (a, ab) = run(solver, frames);
     let (b, bb) = run(solver, frames);
     assert_eq!(a.len(), b.len());
-    let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
-        v.iter()
-            .map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
-            .collect()
-    };
     assert_eq!(a.ids, b.ids);
     assert!(bits(&a.positions) == bits(&b.positions), "positions differ");
     assert!(
@@ -98,3 +107,25 @@ fn same_scene_twice_is_bit_identical(solver: Solver) {
 }
 
 common::both_solvers!(same_scene_twice_is_bit_identical);
+
+/// The frames handed to the submit thread (`Gpu::submit_later`) run exactly as frames
+/// submitted on the caller's thread: the writes of each frame land after the one before, the
+/// read-backs come back in the same frames. The scene with the asynchronous read-back (the
+/// game's set-up: impulses and answers a frame late), on a device of its own so that no other
+/// test's frames share its submit thread; both runs must also move the bodies.
+#[test]
+fn the_submit_thread_changes_no_bit() {
+    let gpu = cascata::Gpu::new().unwrap();
+    let solver = Solver::Pbf(Default::default());
+    let (a, ab) = run_on(&gpu, solver, 60, Readback::Async);
+    gpu.set_submit_thread(false);
+    let (b, bb) = run_on(&gpu, solver, 60, Readback::Async);
+    assert_eq!(a.ids, b.ids);
+    assert!(bits(&a.positions) == bits(&b.positions), "positions differ");
+    assert!(
+        bits(&a.velocities) == bits(&b.velocities),
+        "velocities differ"
+    );
+    assert_eq!(ab, bb, "body states differ");
+    assert!(ab.iter().any(|s| s[7] != 0), "the bodies never moved");
+}

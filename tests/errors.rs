@@ -353,3 +353,66 @@ fn declared_storage_buffers_suffice(solver: cascata::Solver) {
 }
 
 common::both_solvers!(declared_storage_buffers_suffice);
+
+/// The submit thread keeps the queue's order: a buffer written right after a frame that copies
+/// it is written after that copy (the write waits for the frame's submit), and an error that the
+/// frame's finish raises comes back from the next flush, naming the submit.
+#[test]
+fn the_submit_thread_keeps_order_and_reports_errors() {
+    use wgpu::BufferUsages as U;
+    let gpu = cascata::Gpu::new().unwrap();
+    let mut r = common::rng("the_submit_thread_keeps_order_and_reports_errors");
+    let words: Vec<u32> = (0..64).map(|_| rand::Rng::random(&mut r)).collect();
+    let later: Vec<u32> = words.iter().map(|w| !w).collect();
+    let buffer = |usage| {
+        gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: 256,
+            usage,
+            mapped_at_creation: false,
+        })
+    };
+    let (src, dst) = (
+        buffer(U::COPY_SRC | U::COPY_DST),
+        buffer(U::COPY_SRC | U::COPY_DST),
+    );
+    for frame in 0..20 {
+        gpu.write_buffer(&src, 0, bytemuck::cast_slice(&words));
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&src, 0, &dst, 0, 256);
+        gpu.submit_later(
+            cascata::gpu::Commands {
+                head: Vec::new(),
+                pass: None,
+                encoder: enc,
+                tail: None,
+            },
+            Vec::new(),
+        );
+        // Meant for the next frame: it must not reach the copy above.
+        gpu.write_buffer(&src, 0, bytemuck::cast_slice(&later));
+        let got: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&cascata::gpu::read_buffer(&gpu, &dst, 0, 256).unwrap());
+        assert_eq!(got, words, "frame {frame}: the copy saw the later write");
+    }
+    gpu.flush().unwrap();
+    // A copy from a buffer without COPY_SRC fails when the encoder is finished, on the thread.
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(&buffer(U::COPY_DST), 0, &dst, 0, 256);
+    let cmds = cascata::gpu::Commands {
+        head: Vec::new(),
+        pass: None,
+        encoder: enc,
+        tail: None,
+    };
+    gpu.submit_later(cmds, Vec::new());
+    assert!(matches!(
+        gpu.flush(),
+        Err(CascataError::Gpu {
+            context: "frame submit",
+            ..
+        })
+    ));
+    assert!(gpu.flush().is_ok(), "an error is returned once");
+    assert_eq!(gpu.uncaptured_errors(), 0, "the thread's scopes caught it");
+}

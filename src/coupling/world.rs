@@ -190,7 +190,14 @@ impl WaterWorld {
         let visible = self.bodies_to_gpu(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
         lap.lap(&mut t.bodies_to_gpu);
-        let mut frame = self.fluid.begin_frame(ip.dt)?;
+        let mut frame = match self.fluid.begin_frame(ip.dt) {
+            Ok(f) => f,
+            Err(e) => {
+                // The last frame's submit may have failed with its heightmap passes.
+                self.raster.redraw_ground();
+                return Err(e);
+            }
+        };
         // The queries this frame answers: the game's, then probes beside the moving bodies.
         let h = self.fluid.params().h;
         let queries = self.water_data.queries(
@@ -204,10 +211,17 @@ impl WaterWorld {
         // Sinks and faucets.
         self.fluid.run_sources(&mut frame);
         lap.lap(&mut t.begin);
-        // Rasterize the world.
+        // Rasterize the world: planned here, recorded first in the frame (on the submit thread
+        // unless the frame is timed).
         let solids = solids(colliders, &visible);
-        let (enc, profiler) = frame.recorder().render_parts();
-        self.raster.encode_timed(enc, &solids, profiler);
+        let passes = self.raster.plan(&solids);
+        let rec = frame.recorder();
+        if rec.profiling() {
+            let (enc, profiler) = rec.render_parts();
+            passes.record(enc, profiler);
+        } else {
+            rec.first(Box::new(move |enc| passes.record(enc, None)));
+        }
         lap.lap(&mut t.raster);
         let (f, r, b) = (&mut self.fluid, &self.raster, &self.bodies);
         let solver = f.params().solver;
@@ -258,19 +272,19 @@ impl WaterWorld {
         f.answer_queries(&mut frame);
         // Impulses out: the frame's sums into the read-back ring (when all slots are in flight
         // they stay on the GPU and keep accumulating).
-        let enc = frame.recorder().encoder();
+        let enc = frame.recorder().tail();
         let predicted = batch.predicted.clone();
         // Only the ids this frame's bodies hold come back.
         let used = batch.handles.len() as u64 * WORDS_PER_BODY * 4;
         if self.ring.record_prefix(f.gpu(), enc, b.sums(), used, batch) {
             b.clear_sums(enc);
         }
+        frame.after_submit(self.ring.map_after_submit());
         if let Err(e) = f.end_frame(frame) {
             // The frame may not have drawn what the raster recorded.
             self.raster.redraw_ground();
             return Err(e);
         }
-        self.ring.submitted();
         match self.params.readback {
             Readback::Async => {
                 self.impulses

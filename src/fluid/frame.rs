@@ -31,7 +31,9 @@
 use super::GpuFluid;
 use super::buffers::{FrameGpu, StepMode};
 use crate::error::Result;
-use crate::gpu::{ErrorScope, Recorder};
+use crate::gpu::{AfterSubmit, ErrorScope, Recorder};
+#[cfg(doc)]
+use crate::gpu::{Gpu, ReadbackRing};
 use crate::params::{Solver, validate_dt};
 use crate::sph::pbf2013;
 use crate::sph::timestep::{substep_limit, substeps_for};
@@ -43,6 +45,8 @@ pub struct Frame {
     substeps: u32,
     iterations: u32,
     scope: ErrorScope,
+    /// What runs once the frame is submitted (other modules' read-back maps).
+    after: Vec<AfterSubmit>,
 }
 
 impl Frame {
@@ -59,6 +63,12 @@ impl Frame {
     /// Constraint iterations per substep (PBF; 0 under WCSPH).
     pub fn iterations(&self) -> u32 {
         self.iterations
+    }
+
+    /// Runs `f` once the frame is submitted (on the submit thread: [`Gpu::submit_later`]);
+    /// for read-back copies recorded into the frame ([`ReadbackRing::map_after_submit`]).
+    pub fn after_submit(&mut self, f: AfterSubmit) {
+        self.after.push(f);
     }
 
     /// The frame's recorder, for the stages of other modules.
@@ -198,6 +208,7 @@ impl GpuFluid {
             substeps,
             iterations,
             scope,
+            after: Vec::new(),
         }
     }
 
@@ -322,19 +333,18 @@ impl GpuFluid {
         });
     }
 
-    /// Ends the frame: copies the statistics into the read-back ring and submits.
+    /// Ends the frame: copies the statistics into the read-back ring and hands the frame to
+    /// the submit thread ([`Gpu::submit_later`]; submitted here while profiling). An error the
+    /// submit thread meets comes back from the next frame's start.
     pub fn end_frame(&mut self, mut frame: Frame) -> Result<()> {
         self.settle_positions(&mut frame);
         let serial = self.serial;
-        self.ring.record(
-            &self.gpu,
-            frame.rec.encoder(),
-            self.bufs.state.raw(),
-            serial,
-        );
-        let timed = frame.rec.submit(&self.gpu, &mut self.profiler);
-        self.ring.submitted();
-        self.queries.ring.submitted();
+        self.ring
+            .record(&self.gpu, frame.rec.tail(), self.bufs.state.raw(), serial);
+        let mut after = std::mem::take(&mut frame.after);
+        after.push(self.ring.map_after_submit());
+        after.push(self.queries.ring.map_after_submit());
+        let timed = frame.rec.submit_later(&self.gpu, &mut self.profiler, after);
         self.profiled_steps += timed? as u64;
         frame.scope.finish("step")
     }

@@ -409,7 +409,7 @@ impl GpuFluid {
     /// Drops the simulated time carried into the next frame ([`FluidStats::time_debt`]), as a
     /// game does after a pause or a loading screen.
     pub fn clear_time_debt(&mut self) {
-        self.gpu.queue.write_buffer(
+        self.gpu.write_buffer(
             self.bufs.state.raw(),
             buffers::REMAINING_OFFSET,
             bytemuck::bytes_of(&0.0f32),

@@ -157,7 +157,7 @@ impl GpuFluid {
             q.kernel.dispatch(p, g, n * crate::gpu::WORKGROUP)
         });
         let meta = (self.serial, Arc::clone(&q.list));
-        let enc = frame.recorder().encoder();
+        let enc = frame.recorder().tail();
         if !q
             .ring
             .record_prefix(&self.gpu, enc, q.answers.raw(), n as u64 * 16, meta)

@@ -38,8 +38,7 @@ impl<T: Pod> GpuArray<T> {
     pub fn from_slice(gpu: &Gpu, label: &str, data: &[T], extra: wgpu::BufferUsages) -> Self {
         let a = Self::new(gpu, label, data.len() as u64, extra);
         if !data.is_empty() {
-            gpu.queue
-                .write_buffer(&a.buffer, 0, bytemuck::cast_slice(data));
+            gpu.write_buffer(&a.buffer, 0, bytemuck::cast_slice(data));
         }
         a
     }
@@ -72,7 +71,7 @@ impl<T: Pod> GpuArray<T> {
     /// Writes `data` starting at element `first` (queued; applied before the next submit).
     pub fn write(&self, gpu: &Gpu, first: u64, data: &[T]) {
         if !data.is_empty() {
-            gpu.queue.write_buffer(
+            gpu.write_buffer(
                 &self.buffer,
                 first * std::mem::size_of::<T>() as u64,
                 bytemuck::cast_slice(data),

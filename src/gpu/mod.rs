@@ -7,6 +7,7 @@ mod layout;
 mod readback;
 mod recorder;
 pub(crate) mod scan;
+mod submit;
 mod timer;
 
 pub use buffer::{GpuArray, TextureReader, read_buffer};
@@ -15,6 +16,7 @@ pub use layout::{GroupLayout, Slot};
 pub use readback::ReadbackRing;
 pub use recorder::Recorder;
 pub use scan::PrefixScan;
+pub use submit::{AfterSubmit, Commands, Head};
 pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
 
 use crate::error::{CascataError, Result};
@@ -47,6 +49,7 @@ pub struct Gpu {
     lost: Arc<Mutex<Option<String>>>,
     uncaptured: Arc<AtomicU64>,
     last: Arc<Mutex<Option<wgpu::SubmissionIndex>>>,
+    submitter: Arc<submit::Submitter>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -128,6 +131,7 @@ impl Gpu {
             lost,
             uncaptured,
             last: Arc::default(),
+            submitter: Arc::default(),
         })
     }
 
@@ -142,6 +146,7 @@ impl Gpu {
             lost: Arc::new(Mutex::new(None)),
             uncaptured: Arc::default(),
             last: Arc::default(),
+            submitter: Arc::default(),
         }
     }
 
@@ -152,12 +157,51 @@ impl Gpu {
         self.uncaptured.load(Ordering::Relaxed)
     }
 
-    /// Submits command buffers and remembers the submission, for [`Gpu::wait`].
+    /// Submits command buffers and remembers the submission, for [`Gpu::wait`] (after the
+    /// frames handed to the submit thread, [`Gpu::submit_later`]).
     pub fn submit(&self, commands: impl IntoIterator<Item = wgpu::CommandBuffer>) {
+        self.submitter.join();
         // Held across the submit, so that the index kept is always the latest of this crate's
         // submissions (threads submitting at once would otherwise store them out of order).
         let mut last = self.last.lock().unwrap();
         *last = Some(self.queue.submit(commands));
+    }
+
+    /// Hands a frame's commands to this context's submit thread, which ends its compute pass,
+    /// finishes and submits them and then runs `after` (mapping its read-back copies): the caller's thread does not pay
+    /// for `CommandEncoder::finish`. Every later submit, write, wait or poll through this
+    /// context waits for it first; an error of its finish or submit comes back from the next
+    /// [`Gpu::flush`].
+    pub fn submit_later(&self, commands: Commands, after: Vec<AfterSubmit>) {
+        self.submitter
+            .submit_later(&self.device, &self.queue, &self.last, commands, after);
+    }
+
+    /// Frames handed over by [`Gpu::submit_later`] are finished and submitted on this
+    /// context's submit thread (`true`, the default), or on the caller's thread (`false`: for
+    /// a single-threaded target, debugging, or a program that measures the whole frame on one
+    /// thread). Shared by the context's clones.
+    pub fn set_submit_thread(&self, on: bool) {
+        self.submitter.set_thread(on);
+    }
+
+    /// Waits until the frames handed to the submit thread are submitted; returns the first
+    /// error their finish or submit raised.
+    pub fn flush(&self) -> Result<()> {
+        self.submitter.flush()
+    }
+
+    /// The submit thread's time on the last frame it finished and submitted
+    /// ([`Gpu::submit_later`]): CPU time of the frame that the caller's thread did not pay.
+    pub fn last_submit_cpu(&self) -> std::time::Duration {
+        self.submitter.last_cpu()
+    }
+
+    /// `queue.write_buffer` after the frames handed to the submit thread are submitted, so
+    /// that the write lands after them, before the next submission.
+    pub fn write_buffer(&self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        self.submitter.join();
+        self.queue.write_buffer(buffer, offset, data);
     }
 
     /// Adapter description, when this context created the device.
@@ -236,6 +280,7 @@ impl Gpu {
     /// finished, and runs the callbacks of finished work. Work submitted by others after it
     /// is not waited for.
     pub fn wait(&self) -> Result<()> {
+        self.flush()?;
         let Some(index) = self.last.lock().unwrap().clone() else {
             return self.poll();
         };
@@ -248,8 +293,10 @@ impl Gpu {
             .map_err(|e| self.poll_error(e))
     }
 
-    /// Processes finished work without blocking (map callbacks).
+    /// Processes finished work without blocking (map callbacks), and returns an error the
+    /// submit thread met (without waiting for the frames it still holds).
     pub fn poll(&self) -> Result<()> {
+        self.submitter.take_error()?;
         self.device
             .poll(wgpu::PollType::Poll)
             .map(|_| ())

@@ -108,18 +108,30 @@ impl<M> ReadbackRing<M> {
     /// Starts mapping the slots recorded since the last call (call after the submit that
     /// fills them).
     pub fn submitted(&mut self) {
+        self.map_after_submit()();
+    }
+
+    /// What maps the slots recorded since the last call, to run once the submit that fills
+    /// them is done (on the submit thread: [`Gpu::submit_later`]). The slots count as in
+    /// flight from now on.
+    pub fn map_after_submit(&mut self) -> super::AfterSubmit {
+        let mut maps = Vec::new();
         for s in &self.slots {
             if s.state() != RECORDED {
                 continue;
             }
             s.status.store(PENDING, Ordering::Release);
-            let st = s.status.clone();
-            s.buffer
-                .slice(..s.used)
-                .map_async(wgpu::MapMode::Read, move |r| {
-                    st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
-                });
+            maps.push((s.buffer.clone(), s.used, s.status.clone()));
         }
+        Box::new(move || {
+            for (buffer, used, st) in maps {
+                buffer
+                    .slice(..used)
+                    .map_async(wgpu::MapMode::Read, move |r| {
+                        st.store(if r.is_ok() { READY } else { FREE }, Ordering::Release);
+                    });
+            }
+        })
     }
 
     /// True while a copy is recorded or being mapped (not yet drained).

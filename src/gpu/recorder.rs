@@ -1,14 +1,24 @@
 //! Records a frame's stages into one command encoder: every stage into one compute pass (pass
 //! boundaries cost about 15 us each on an H100; wgpu still puts a barrier between dependent
-//! dispatches), or, while profiling, each stage into a timed pass of its own.
+//! dispatches), or, while profiling, each stage into a timed pass of its own. The frame's
+//! read-back copies go into a second encoder, the tail, submitted after the first: so the
+//! compute pass stays open to the end of the frame and is ended, with the commands it holds
+//! encoded for the driver (wgpu does that work when a pass ends), on the submit thread
+//! ([`Gpu::submit_later`]).
 
 use super::{Gpu, Profiler, compute_pass};
 use crate::error::Result;
 
 /// One frame's command encoder and the compute pass open in it.
 pub struct Recorder {
+    device: wgpu::Device,
     enc: wgpu::CommandEncoder,
     pass: Option<wgpu::ComputePass<'static>>,
+    /// Copies that run after every command of `enc` (the frame's read-backs).
+    tail: Option<wgpu::CommandEncoder>,
+    /// Passes recorded into an encoder of their own submitted before `enc`, when the frame is
+    /// finished (on the submit thread: [`Recorder::first`]).
+    head: Vec<super::Head>,
     profiler: Option<Profiler>,
 }
 
@@ -19,8 +29,11 @@ impl Recorder {
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         Self {
+            device: gpu.device.clone(),
             enc,
             pass: None,
+            tail: None,
+            head: Vec::new(),
             profiler,
         }
     }
@@ -51,6 +64,25 @@ impl Recorder {
         &mut self.enc
     }
 
+    /// Records `f`'s passes before everything else of the frame, when the frame is finished:
+    /// on the submit thread for a frame handed over ([`Recorder::submit_later`]). For passes
+    /// planned as owned data whose recording costs the caller's thread (the heightmap's
+    /// render passes, which wgpu encodes when they end).
+    pub fn first(&mut self, f: super::Head) {
+        self.head.push(f);
+    }
+
+    /// The tail encoder, for copies that run after everything the frame records (its
+    /// read-backs): unlike [`Recorder::encoder`], it leaves the compute pass open.
+    pub fn tail(&mut self) -> &mut wgpu::CommandEncoder {
+        let device = &self.device;
+        self.tail.get_or_insert_with(|| {
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cascata read-backs"),
+            })
+        })
+    }
+
     /// The encoder and, while profiling, the profiler, for render passes that are timed too
     /// ([`Profiler::render_writes`]; the open compute pass is ended first).
     pub fn render_parts(&mut self) -> (&mut wgpu::CommandEncoder, Option<&mut Profiler>) {
@@ -58,20 +90,60 @@ impl Recorder {
         (&mut self.enc, self.profiler.as_mut())
     }
 
-    /// Ends the frame: resolves the timestamps and returns the commands and the profiler.
-    pub fn finish(mut self) -> (wgpu::CommandBuffer, Option<Profiler>) {
+    /// Ends the frame: resolves the timestamps and returns the commands (the tail's last) and
+    /// the profiler.
+    pub fn finish(mut self) -> (Vec<wgpu::CommandBuffer>, Option<Profiler>) {
         self.pass = None;
         if let Some(p) = &self.profiler {
             p.resolve(&mut self.enc);
         }
-        (self.enc.finish(), self.profiler)
+        let mut commands: Vec<_> = super::submit::record_heads(&self.device, self.head)
+            .into_iter()
+            .collect();
+        commands.push(self.enc.finish());
+        commands.extend(self.tail.map(|t| t.finish()));
+        (commands, self.profiler)
+    }
+
+    /// Ends the frame and hands it to the submit thread ([`Gpu::submit_later`]), which
+    /// finishes and submits it and then runs `after`; while profiling, submits it here
+    /// instead, runs `after`, and collects the timestamps as [`Recorder::submit`] does.
+    pub fn submit_later(
+        self,
+        gpu: &Gpu,
+        home: &mut Option<Profiler>,
+        after: Vec<super::AfterSubmit>,
+    ) -> Result<bool> {
+        if self.profiler.is_some() {
+            let (commands, prof) = self.finish();
+            gpu.submit(commands);
+            for f in after {
+                f();
+            }
+            return Self::collect(gpu, home, prof);
+        }
+        gpu.submit_later(
+            super::Commands {
+                head: self.head,
+                pass: self.pass,
+                encoder: self.enc,
+                tail: self.tail,
+            },
+            after,
+        );
+        Ok(false)
     }
 
     /// Ends the frame and submits it. While profiling, waits for the timestamps, adds them to
     /// the profiler and puts it back into `home`; returns true when timestamps were taken.
     pub fn submit(self, gpu: &Gpu, home: &mut Option<Profiler>) -> Result<bool> {
         let (commands, prof) = self.finish();
-        gpu.submit([commands]);
+        gpu.submit(commands);
+        Self::collect(gpu, home, prof)
+    }
+
+    /// Waits for the timestamps of `prof`, if any, and puts it back into `home`.
+    fn collect(gpu: &Gpu, home: &mut Option<Profiler>, prof: Option<Profiler>) -> Result<bool> {
         match prof {
             Some(mut p) => {
                 let r = p.collect(gpu);

@@ -4,8 +4,9 @@
 //! draws or not, `benches/layers.rs`, `BENCHMARKS.md` run 21), while a storage write runs on
 //! every SM. The depth attachment is still cleared by its pass.
 
+use super::record::ClearJob;
 use super::{Layer, NO_BOTTOM, NO_SURFACE};
-use crate::gpu::{Gpu, GpuArray, Profiler, compute_pass};
+use crate::gpu::{Gpu, GpuArray};
 
 /// `ClearParams` of `shaders/heightmap/clear.wgsl` (uniform).
 #[repr(C)]
@@ -128,23 +129,16 @@ impl LayerClear {
 
     /// Clears slots `0..slots` of `layer` (none: nothing recorded), timed as
     /// `heightmap_clear` by `profiler` when one is given.
-    pub(crate) fn encode(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        layer: Layer,
-        slots: u32,
-        profiler: Option<&mut Profiler>,
-    ) {
-        if slots == 0 {
-            return;
-        }
-        let mut pass = compute_pass(enc, profiler, "heightmap_clear");
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.groups[layer as usize], &[]);
-        pass.dispatch_workgroups(
-            self.size[0].div_ceil(TILE),
-            self.size[1].div_ceil(TILE),
-            slots,
-        );
+    /// The dispatch that clears `slots` slots of `layer` (none for 0).
+    pub(super) fn job(&self, layer: Layer, slots: u32) -> Option<ClearJob> {
+        (slots > 0).then(|| ClearJob {
+            pipeline: self.pipeline.clone(),
+            group: self.groups[layer as usize].clone(),
+            workgroups: [
+                self.size[0].div_ceil(TILE),
+                self.size[1].div_ceil(TILE),
+                slots,
+            ],
+        })
     }
 }

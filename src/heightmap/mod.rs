@@ -24,10 +24,12 @@ pub mod clear;
 pub mod cpu;
 pub mod passes;
 pub mod raster;
+pub mod record;
 pub mod shapes;
 
 pub use cpu::{Layers, Moving, cpu_heightmap};
 pub use raster::HeightmapRaster;
+pub use record::FramePasses;
 pub use shapes::{ShapeMesh, tessellate};
 
 use crate::error::{CascataError, Result};

@@ -4,6 +4,7 @@
 
 use super::clear::LayerClear;
 use super::passes::{PassOf, depth_band, plan_draws};
+use super::record::{FramePasses, LayerPass};
 use super::shapes::{ShapeMesh, tessellate};
 use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
@@ -405,14 +406,20 @@ impl HeightmapRaster {
         &mut self,
         enc: &mut wgpu::CommandEncoder,
         solids: &[Solid],
-        mut profiler: Option<&mut Profiler>,
+        profiler: Option<&mut Profiler>,
     ) {
+        self.plan(solids).record(enc, profiler);
+    }
+
+    /// The frame's passes over `solids` as owned data, to record here or on the submit thread
+    /// ([`FramePasses::record`]): the CPU work of [`HeightmapRaster::encode`] (the meshes
+    /// cached, the moving slots, the instances written, the draw calls planned) is done now.
+    pub fn plan(&mut self, solids: &[Solid]) -> FramePasses {
         self.refresh_cache(solids);
         let (slot_of, used) = moving_slots(&self.spec, solids);
         self.used = used;
         let slots_offset = std::mem::offset_of!(HeightmapGrid, slots) as u64;
         self.gpu
-            .queue
             .write_buffer(&self.grid, slots_offset, bytemuck::bytes_of(&used));
         // The instances in the order of the draw calls: by pass, then by mesh size.
         let classes: Vec<(PassOf, u32)> = (solids.iter().zip(&slot_of))
@@ -447,9 +454,7 @@ impl HeightmapRaster {
         }
         let ib = self.instances.as_ref().unwrap();
         if !inst.is_empty() {
-            self.gpu
-                .queue
-                .write_buffer(ib, 0, bytemuck::cast_slice(&inst));
+            self.gpu.write_buffer(ib, 0, bytemuck::cast_slice(&inst));
         }
         let meshes = self.meshes.as_ref().unwrap();
         // The ground layer only where its fixed solids changed since it was last drawn.
@@ -466,80 +471,40 @@ impl HeightmapRaster {
             1
         };
         // The layers' slots cleared by compute; their passes then load them.
-        for (layer, n) in [
+        let clears = [
             (Layer::Ground, ground_passes),
             (Layer::MovingTop, used),
             (Layer::MovingBottom, used),
-        ] {
-            self.clear.encode(enc, layer, n, profiler.as_deref_mut());
-        }
-        let passes: Vec<(usize, u32)> = (0..3)
+        ]
+        .into_iter()
+        .filter_map(|(layer, n)| self.clear.job(layer, n))
+        .collect();
+        let layers: Vec<(usize, u32)> = (0..3)
             .flat_map(|l| (0..if l == 0 { ground_passes } else { used }).map(move |k| (l, k)))
             .collect();
-        let count = passes.len();
-        for (pass, &(layer, slot)) in passes.iter().enumerate() {
-            let (sv, ov) = &self.views[layer][slot as usize];
-            let (near, far) = depth_band(pass, count);
-            let mut rp = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("heightmap layer"),
-                color_attachments: &[
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: sv,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: ov,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                ],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth_view,
-                    // One clear a frame: each pass draws in a depth band nearer than every
-                    // earlier pass's ([`depth_band`]), so what they left never hides it.
-                    depth_ops: Some(wgpu::Operations {
-                        load: if pass == 0 {
-                            wgpu::LoadOp::Clear(1.0)
-                        } else {
-                            wgpu::LoadOp::Load
-                        },
-                        store: if pass + 1 == count {
-                            wgpu::StoreOp::Discard
-                        } else {
-                            wgpu::StoreOp::Store
-                        },
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: profiler
-                    .as_deref_mut()
-                    .and_then(|p| p.render_writes("heightmap")),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            let [nx, nz] = self.spec.resolution;
-            rp.set_viewport(0.0, 0.0, nx as f32, nz as f32, near, far);
-            rp.set_pipeline(&self.pipeline);
-            rp.set_bind_group(0, &self.groups[layer], &[]);
-            rp.set_bind_group(1, meshes, &[]);
-            rp.set_vertex_buffer(0, ib.slice(..));
-            let this = if layer == 0 {
-                PassOf::Ground
-            } else {
-                PassOf::Slot(slot)
-            };
-            for d in draws.iter().filter(|d| d.pass == this) {
-                rp.draw(0..d.vertices, d.instances.clone());
-            }
+        let count = layers.len();
+        let passes = (layers.iter().enumerate())
+            .map(|(k, &(layer, slot))| {
+                let (surface, owner) = self.views[layer][slot as usize].clone();
+                LayerPass {
+                    surface,
+                    owner,
+                    layer,
+                    of: [PassOf::Ground, PassOf::Slot(slot)][(layer != 0) as usize],
+                    band: depth_band(k, count),
+                }
+            })
+            .collect();
+        FramePasses {
+            clears,
+            pipeline: self.pipeline.clone(),
+            groups: self.groups.clone(),
+            meshes: meshes.clone(),
+            instances: ib.clone(),
+            depth: self.depth_view.clone(),
+            resolution: self.spec.resolution,
+            passes,
+            draws,
         }
     }
 

@@ -304,7 +304,6 @@ impl Renderer {
             near_far: [camera.near, camera.far, 6.0, 0.0],
         };
         self.gpu
-            .queue
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let vertices: Vec<f32> = solids.iter().flat_map(|m| m.vertex_data()).collect();
         let mut indices: Vec<u32> = Vec::new();

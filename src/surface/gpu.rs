@@ -112,7 +112,10 @@ impl GpuSurface {
             grown.keep_mesh(&self.sized, rec.encoder());
             self.sized = grown;
         }
-        self.fixed.bounds.write(&self.gpu, 0, &INIT_BOUNDS);
+        let (bounds, init) = (self.fixed.bounds.raw(), self.fixed.init_bounds.raw());
+        let bytes = std::mem::size_of_val(&INIT_BOUNDS) as u64;
+        rec.encoder()
+            .copy_buffer_to_buffer(init, 0, bounds, 0, bytes);
         self.sized.clear(rec.encoder());
         for stage in Stage::ALL {
             let (k, f, s) = (&self.pipelines, &self.fixed, &self.sized);
@@ -120,9 +123,9 @@ impl GpuSurface {
         }
         self.frame += 1;
         let (frame, state) = (self.frame, self.fixed.state.raw());
-        self.ring.record(&self.gpu, rec.encoder(), state, frame);
-        let timed = rec.submit(&self.gpu, &mut self.profiler);
-        self.ring.submitted();
+        self.ring.record(&self.gpu, rec.tail(), state, frame);
+        let after = vec![self.ring.map_after_submit()];
+        let timed = rec.submit_later(&self.gpu, &mut self.profiler, after);
         self.profiled += timed? as u64;
         scope.finish("surface update")
     }

@@ -188,6 +188,9 @@ impl Pipelines {
 pub(crate) struct Fixed {
     pub(crate) table: GpuArray<u32>,
     pub(crate) bounds: GpuArray<u32>,
+    /// [`INIT_BOUNDS`], copied into `bounds` at the start of each update (a copy in the
+    /// frame's encoder, not a queue write, which would wait for the submit thread).
+    pub(crate) init_bounds: GpuArray<u32>,
     pub(crate) state: GpuArray<SurfaceState>,
     /// Indirect dispatch arguments: nodes (0), field bricks (12).
     pub(crate) dispatch: wgpu::Buffer,
@@ -207,6 +210,7 @@ impl Fixed {
         Self {
             table: GpuArray::from_slice(gpu, "mc table", &flat, none),
             bounds: GpuArray::from_slice(gpu, "surface bounds", &INIT_BOUNDS, none),
+            init_bounds: GpuArray::from_slice(gpu, "surface init bounds", &INIT_BOUNDS, none),
             state: GpuArray::from_slice(gpu, "surface state", &[SurfaceState::default()], none),
             dispatch: GpuArray::<u32>::new(gpu, "surface dispatch", 6, indirect).buffer,
             draw: GpuArray::<u32>::new(gpu, "surface draw", 5, indirect).buffer,
