@@ -92,8 +92,13 @@ fn same_scene_twice_is_bit_identical(solver: Solver) {
         // 60 substeps a frame: 20 frames are over a thousand substeps.
         Solver::Wcsph => 20,
     };
-    let (a, ab) = run(solver, frames);
-    let (b, bb) = run(solver, frames);
+    let a = run(solver, frames);
+    let b = run(solver, frames);
+    assert_same(&a, &b);
+}
+
+/// Two runs' particles and bodies bit for bit, and the water did something: the bodies moved.
+fn assert_same((a, ab): &(Particles, Vec<Vec<u32>>), (b, bb): &(Particles, Vec<Vec<u32>>)) {
     assert_eq!(a.len(), b.len());
     assert_eq!(a.ids, b.ids);
     assert!(bits(&a.positions) == bits(&b.positions), "positions differ");
@@ -102,7 +107,6 @@ fn same_scene_twice_is_bit_identical(solver: Solver) {
         "velocities differ"
     );
     assert_eq!(ab, bb, "body states differ");
-    // The water did something: the bodies moved and the particles spread.
     assert!(ab.iter().any(|s| s[7] != 0), "the bodies never moved");
 }
 
@@ -117,15 +121,8 @@ common::both_solvers!(same_scene_twice_is_bit_identical);
 fn the_submit_thread_changes_no_bit() {
     let gpu = cascata::Gpu::new().unwrap();
     let solver = Solver::Pbf(Default::default());
-    let (a, ab) = run_on(&gpu, solver, 60, Readback::Async);
+    let a = run_on(&gpu, solver, 60, Readback::Async);
     gpu.set_submit_thread(false);
-    let (b, bb) = run_on(&gpu, solver, 60, Readback::Async);
-    assert_eq!(a.ids, b.ids);
-    assert!(bits(&a.positions) == bits(&b.positions), "positions differ");
-    assert!(
-        bits(&a.velocities) == bits(&b.velocities),
-        "velocities differ"
-    );
-    assert_eq!(ab, bb, "body states differ");
-    assert!(ab.iter().any(|s| s[7] != 0), "the bodies never moved");
+    let b = run_on(&gpu, solver, 60, Readback::Async);
+    assert_same(&a, &b);
 }

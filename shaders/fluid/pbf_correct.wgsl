@@ -22,6 +22,45 @@ override SCORR_N: u32 = 4u;
 @group(0) @binding(6) var<storage, read> list: array<u32>;
 @group(0) @binding(7) var<storage, read> list_count: array<u32>;
 
+// The correction's sums over list entries first, first + step, ... of particle i (multiplier
+// li): sum_j (li + lambda_j + s_corr) grad W and sum_j grad W, both times m / rho0.
+struct Correction {
+    dx: vec3<f32>,
+    own: vec3<f32>,
+}
+
+fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
+    let scale = P.mass / P.rest_density;
+    var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
+    let n = list_kept(list_count[i], P);
+    for (var k = first; k < n; k += step) {
+        let j = list[list_word(i, k, P)];
+        let d = xi - pos[j].xyz;
+        let r2 = dot(d, d);
+        if r2 < P.h2 {
+            let g = pbf_grad(i, j, d, r2, P) * scale;
+            let q = (P.h2 - r2) * P.scorr_inv;
+            var s = 1.0;
+            for (var e = 0u; e < SCORR_N; e++) {
+                s *= q * q * q;
+            }
+            c.dx += (li + lambda[j] - P.scorr_k * s) * g;
+            c.own += g;
+        }
+    }
+    return c;
+}
+
+// x* + dx of particle i from its sums, moved back inside the closed walls, into `out`.
+fn store_corrected(i: u32, xi: vec3<f32>, li: f32, c: Correction) {
+    let dx = P.omega * (c.dx + li * (terms[i].xyz - c.own));
+    var x = xi + dx;
+    if !finite3(x) {
+        x = xi;
+    }
+    out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+}
+
 @compute @workgroup_size(256)
 fn pbf_correct(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -34,36 +73,12 @@ fn pbf_correct(
     }
     let xi = pos[i].xyz;
     let li = lambda[i];
-    let scale = P.mass / P.rest_density;
-    var dx = vec3<f32>(0.0);
-    var own = vec3<f32>(0.0);
-    let n = list_kept(list_count[i], P);
-    for (var k = 0u; k < n; k++) {
-        let j = list[list_word(i, k, P)];
-        let d = xi - pos[j].xyz;
-        let r2 = dot(d, d);
-        if r2 < P.h2 {
-            let g = pbf_grad(i, j, d, r2, P) * scale;
-            let q = (P.h2 - r2) * P.scorr_inv;
-            var s = 1.0;
-            for (var e = 0u; e < SCORR_N; e++) {
-                s *= q * q * q;
-            }
-            dx += (li + lambda[j] - P.scorr_k * s) * g;
-            own += g;
-        }
-    }
-    dx = P.omega * (dx + li * (terms[i].xyz - own));
-    var x = xi + dx;
-    if !finite3(x) {
-        x = xi;
-    }
-    out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+    store_corrected(i, xi, li, correction_sums(i, xi, li, 0u, 1u));
 }
 
-// The same correction with LANES invocations a particle (lane l takes list entries l,
-// l + LANES, ...; pbf_density.wgsl's `pbf_density_lanes`), for small particle counts; the
-// first lane adds the partial sums in lane order.
+// The same correction with LANES invocations a particle (pbf_density.wgsl's
+// `pbf_density_lanes`), for small particle counts; the first lane adds the partial sums in
+// lane order.
 var<workgroup> part_dx: array<vec3<f32>, 256>;
 var<workgroup> part_own: array<vec3<f32>, 256>;
 
@@ -73,48 +88,24 @@ fn pbf_correct_lanes(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let lp = lid % PER_LANE_GROUP;
-    let lane = lid / PER_LANE_GROUP;
-    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
-    let valid = i < cell_start[P.num_cells];
-    var dx = vec3<f32>(0.0);
-    var own = vec3<f32>(0.0);
+    let id = lane_id(wid, nwg, lid);
+    let valid = id.i < cell_start[P.num_cells];
+    var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
     var xi = vec3<f32>(0.0);
     var li = 0.0;
     if valid {
-        xi = pos[i].xyz;
-        li = lambda[i];
-        let scale = P.mass / P.rest_density;
-        let n = list_kept(list_count[i], P);
-        for (var k = lane; k < n; k += LANES) {
-            let j = list[list_word(i, k, P)];
-            let d = xi - pos[j].xyz;
-            let r2 = dot(d, d);
-            if r2 < P.h2 {
-                let g = pbf_grad(i, j, d, r2, P) * scale;
-                let q = (P.h2 - r2) * P.scorr_inv;
-                var s = 1.0;
-                for (var e = 0u; e < SCORR_N; e++) {
-                    s *= q * q * q;
-                }
-                dx += (li + lambda[j] - P.scorr_k * s) * g;
-                own += g;
-            }
-        }
+        xi = pos[id.i].xyz;
+        li = lambda[id.i];
+        c = correction_sums(id.i, xi, li, id.lane, LANES);
     }
-    part_dx[lid] = dx;
-    part_own[lid] = own;
+    part_dx[lid] = c.dx;
+    part_own[lid] = c.own;
     workgroupBarrier();
-    if valid && lane == 0u {
+    if valid && id.lane == 0u {
         for (var q = 1u; q < LANES; q++) {
-            dx += part_dx[lp + q * PER_LANE_GROUP];
-            own += part_own[lp + q * PER_LANE_GROUP];
+            c.dx += part_dx[id.lp + q * PER_LANE_GROUP];
+            c.own += part_own[id.lp + q * PER_LANE_GROUP];
         }
-        dx = P.omega * (dx + li * (terms[i].xyz - own));
-        var x = xi + dx;
-        if !finite3(x) {
-            x = xi;
-        }
-        out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+        store_corrected(id.i, xi, li, c);
     }
 }

@@ -115,9 +115,14 @@ fn pbf_density(
         return;
     }
     let xi = pos[i].xyz;
-    var s = own_sums();
+    store(i, xi, list_sums(own_sums(), i, xi, 0u, 1u));
+}
+
+// `s` plus the pairs within h of particle i over list entries first, first + step, ...
+fn list_sums(s0: Sums, i: u32, xi: vec3<f32>, first: u32, step: u32) -> Sums {
+    var s = s0;
     let n = list_kept(list_count[i], P);
-    for (var k = 0u; k < n; k++) {
+    for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
@@ -125,7 +130,7 @@ fn pbf_density(
             add_pair(&s, i, j, d, r2);
         }
     }
-    store(i, xi, s);
+    return s;
 }
 
 // The later sweeps with LANES invocations a particle, for small particle counts, where one
@@ -144,37 +149,27 @@ fn pbf_density_lanes(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let lp = lid % PER_LANE_GROUP;
-    let lane = lid / PER_LANE_GROUP;
-    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
-    let valid = i < cell_start[P.num_cells];
+    let id = lane_id(wid, nwg, lid);
+    let valid = id.i < cell_start[P.num_cells];
     var xi = vec3<f32>(0.0);
     var s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
     if valid {
-        xi = pos[i].xyz;
-        let n = list_kept(list_count[i], P);
-        for (var k = lane; k < n; k += LANES) {
-            let j = list[list_word(i, k, P)];
-            let d = xi - pos[j].xyz;
-            let r2 = dot(d, d);
-            if r2 < P.h2 {
-                add_pair(&s, i, j, d, r2);
-            }
-        }
+        xi = pos[id.i].xyz;
+        s = list_sums(s, id.i, xi, id.lane, LANES);
     }
     part_w[lid] = s.w;
     part_g[lid] = vec4<f32>(s.grad, s.others);
     part_n[lid] = s.count;
     workgroupBarrier();
-    if valid && lane == 0u {
+    if valid && id.lane == 0u {
         var t = own_sums();
         for (var q = 0u; q < LANES; q++) {
-            let l = lp + q * PER_LANE_GROUP;
+            let l = id.lp + q * PER_LANE_GROUP;
             t.w += part_w[l];
             t.grad += part_g[l].xyz;
             t.others += part_g[l].w;
             t.count += part_n[l];
         }
-        store(i, xi, t);
+        store(id.i, xi, t);
     }
 }

@@ -130,27 +130,25 @@ fn pbf_velocity_lanes(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let lp = lid % PER_LANE_GROUP;
-    let lane = lid / PER_LANE_GROUP;
-    let i = (wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp;
-    let valid = i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
+    let id = lane_id(wid, nwg, lid);
+    let valid = id.i < cell_start[P.num_cells] && pos[id.i].w == FLAG_ALIVE;
     let inv_dt = 1.0 / state.dt;
     var xi = vec3<f32>(0.0);
     var vi = vec3<f32>(0.0);
     var dv = vec3<f32>(0.0);
     if valid {
-        xi = pos[i].xyz;
-        vi = raw_velocity(i, inv_dt);
-        dv = xsph_sum(i, xi, vi, inv_dt, lane, LANES);
+        xi = pos[id.i].xyz;
+        vi = raw_velocity(id.i, inv_dt);
+        dv = xsph_sum(id.i, xi, vi, inv_dt, id.lane, LANES);
     }
     part_dv[lid] = dv;
     workgroupBarrier();
     var vmax = 0.0;
-    if valid && lane == 0u {
+    if valid && id.lane == 0u {
         for (var q = 1u; q < LANES; q++) {
-            dv += part_dv[lp + q * PER_LANE_GROUP];
+            dv += part_dv[id.lp + q * PER_LANE_GROUP];
         }
-        vmax = finish_velocity(i, xi, vi, dv);
+        vmax = finish_velocity(id.i, xi, vi, dv);
     }
     reduce_vmax(lid, vmax);
 }

@@ -17,6 +17,20 @@ const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
 const LANES: u32 = 4u;
 const PER_LANE_GROUP: u32 = 64u;
 
+// Invocation `lid` of workgroup `wid` of a `_lanes` entry point: its particle i, its lane (it
+// takes list entries lane, lane + LANES, ...) and the particle's place lp in the workgroup
+// (its lanes' partial sums sit at lp + q PER_LANE_GROUP in workgroup memory).
+struct LaneId {
+    i: u32,
+    lane: u32,
+    lp: u32,
+}
+
+fn lane_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> LaneId {
+    let lp = lid % PER_LANE_GROUP;
+    return LaneId((wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp, lid / PER_LANE_GROUP, lp);
+}
+
 // Simulation constants, SI units (uniform, written once).
 struct SimParams {
     domain_min: vec3<f32>,

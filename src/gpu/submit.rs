@@ -92,11 +92,11 @@ impl Submitter {
         if self.inline.load(Ordering::Relaxed) {
             // After the frames handed over before, in order.
             self.join();
-            self.progress.0.lock().unwrap().pending += 1;
+            lock(&self.progress.0).pending += 1;
             run(device, queue, last, &self.progress, Job { commands, after });
             return;
         }
-        self.progress.0.lock().unwrap().pending += 1;
+        lock(&self.progress.0).pending += 1;
         let mut jobs = self.jobs.lock().unwrap();
         let tx = jobs.get_or_insert_with(|| {
             let progress = self.progress.clone();
@@ -121,7 +121,7 @@ impl Submitter {
     /// Blocks until every frame handed over is submitted.
     pub(crate) fn join(&self) {
         let (m, cv) = &*self.progress;
-        let mut p = m.lock().unwrap_or_else(|e| e.into_inner());
+        let mut p = lock(m);
         while p.pending > 0 {
             p = cv.wait(p).unwrap_or_else(|e| e.into_inner());
         }
@@ -130,29 +130,12 @@ impl Submitter {
     /// [`Submitter::join`], then the first error the submit thread caught since the last call.
     pub(crate) fn flush(&self) -> Result<()> {
         self.join();
-        match self
-            .progress
-            .0
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .error
-            .take()
-        {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
+        self.take_error()
     }
 
     /// The first error the submit thread caught since the last call, without waiting.
     pub(crate) fn take_error(&self) -> Result<()> {
-        match self
-            .progress
-            .0
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .error
-            .take()
-        {
+        match lock(&self.progress.0).error.take() {
             Some(e) => Err(e),
             None => Ok(()),
         }
@@ -160,7 +143,7 @@ impl Submitter {
 
     /// The submit thread's time on the last frame it submitted.
     pub(crate) fn last_cpu(&self) -> Duration {
-        self.progress.0.lock().unwrap().last_cpu
+        lock(&self.progress.0).last_cpu
     }
 }
 
@@ -215,7 +198,7 @@ fn run(
     for f in job.after {
         f();
     }
-    let mut p = progress.0.lock().unwrap();
+    let mut p = lock(&progress.0);
     if let Some(e) = v.or(o)
         && p.error.is_none()
     {
@@ -236,7 +219,7 @@ struct Done<'a>(&'a (Mutex<Progress>, Condvar));
 impl Drop for Done<'_> {
     fn drop(&mut self) {
         let (m, cv) = self.0;
-        let mut p = m.lock().unwrap_or_else(|e| e.into_inner());
+        let mut p = lock(m);
         if std::thread::panicking() && p.error.is_none() {
             p.error = Some(CascataError::Gpu {
                 context: "frame submit",
@@ -261,4 +244,10 @@ pub(crate) fn record_heads(device: &wgpu::Device, heads: Vec<Head>) -> Option<wg
         f(&mut enc);
     }
     Some(enc.finish())
+}
+
+/// The lock of `m`, also after a panic on the submit thread poisoned it (what it guards stays
+/// sound: counts and the first error).
+fn lock(m: &Mutex<Progress>) -> std::sync::MutexGuard<'_, Progress> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
