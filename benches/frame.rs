@@ -216,10 +216,13 @@ struct Measured {
 /// Runs WARM + [`frames`] frames (timing the last of them), then PROFILED with timestamps on, and
 /// prints the profiled frames' per-pass table.
 fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
+    // The warm-up frames are waited for one by one too, as the timed ones: each is planned
+    // from the last frame's statistics, so a row comes out the same run after run (frames
+    // queued ahead are planned from whatever statistics are back, which depends on timing).
     for _ in 0..WARM {
         s.frame()?;
+        s.fluid().wait()?;
     }
-    s.fluid().wait()?;
     let s0 = s.fluid().stats_sync()?.substeps;
     let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
     let frames = frames();
