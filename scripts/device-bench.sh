@@ -5,12 +5,7 @@
 # Usage on the device: bash scripts/device-bench.sh [frame] [frame-base] [sph] [surface]
 # [coupling] (each run is capped by BENCH_TIMEOUT seconds, default 300).
 set -u
-for f in .gl/*.deb; do dpkg -x "$f" /; done
-ldconfig
-export XDG_RUNTIME_DIR=$(mktemp -d)
-OUT=${OUT:-/tmp/out}
-mkdir -p "$OUT"
-nvidia-smi --query-gpu=name,clocks.sm,clocks.mem,temperature.gpu --format=csv >"$OUT/gpu.txt" 2>&1
+source "$(dirname "$0")/device-setup.sh"
 want=${*:-frame sph surface coupling}
 for b in $want; do
   case $b in

@@ -8,17 +8,11 @@
 # Each round runs every setting with every binary in turn; each run is capped by BENCH_TIMEOUT
 # seconds (default 120). Logs go to $OUT/<round>-<setting>-<name>.log; the rows are printed last.
 set -u
-for f in .gl/*.deb; do dpkg -x "$f" /; done
-ldconfig
-export XDG_RUNTIME_DIR=$(mktemp -d)
-OUT=${OUT:-/tmp/out}
-mkdir -p "$OUT"
+source "$(dirname "$0")/device-setup.sh"
 settings=()
 while [ $# -gt 0 ] && [ "$1" != "--" ]; do settings+=("$1"); shift; done
 shift
 names=("$@")
-nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.mem,temperature.gpu --format=csv \
-  >"$OUT/gpu.txt" 2>&1
 for round in $(seq 1 "${ROUNDS:-2}"); do
   for i in "${!settings[@]}"; do
     for name in "${names[@]}"; do

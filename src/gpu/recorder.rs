@@ -106,8 +106,9 @@ impl Recorder {
     }
 
     /// Ends the frame and hands it to the submit thread ([`Gpu::submit_later`]), which
-    /// finishes and submits it and then runs `after`; while profiling, submits it here
-    /// instead, runs `after`, and collects the timestamps as [`Recorder::submit`] does.
+    /// finishes and submits it and then runs `after`. While profiling, submits it here
+    /// instead, runs `after`, waits for the timestamps, adds them to the profiler and puts it
+    /// back into `home`; returns true when timestamps were taken.
     pub fn submit_later(
         self,
         gpu: &Gpu,
@@ -120,7 +121,14 @@ impl Recorder {
             for f in after {
                 f();
             }
-            return Self::collect(gpu, home, prof);
+            return match prof {
+                Some(mut p) => {
+                    let r = p.collect(gpu);
+                    *home = Some(p);
+                    r.map(|_| true)
+                }
+                None => Ok(false),
+            };
         }
         gpu.submit_later(
             super::Commands {
@@ -132,25 +140,5 @@ impl Recorder {
             after,
         );
         Ok(false)
-    }
-
-    /// Ends the frame and submits it. While profiling, waits for the timestamps, adds them to
-    /// the profiler and puts it back into `home`; returns true when timestamps were taken.
-    pub fn submit(self, gpu: &Gpu, home: &mut Option<Profiler>) -> Result<bool> {
-        let (commands, prof) = self.finish();
-        gpu.submit(commands);
-        Self::collect(gpu, home, prof)
-    }
-
-    /// Waits for the timestamps of `prof`, if any, and puts it back into `home`.
-    fn collect(gpu: &Gpu, home: &mut Option<Profiler>, prof: Option<Profiler>) -> Result<bool> {
-        match prof {
-            Some(mut p) => {
-                let r = p.collect(gpu);
-                *home = Some(p);
-                r.map(|_| true)
-            }
-            None => Ok(false),
-        }
     }
 }

@@ -8,7 +8,7 @@ use super::record::{FramePasses, LayerPass};
 use super::shapes::{ShapeMesh, tessellate};
 use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
-use crate::gpu::{Gpu, GpuArray, GroupLayout, Profiler, Slot, TextureReader};
+use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -387,7 +387,7 @@ impl HeightmapRaster {
     /// recorded commands must be submitted (a frame dropped unsubmitted leaves the ground
     /// layer behind its record; [`HeightmapRaster::redraw_ground`] forgets it).
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
-        self.encode_timed(enc, solids, None);
+        self.plan(solids).record(enc, None);
     }
 
     /// How many times the ground layer's pass was recorded (diagnostics and tests).
@@ -398,17 +398,6 @@ impl HeightmapRaster {
     /// Makes the next [`HeightmapRaster::encode`] draw the ground layer whatever it holds.
     pub fn redraw_ground(&mut self) {
         self.ground_drawn = None;
-    }
-
-    /// [`HeightmapRaster::encode`], each layer's render pass timed as `heightmap` by
-    /// `profiler` when one is given.
-    pub fn encode_timed(
-        &mut self,
-        enc: &mut wgpu::CommandEncoder,
-        solids: &[Solid],
-        profiler: Option<&mut Profiler>,
-    ) {
-        self.plan(solids).record(enc, profiler);
     }
 
     /// The frame's passes over `solids` as owned data, to record here or on the submit thread
