@@ -133,17 +133,23 @@ fn a_dam_break_stays_sound_for_twenty_seconds() {
     }
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     eprintln!("kinetic energy: peak {peak:.3e} J, 5-15 s {mid:?}, 15-20 s {late:?}");
-    // By 5 s the energy has fallen to a plateau of jitter, 0.002-1.7 % of the peak, stationary
-    // but swinging 2-5x from second to second (measured over all 12 of the column sizes drawn
-    // here, and over 40 s for the liveliest, 6 x 13: every 5 s window's mean within 0.8-1.3e-3
-    // J): no sample of the last 5 s above 3 % of the peak, and their mean not above twice the
-    // 5-15 s mean plus 0.2 % of the peak (not rising; measured late / mid: 0.32-1.68). A rise
-    // of the plateau within 0.2 % of the peak, under the noise of five samples, is not looked
-    // for.
+    // By 5 s the water has come to rest but for a jitter that stays: the particles' rms speed
+    // sqrt(2 E / M) reads 0.020-0.032 m/s in every sample of the last 5 s, measured over all
+    // 12 of the column sizes drawn here (it swings 2-5x in energy from second to second and
+    // is largest in the particles next to the walls, 0.05-0.18 m/s there; a sloshing pool
+    // reads 0.18-0.29 m/s in the sample at its peak). Its level is absolute, not a fraction of the peak: the
+    // smallest column's plateau is 3 % of its peak, the largest's 0.7 %. So: every sample of
+    // the last 5 s under 0.06 m/s rms (1 mm a frame, 0.05 spacings), and their mean not
+    // above twice the 5-15 s mean plus 0.2 % of the peak (not rising; measured late / mid:
+    // 0.32-1.68). A rise of the plateau within 0.2 % of the peak, under the noise of five
+    // samples, is not looked for.
+    let mass = n as f32 * p.particle_mass();
+    let rms = |e: f32| (2.0 * e / mass).sqrt();
     let worst = late.iter().copied().fold(0.0f32, f32::max);
     assert!(
-        peak > 0.0 && worst < 0.03 * peak,
-        "not at rest after 15 s: {late:?}"
+        peak > 0.0 && rms(worst) < 0.06,
+        "not at rest after 15 s: rms {:.3} m/s, energies {late:?}",
+        rms(worst)
     );
     assert!(
         mean(&late) <= 2.0 * mean(&mid) + 2e-3 * peak,
