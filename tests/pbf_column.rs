@@ -134,15 +134,14 @@ fn a_dam_break_stays_sound_for_twenty_seconds() {
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     eprintln!("kinetic energy: peak {peak:.3e} J, 5-15 s {mid:?}, 15-20 s {late:?}");
     // By 5 s the water has come to rest but for a jitter that stays: the particles' rms speed
-    // sqrt(2 E / M) reads 0.020-0.032 m/s in every sample of the last 5 s, measured over all
-    // 12 of the column sizes drawn here (it swings 2-5x in energy from second to second and
-    // is largest in the particles next to the walls, 0.05-0.18 m/s there; a sloshing pool
-    // reads 0.18-0.29 m/s in the sample at its peak). Its level is absolute, not a fraction of the peak: the
-    // smallest column's plateau is 3 % of its peak, the largest's 0.7 %. So: every sample of
-    // the last 5 s under 0.06 m/s rms (1 mm a frame, 0.05 spacings), and their mean not
-    // above twice the 5-15 s mean plus 0.2 % of the peak (not rising; measured late / mid:
-    // 0.32-1.68). A rise of the plateau within 0.2 % of the peak, under the noise of five
-    // samples, is not looked for.
+    // sqrt(2 E / M) reads 0.020-0.032 m/s in every sample of the last 5 s, measured over all 12 of
+    // the column sizes drawn here (it swings 2-5x in energy from second to second and is largest in
+    // the particles next to the walls, 0.05-0.18 m/s there; a sloshing pool reads 0.18-0.29 m/s in
+    // the sample at its peak). Its level is absolute, not a fraction of the peak: the smallest
+    // column's plateau is 3 % of its peak, the largest's 0.7 %. So: every sample of the last 5 s
+    // under 0.06 m/s rms (1 mm a frame, 0.05 spacings), and their mean not above twice the 5-15 s
+    // mean plus 0.2 % of the peak (not rising; measured late / mid: 0.32-1.68). A rise of the
+    // plateau within 0.2 % of the peak, under the noise of five samples, is not looked for.
     let mass = n as f32 * p.particle_mass();
     let rms = |e: f32| (2.0 * e / mass).sqrt();
     let worst = late.iter().copied().fold(0.0f32, f32::max);
