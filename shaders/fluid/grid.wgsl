@@ -1,6 +1,6 @@
 // Neighbour grid by counting sort: grid_count (cell of each particle, quarantine of
 // non-finite ones, per-cell counts with atomics), then a prefix scan of the counts (scan.wgsl),
-// then grid_scatter (reorder particle data by cell) and grid_commit (new count).
+// then grid_scatter (reorder particle data by cell); grid_rank stores the new count.
 // CPU twin: `sph::grid::NeighbourGrid::build`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;

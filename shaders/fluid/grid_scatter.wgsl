@@ -1,5 +1,5 @@
 // Reorders particle data into cell order: dst = cell_start[cell] + rank. Skipped entries
-// (removed, or past the count) are dropped. Then grid_commit stores the new count.
+// (removed, or past the count) are dropped. Then grid_rank stores the new count.
 
 @group(0) @binding(0) var<storage, read> cellrank: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;

@@ -234,10 +234,7 @@ impl GpuFluid {
         frame
             .rec
             .stage("grid_stable", |p| self.grid.encode_stable(p, cur, upper));
-        if let Some(pbf) = &self.pbf {
-            frame
-                .rec
-                .stage("grid_carry", |p| pbf.encode_carry(p, upper));
+        if self.pbf.is_some() {
             self.lists_stale = true;
         }
     }
@@ -253,6 +250,7 @@ impl GpuFluid {
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
+                self.list_rows = rows;
                 frame.rec.stage("pbf_density_listing", |p| {
                     pbf.encode_density(p, cur, upper, true, false, rows)
                 })

@@ -17,7 +17,7 @@ pub use sources::{FaucetId, SinkId};
 
 use crate::error::{CascataError, Result};
 use crate::gpu::{Gpu, Profiler, ReadbackRing, Requirements, TimingTable};
-use crate::params::FluidParams;
+use crate::params::{FluidParams, Solver};
 use crate::particles::{FluidStats, Particles, block_positions, check_spawn};
 use buffers::{FluidBuffers, StateGpu};
 use glam::Vec3;
@@ -39,10 +39,13 @@ pub struct DebugArrays {
     pub prev: Vec<[f32; 4]>,
     pub cell_start: Vec<u32>,
     pub state: buffers::StateGpu,
-    /// PBF: each particle's neighbour list (its kept entries) and full count; empty under
-    /// WCSPH.
+    /// PBF: each particle's neighbour list (its kept entries, in grid order) and full count;
+    /// empty under WCSPH.
     pub lists: Vec<Vec<u32>>,
     pub list_counts: Vec<u32>,
+    /// PBF, lists written with [`LANES`] invocations a particle ([`Rows::Split`]): each
+    /// particle's entries by lane (empty otherwise); `lists` holds their union.
+    pub lane_lists: Vec<Vec<Vec<u32>>>,
     /// PBF: each particle's lambda (empty under WCSPH).
     pub lambda: Vec<f32>,
 }
@@ -64,6 +67,8 @@ pub struct GpuFluid {
     /// PBF: the grid was rebuilt since the neighbour lists were written (the next density
     /// sweep writes them).
     lists_stale: bool,
+    /// The spread the lists were last written with (their layout: [`GpuFluid::debug_read`]).
+    list_rows: Rows,
     /// PBF, inside a substep's iterations: the latest positions x* are in the scratch array
     /// (a correction wrote them there), not in the particle array; the next correction writes
     /// them back ([`GpuFluid::correct_positions`]).
@@ -102,8 +107,9 @@ pub fn required_limits(params: &FluidParams) -> Requirements {
 /// ([`Rows::Split`]).
 pub const SPLIT_BELOW: u32 = 400_000;
 
-/// Storage buffers the fluid's passes bind in one stage at most.
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 9;
+/// Storage buffers the fluid's passes bind in one stage at most (the grid's permutation under
+/// PBF, which carries the start positions too).
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
 
 impl GpuFluid {
     /// Validates `params`, checks the device limits, allocates and builds the pipelines.
@@ -117,7 +123,7 @@ impl GpuFluid {
         let bufs = FluidBuffers::new(gpu, &params);
         let fluid = Self {
             plan: PlanPass::new(gpu, &bufs),
-            grid: GridPass::new(gpu, &bufs),
+            grid: GridPass::new(gpu, &bufs, matches!(params.solver, Solver::Pbf(_))),
             density: density_pass(gpu, &bufs),
             forces: forces_pass(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
@@ -126,6 +132,7 @@ impl GpuFluid {
                 crate::params::Solver::Wcsph => None,
             },
             lists_stale: true,
+            list_rows: Rows::Whole,
             in_scratch: false,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
@@ -425,6 +432,7 @@ impl GpuFluid {
         let c = self.cur;
         let g = &self.gpu;
         let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
+        let mut lane_lists = Vec::new();
         if self.pbf.is_some() {
             lambda = self.bufs.lambda.read(g, n)?;
             let (len, stride) = (
@@ -433,12 +441,41 @@ impl GpuFluid {
             );
             let all = self.bufs.list.read(g, self.bufs.list.len())?;
             list_counts = self.bufs.list_count.read(g, n)?;
-            lists = (0..n as usize)
-                .map(|i| {
-                    let kept = (list_counts[i] as usize).min(len);
-                    (0..kept).map(|k| all[k * stride + i]).collect()
-                })
-                .collect();
+            let word = |i: usize, k: usize| all[k * stride + i];
+            match self.list_rows {
+                Rows::Whole => {
+                    lists = (0..n as usize)
+                        .map(|i| {
+                            let kept = (list_counts[i] as usize).min(len);
+                            (0..kept).map(|k| word(i, k)).collect()
+                        })
+                        .collect();
+                }
+                Rows::Split => {
+                    // Lane l's entries at k LANES + l, ending at i itself or its slots' end.
+                    let lanes = LANES as usize;
+                    lane_lists = (0..n as usize)
+                        .map(|i| {
+                            (0..lanes)
+                                .map(|l| {
+                                    (0..len / lanes)
+                                        .map(|k| word(i, k * lanes + l))
+                                        .take_while(|&j| j as usize != i)
+                                        .collect()
+                                })
+                                .collect()
+                        })
+                        .collect();
+                    lists = lane_lists
+                        .iter()
+                        .map(|l: &Vec<Vec<u32>>| {
+                            let mut all = l.concat();
+                            all.sort_unstable();
+                            all
+                        })
+                        .collect();
+                }
+            }
         }
         Ok(DebugArrays {
             count: self.known.count,
@@ -453,6 +490,7 @@ impl GpuFluid {
             state: self.known,
             lists,
             list_counts,
+            lane_lists,
             lambda,
         })
     }

@@ -2,10 +2,11 @@ use super::{shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
-/// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl`, `fluid/grid_commit.wgsl`,
-/// `fluid/grid_rank.wgsl` and `fluid/grid_permute.wgsl`: the neighbour grid by counting sort,
-/// stable within cells (by id). Reads particles `[cur]`, scatters them into `[1 - cur]` and
-/// permutes them back into `[cur]` sorted by (cell, id).
+/// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl`, `fluid/grid_rank.wgsl` and
+/// `fluid/grid_permute.wgsl`: the neighbour grid by counting sort, stable within cells (by
+/// id). Reads particles `[cur]`, scatters them into `[1 - cur]` and permutes them back into
+/// `[cur]` sorted by (cell, id); under PBF the permutation carries the substep's start
+/// positions (the scratch array, in the order before the sort) into `prev` as well.
 pub(crate) struct GridPass {
     rank: ComputeKernel,
     permute: ComputeKernel,
@@ -15,16 +16,15 @@ pub(crate) struct GridPass {
     clear_group: wgpu::BindGroup,
     count: ComputeKernel,
     scatter: ComputeKernel,
-    commit: ComputeKernel,
     scan: PrefixScan,
     count_groups: [wgpu::BindGroup; 2],
     scatter_groups: [wgpu::BindGroup; 2],
-    commit_group: wgpu::BindGroup,
     cells: u32,
 }
 
 impl GridPass {
-    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers) -> Self {
+    /// The passes over `b`; with `carry` (PBF) the permutation carries the start positions.
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, carry: bool) -> Self {
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
         let (ru, wu) = (Slot::read::<u32>(), Slot::read_write::<u32>());
         let m = shader(gpu, "grid", source("grid"));
@@ -47,13 +47,6 @@ impl GridPass {
             &m,
             "grid_scatter",
             &[Slot::read::<[u32; 2]>(), ru, r4, r4, ru, w4, w4, wu],
-        );
-        let m = shader(gpu, "grid_commit", source("grid_commit"));
-        let commit = ComputeKernel::new(
-            gpu,
-            &m,
-            "grid_commit",
-            &[Slot::read_write::<StateGpu>(), ru],
         );
         let count_groups = [0, 1].map(|c| {
             count.bind(
@@ -83,17 +76,30 @@ impl GridPass {
                 ],
             )
         });
-        let commit_group = commit.bind(gpu, &[b.state.raw(), b.cells.raw()]);
         let m = shader(gpu, "grid_rank", source("grid_rank"));
         let rank = ComputeKernel::new(
             gpu,
             &m,
             "grid_rank",
-            &[Slot::uniform::<SimParamsGpu>(), ru, r4, ru, wu],
+            &[
+                Slot::uniform::<SimParamsGpu>(),
+                ru,
+                r4,
+                ru,
+                wu,
+                Slot::read_write::<StateGpu>(),
+            ],
         );
         let m = shader(gpu, "grid_permute", source("grid_permute"));
-        let permute =
-            ComputeKernel::new(gpu, &m, "grid_permute", &[ru, ru, r4, r4, ru, w4, w4, wu]);
+        let permuted = [ru, ru, r4, r4, ru, w4, w4, wu];
+        let permute = match carry {
+            false => ComputeKernel::new(gpu, &m, "grid_permute", &permuted),
+            true => {
+                let carried = [Slot::read::<[u32; 2]>(), r4, w4];
+                let slots: Vec<Slot> = permuted.into_iter().chain(carried).collect();
+                ComputeKernel::new(gpu, &m, "grid_permute_carry", &slots)
+            }
+        };
         // After the scatter from `[c]` the particles are in `[1 - c]`.
         let rank_groups = [0, 1].map(|c| {
             rank.bind(
@@ -104,6 +110,7 @@ impl GridPass {
                     b.pos[1 - c].raw(),
                     b.ids[1 - c].raw(),
                     b.slots.raw(),
+                    b.state.raw(),
                 ],
             )
         });
@@ -119,7 +126,15 @@ impl GridPass {
                     b.pos[c].raw(),
                     b.vel[c].raw(),
                     b.ids[c].raw(),
-                ],
+                ]
+                .into_iter()
+                .chain(
+                    carry
+                        .then_some([b.cellrank.raw(), b.scratch.raw(), b.prev.raw()])
+                        .into_iter()
+                        .flatten(),
+                )
+                .collect::<Vec<_>>(),
             )
         });
         let m = shader(gpu, "grid_clear", source("grid_clear"));
@@ -135,11 +150,9 @@ impl GridPass {
             clear_group,
             count,
             scatter,
-            commit,
             scan,
             count_groups,
             scatter_groups,
-            commit_group,
             cells: b.cells.len() as u32,
         }
     }
@@ -155,16 +168,18 @@ impl GridPass {
         self.scan.encode(pass);
     }
 
-    /// Reorder into `[1 - cur]` and store the new count.
+    /// Reorder into `[1 - cur]`.
     pub(crate) fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.scatter
             .dispatch(pass, &self.scatter_groups[cur], upper);
-        self.commit.dispatch_one(pass, &self.commit_group);
     }
 
-    /// The stable order within cells: from `[1 - cur]` back into `[cur]` sorted by (cell, id).
+    /// The stable order within cells: from `[1 - cur]` back into `[cur]` sorted by (cell, id),
+    /// the new count stored (by the rank's first invocation: at least one runs), and under PBF
+    /// the start positions carried.
     pub(crate) fn encode_stable(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.rank.dispatch(pass, &self.rank_groups[cur], upper);
+        self.rank
+            .dispatch(pass, &self.rank_groups[cur], upper.max(1));
         self.permute
             .dispatch(pass, &self.permute_groups[cur], upper);
     }

@@ -41,7 +41,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 21] = [
+pub(crate) const SOURCES: [(&str, &str); 19] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -58,10 +58,6 @@ pub(crate) const SOURCES: [(&str, &str); 21] = [
     (
         "grid_scatter",
         include_str!("../../../shaders/fluid/grid_scatter.wgsl"),
-    ),
-    (
-        "grid_commit",
-        include_str!("../../../shaders/fluid/grid_commit.wgsl"),
     ),
     (
         "density",
@@ -84,10 +80,6 @@ pub(crate) const SOURCES: [(&str, &str); 21] = [
     (
         "grid_permute",
         include_str!("../../../shaders/fluid/grid_permute.wgsl"),
-    ),
-    (
-        "grid_carry",
-        include_str!("../../../shaders/fluid/grid_carry.wgsl"),
     ),
     (
         "pbf_density",

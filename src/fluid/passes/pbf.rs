@@ -1,6 +1,6 @@
 //! The position-based solver's passes (Macklin and Müller 2013, `shaders/fluid/pbf_*.wgsl`;
-//! CPU twins in [`crate::sph::pbf2013`]): predict, the grid's carry of the start positions,
-//! the density constraint (the substep's first sweep writing the neighbour lists the others
+//! CPU twins in [`crate::sph::pbf2013`]): predict (the grid carries the start positions into
+//! sorted order, [`super::GridPass`]), the density constraint (the substep's first sweep writing the neighbour lists the others
 //! read), the position correction and the velocity update.
 
 use super::{Rows, shader, source};
@@ -91,7 +91,6 @@ impl ParticlePass {
 /// Every pass of the position-based solver.
 pub(crate) struct PbfPasses {
     predict: ParticlePass,
-    carry: ParticlePass,
     listing: ParticlePass,
     density: ParticlePass,
     correct: ParticlePass,
@@ -179,22 +178,10 @@ impl PbfPasses {
                     b.scratch.raw(),
                 ]
             }),
-            // Runs after the grid: from the order before it into the sorted one.
-            carry: ParticlePass::new(
-                gpu,
-                "grid_carry",
-                &[Slot::read::<[u32; 2]>(), ru, r4, w4, ru],
-                |_| {
-                    vec![
-                        b.cellrank.raw(),
-                        b.cells.raw(),
-                        b.scratch.raw(),
-                        b.prev.raw(),
-                        b.slots.raw(),
-                    ]
-                },
-            ),
-            listing: density(("pbf_density_listing", None)),
+            listing: density((
+                "pbf_density_listing",
+                Some(("pbf_density_listing_lanes", PER_LANE_GROUP)),
+            )),
             density: later,
             correct,
             density_in_scratch,
@@ -233,11 +220,6 @@ impl PbfPasses {
     /// x* = x + dt (v + dt g) of particles `[cur]`, the start kept aside.
     pub(crate) fn encode_predict(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.predict.encode(pass, cur, upper);
-    }
-
-    /// The start positions into the sorted order of the grid just built.
-    pub(crate) fn encode_carry(&self, pass: &mut wgpu::ComputePass<'_>, upper: u32) {
-        self.carry.encode(pass, 0, upper);
     }
 
     /// Density and constraint gradients of particles `[cur]`: with `listing`, from the grid,
