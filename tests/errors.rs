@@ -355,8 +355,10 @@ fn declared_storage_buffers_suffice(solver: cascata::Solver) {
 common::both_solvers!(declared_storage_buffers_suffice);
 
 /// The submit thread keeps the queue's order: a buffer written right after a frame that copies
-/// it is written after that copy (the write waits for the frame's submit), and an error that the
-/// frame's finish raises comes back from the next flush, naming the submit.
+/// it is written after that copy (the write waits for the frame's submit); a write queued with
+/// the frame (`Commands::writes`, `Recorder::upload`) lands after the writes made before the
+/// frame was handed over and before its copy (odd frames); and an error that the frame's
+/// finish raises comes back from the next flush, naming the submit.
 #[test]
 fn the_submit_thread_keeps_order_and_reports_errors() {
     use wgpu::BufferUsages as U;
@@ -377,11 +379,22 @@ fn the_submit_thread_keeps_order_and_reports_errors() {
         buffer(U::COPY_SRC | U::COPY_DST),
     );
     for frame in 0..20 {
-        gpu.write_buffer(&src, 0, bytemuck::cast_slice(&words));
+        let with_frame = frame % 2 == 1;
+        let before = if with_frame { &later } else { &words };
+        gpu.write_buffer(&src, 0, bytemuck::cast_slice(before));
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(&src, 0, &dst, 0, 256);
+        let writes = match with_frame {
+            true => vec![cascata::gpu::Write::new(
+                &src,
+                0,
+                bytemuck::cast_slice(&words),
+            )],
+            false => Vec::new(),
+        };
         gpu.submit_later(
             cascata::gpu::Commands {
+                writes,
                 head: Vec::new(),
                 pass: None,
                 encoder: enc,
@@ -400,6 +413,7 @@ fn the_submit_thread_keeps_order_and_reports_errors() {
     let mut enc = gpu.device.create_command_encoder(&Default::default());
     enc.copy_buffer_to_buffer(&buffer(U::COPY_DST), 0, &dst, 0, 256);
     let cmds = cascata::gpu::Commands {
+        writes: Vec::new(),
         head: Vec::new(),
         pass: None,
         encoder: enc,

@@ -130,7 +130,10 @@ fn pool_world(depth: u32) -> (WaterWorld, FluidParams) {
 
 /// A resting pool: column queries away from the walls read its surface and depth within
 /// s / 2 plus the solver's compression (PBF's settled column is up to 4.5 % short), point
-/// queries inside read a volume fraction near 1 and a velocity near 0.
+/// queries inside read a volume fraction near 1 and a velocity near 0: the water at rest keeps
+/// a jitter, which a point's answer reads as 0.013-0.050 m/s frame by frame (36 frames from
+/// 1 to 2.5 s measured, with the list sweeps' both spreads), so each of ten frames' answers
+/// under 0.08 m/s and their mean vector under 0.03.
 #[test]
 fn resting_pool_depth_and_surface() {
     let mut r = rng("resting_pool_depth_and_surface");
@@ -149,11 +152,22 @@ fn resting_pool_depth_and_surface() {
             .unwrap();
         world.step();
     }
-    w.fluid.wait().unwrap();
-    w.step(&mut world.bodies, &world.colliders, &world.ip)
-        .unwrap();
-    w.fluid.wait().unwrap();
-    let a = w.answers().unwrap().expect("answers");
+    let mut velocities = Vec::new();
+    let a = loop {
+        w.fluid.wait().unwrap();
+        w.step(&mut world.bodies, &world.colliders, &world.ip)
+            .unwrap();
+        world.step();
+        w.fluid.wait().unwrap();
+        let a = w.answers().unwrap().expect("answers");
+        if let WaterAnswer::Point { velocity, .. } = a.answers[6] {
+            assert!(velocity.length() < 0.08, "velocity {velocity}");
+            velocities.push(velocity);
+        }
+        if velocities.len() == 10 {
+            break a;
+        }
+    };
     let h = 9.0 * p.spacing;
     let tol = 0.5 * p.spacing + 0.045 * h;
     for ans in &a.answers[..6] {
@@ -163,11 +177,12 @@ fn resting_pool_depth_and_surface() {
         assert!((surface - h).abs() < tol, "surface {surface} vs {h}");
         assert!((depth - h).abs() < tol, "depth {depth} vs {h}");
     }
-    let WaterAnswer::Point { fraction, velocity } = a.answers[6] else {
+    let WaterAnswer::Point { fraction, .. } = a.answers[6] else {
         panic!("{:?}", a.answers[6]);
     };
     assert!((fraction - 1.0).abs() < 0.15, "fraction {fraction}");
-    assert!(velocity.length() < 0.05, "velocity {velocity}");
+    let mean = velocities.iter().sum::<Vec3>() / velocities.len() as f32;
+    assert!(mean.length() < 0.03, "mean velocity {mean}");
 }
 
 /// A kinematic box of known volume held across the surface of a resting pool: its submerged

@@ -7,7 +7,7 @@ use super::contact::ContactSettings;
 use crate::error::Result;
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
-use crate::gpu::{ComputeKernel, Gpu, GpuArray, GroupLayout, Slot};
+use crate::gpu::{ComputeKernel, Gpu, GpuArray, GroupLayout, Slot, Upload};
 use crate::heightmap::HeightmapRaster;
 use crate::params::{FluidParams, Solver};
 use bytemuck::{Pod, Zeroable};
@@ -213,9 +213,10 @@ impl BodyBuffers {
         self.bodies.len() as u32
     }
 
-    /// Writes the bodies' state for this frame (ids 0..n; `offset` 0).
-    pub fn upload(&self, gpu: &Gpu, bodies: &[BodyGpu]) {
-        self.bodies.write(gpu, 0, bodies);
+    /// Writes the bodies' state for this frame (ids 0..n; `offset` 0) through `up` (with the
+    /// frame, or the queue now).
+    pub fn upload(&self, up: &mut impl Upload, bodies: &[BodyGpu]) {
+        self.bodies.upload(up, 0, bodies);
     }
 
     /// The impulse sums buffer (12 u32 per body), for the read-back copy.

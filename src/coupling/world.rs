@@ -187,7 +187,7 @@ impl WaterWorld {
         self.answers_in(bodies, colliders)?;
         lap.lap(&mut t.impulses_in);
         // The bodies the water sees this frame, as plain data.
-        let visible = self.bodies_to_gpu(bodies, colliders)?;
+        let (visible, packed) = self.visible_bodies(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
         lap.lap(&mut t.bodies_to_gpu);
         let mut frame = match self.fluid.begin_frame(ip.dt) {
@@ -198,6 +198,7 @@ impl WaterWorld {
                 return Err(e);
             }
         };
+        self.bodies.upload(frame.recorder(), &packed);
         // The queries this frame answers: the game's, then probes beside the moving bodies.
         let h = self.fluid.params().h;
         let queries = self.water_data.queries(
@@ -207,14 +208,14 @@ impl WaterWorld {
             h,
             self.params.probe_bodies,
         );
-        self.fluid.set_queries(&queries)?;
+        self.fluid.set_frame_queries(&mut frame, &queries)?;
         // Sinks and faucets.
         self.fluid.run_sources(&mut frame);
         lap.lap(&mut t.begin);
         // Rasterize the world: planned here, recorded first in the frame (on the submit thread
         // unless the frame is timed).
         let solids = solids(colliders, &visible);
-        let passes = self.raster.plan(&solids);
+        let passes = self.raster.plan(&solids, frame.recorder());
         let rec = frame.recorder();
         if rec.profiling() {
             let (enc, profiler) = rec.render_parts();
@@ -416,6 +417,18 @@ impl WaterWorld {
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
     ) -> Result<Vec<Visible>> {
+        let (visible, packed) = self.visible_bodies(bodies, colliders)?;
+        self.bodies.upload(&mut self.fluid.gpu().clone(), &packed);
+        Ok(visible)
+    }
+
+    /// The colliders to draw and the state of the bodies the water sees, packed for the GPU
+    /// (the buffers grown first if needed).
+    fn visible_bodies(
+        &mut self,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> Result<(Vec<Visible>, Vec<BodyGpu>)> {
         let quarantined = self.quarantine.begin();
         let visible = visible_colliders(
             bodies,
@@ -434,12 +447,11 @@ impl WaterWorld {
             .iter()
             .map(|&h| pack_body(bodies, h, gravity))
             .collect();
-        self.bodies.upload(self.fluid.gpu(), &data);
         // Colliders of bodies past the buffers' capacity wait for the next growth.
         let visible: Vec<_> = visible.into_iter().filter(|v| v.owner <= n).collect();
         self.ground = visible.iter().any(|v| !v.moving);
         self.moving = visible.iter().any(|v| v.moving);
-        Ok(visible)
+        Ok((visible, data))
     }
 
     fn grow(&mut self) -> Result<()> {

@@ -189,18 +189,19 @@ impl GpuFluid {
             serial: self.serial,
             mode: mode as u32,
         };
-        self.bufs.frame.write(&self.gpu, 0, &[frame]);
         let prof = if self.profiling {
             self.profiler.take()
         } else {
             None
         };
+        let mut rec = Recorder::new(&self.gpu, "cascata frame", prof);
+        self.bufs.frame.upload(&mut rec, 0, &[frame]);
         let iterations = match &self.params.solver {
             Solver::Wcsph => 0,
             Solver::Pbf(s) => s.iterations,
         };
         Frame {
-            rec: Recorder::new(&self.gpu, "cascata frame", prof),
+            rec,
             time: match mode {
                 StepMode::Adaptive => dt,
                 StepMode::Fixed => dt * substeps as f32,

@@ -6,7 +6,7 @@ use super::passes::{shader, source};
 use super::{Frame, GpuFluid};
 use crate::error::{CascataError, Result};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu};
-use crate::gpu::{ComputeKernel, Gpu, GpuArray, ReadbackRing, Slot};
+use crate::gpu::{ComputeKernel, Gpu, GpuArray, ReadbackRing, Slot, Upload};
 use crate::queries::{MAX_QUERIES, WaterAnswer, WaterQuery};
 use bytemuck::{Pod, Zeroable};
 use std::sync::Arc;
@@ -99,6 +99,21 @@ impl Queries {
 impl GpuFluid {
     /// Sets the queries every following frame answers (at most [`MAX_QUERIES`]; none to stop).
     pub fn set_queries(&mut self, queries: &[WaterQuery]) -> Result<()> {
+        let mut gpu = self.gpu.clone();
+        self.write_queries(queries, &mut gpu)
+    }
+
+    /// [`GpuFluid::set_queries`] from this frame on, written with the frame (the coupling's
+    /// per-frame probes).
+    pub(crate) fn set_frame_queries(
+        &mut self,
+        frame: &mut Frame,
+        queries: &[WaterQuery],
+    ) -> Result<()> {
+        self.write_queries(queries, frame.recorder())
+    }
+
+    fn write_queries(&mut self, queries: &[WaterQuery], up: &mut impl Upload) -> Result<()> {
         if queries.len() > MAX_QUERIES {
             return Err(CascataError::TooMany {
                 what: "queries",
@@ -128,11 +143,9 @@ impl GpuFluid {
                 WaterQuery::Point(p) => p.extend(0.0).into(),
             })
             .collect();
-        if !data.is_empty() {
-            q.points.write(&self.gpu, 0, &data);
-        }
-        q.frame.write(
-            &self.gpu,
+        q.points.upload(up, 0, &data);
+        q.frame.upload(
+            up,
             0,
             &[QueryFrame {
                 count: data.len() as u32,

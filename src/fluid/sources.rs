@@ -8,7 +8,7 @@ use super::passes::{shader, source};
 use super::{Frame, GpuFluid};
 use crate::error::{CascataError, Result};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
-use crate::gpu::{ComputeKernel, Gpu, GpuArray, Slot};
+use crate::gpu::{ComputeKernel, Gpu, GpuArray, Slot, Upload};
 use crate::params::FluidParams;
 use crate::sources::{Faucet, FaucetClock, MAX_FAUCETS, MAX_SINKS, Sink};
 use bytemuck::{Pod, Zeroable};
@@ -245,7 +245,14 @@ impl Sources {
 
     /// Advances the faucets' clocks by the last frame's dt and writes this frame's records;
     /// returns the particles requested (ids from `first_id` on, wrapping).
-    fn plan(&mut self, gpu: &Gpu, b: &FluidBuffers, dt: f32, first_id: u32) -> u32 {
+    fn plan(
+        &mut self,
+        gpu: &Gpu,
+        up: &mut impl Upload,
+        b: &FluidBuffers,
+        dt: f32,
+        first_id: u32,
+    ) -> u32 {
         if !self.active() {
             self.requested = 0;
             return 0;
@@ -278,15 +285,15 @@ impl Sources {
             lattice_start += n;
         }
         if !records.is_empty() {
-            self.records.write(gpu, 0, records);
+            self.records.upload(up, 0, records);
         }
         sinks.clear();
         sinks.extend(self.sinks.iter().map(|(_, s)| SinkGpu::new(s)));
         if !sinks.is_empty() {
-            self.sink_records.write(gpu, 0, sinks);
+            self.sink_records.upload(up, 0, sinks);
         }
-        self.frame.write(
-            gpu,
+        self.frame.upload(
+            up,
             0,
             &[EmitFrame {
                 faucets: records.len() as u32,
@@ -401,9 +408,10 @@ impl GpuFluid {
     /// recorded while the fluid has neither.
     pub fn run_sources(&mut self, frame: &mut Frame) {
         self.settle_positions(frame);
+        let time = frame.time();
         let n = self
             .sources
-            .plan(&self.gpu, &self.bufs, frame.time(), self.next_id);
+            .plan(&self.gpu, frame.recorder(), &self.bufs, time, self.next_id);
         self.next_id = self.next_id.wrapping_add(n);
         self.grow_bound(n);
         let s = &self.sources;

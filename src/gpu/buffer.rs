@@ -5,6 +5,21 @@ use crate::error::{CascataError, Result};
 use bytemuck::Pod;
 use std::marker::PhantomData;
 
+/// Where buffer writes go: the queue now ([`Gpu`]: [`Gpu::write_buffer`]), or a frame's
+/// recorder, which writes them where the frame is submitted ([`super::Recorder::upload`]: on
+/// the submit thread for a frame handed over, so the caller's thread pays a copy of the bytes,
+/// not wgpu's staging of a write, about 15-20 us each on lavapipe's host).
+pub trait Upload {
+    /// Writes `data` into `buffer` at byte `offset`, before the next commands submitted.
+    fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]);
+}
+
+impl Upload for Gpu {
+    fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        self.write_buffer(buffer, offset, data);
+    }
+}
+
 /// A GPU buffer holding `len` elements of a `#[repr(C)]` [`Pod`] type.
 #[derive(Debug)]
 pub struct GpuArray<T: Pod> {
@@ -76,6 +91,15 @@ impl<T: Pod> GpuArray<T> {
                 first * std::mem::size_of::<T>() as u64,
                 bytemuck::cast_slice(data),
             );
+        }
+    }
+
+    /// Writes `data` starting at element `first` through `up`: the queue now ([`Gpu`]), or
+    /// with a frame ([`super::Recorder`]).
+    pub fn upload(&self, up: &mut impl Upload, first: u64, data: &[T]) {
+        if !data.is_empty() {
+            let offset = first * std::mem::size_of::<T>() as u64;
+            up.upload(&self.buffer, offset, bytemuck::cast_slice(data));
         }
     }
 

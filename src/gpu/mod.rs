@@ -10,13 +10,13 @@ pub(crate) mod scan;
 mod submit;
 mod timer;
 
-pub use buffer::{GpuArray, TextureReader, read_buffer};
+pub use buffer::{GpuArray, TextureReader, Upload, read_buffer};
 pub use kernel::{ComputeKernel, PRELUDE, dispatch_grid, shader_module, shader_source};
 pub use layout::{GroupLayout, Slot};
 pub use readback::ReadbackRing;
 pub use recorder::Recorder;
 pub use scan::PrefixScan;
-pub use submit::{AfterSubmit, Commands, Head};
+pub use submit::{AfterSubmit, Commands, Head, Write};
 pub use timer::{PassTiming, Profiler, TimingTable, compute_pass};
 
 use crate::error::{CascataError, Result};

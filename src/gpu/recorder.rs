@@ -19,6 +19,8 @@ pub struct Recorder {
     /// Passes recorded into an encoder of their own submitted before `enc`, when the frame is
     /// finished (on the submit thread: [`Recorder::first`]).
     head: Vec<super::Head>,
+    /// Buffer writes queued with the frame ([`Recorder::upload`]).
+    writes: Vec<super::submit::Write>,
     profiler: Option<Profiler>,
 }
 
@@ -34,6 +36,7 @@ impl Recorder {
             pass: None,
             tail: None,
             head: Vec::new(),
+            writes: Vec::new(),
             profiler,
         }
     }
@@ -72,6 +75,15 @@ impl Recorder {
         self.head.push(f);
     }
 
+    /// Writes `data` into `buffer` at byte `offset` before every command of the frame: the
+    /// bytes are kept and written to the queue where the frame is submitted (on the submit
+    /// thread for a frame handed over). A frame dropped unsubmitted writes nothing. Writes
+    /// made through [`Gpu::write_buffer`] while the frame is recorded land before these.
+    pub fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        self.writes
+            .push(super::submit::Write::new(buffer, offset, data));
+    }
+
     /// The tail encoder, for copies that run after everything the frame records (its
     /// read-backs): unlike [`Recorder::encoder`], it leaves the compute pass open.
     pub fn tail(&mut self) -> &mut wgpu::CommandEncoder {
@@ -92,7 +104,7 @@ impl Recorder {
 
     /// Ends the frame: resolves the timestamps and returns the commands (the tail's last) and
     /// the profiler.
-    pub fn finish(mut self) -> (Vec<wgpu::CommandBuffer>, Option<Profiler>) {
+    fn finish(mut self) -> (Vec<wgpu::CommandBuffer>, Option<Profiler>) {
         self.pass = None;
         if let Some(p) = &self.profiler {
             p.resolve(&mut self.enc);
@@ -110,12 +122,15 @@ impl Recorder {
     /// instead, runs `after`, waits for the timestamps, adds them to the profiler and puts it
     /// back into `home`; returns true when timestamps were taken.
     pub fn submit_later(
-        self,
+        mut self,
         gpu: &Gpu,
         home: &mut Option<Profiler>,
         after: Vec<super::AfterSubmit>,
     ) -> Result<bool> {
         if self.profiler.is_some() {
+            for w in std::mem::take(&mut self.writes) {
+                gpu.write_buffer(&w.buffer, w.offset, &w.data);
+            }
             let (commands, prof) = self.finish();
             gpu.submit(commands);
             for f in after {
@@ -132,6 +147,7 @@ impl Recorder {
         }
         gpu.submit_later(
             super::Commands {
+                writes: self.writes,
                 head: self.head,
                 pass: self.pass,
                 encoder: self.enc,
@@ -140,5 +156,11 @@ impl Recorder {
             after,
         );
         Ok(false)
+    }
+}
+
+impl super::Upload for Recorder {
+    fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        Recorder::upload(self, buffer, offset, data);
     }
 }

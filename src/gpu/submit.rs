@@ -24,9 +24,34 @@ pub type AfterSubmit = Box<dyn FnOnce() + Send>;
 /// Records passes into an encoder of its own (see [`Commands::head`]).
 pub type Head = Box<dyn FnOnce(&mut wgpu::CommandEncoder) + Send>;
 
+/// A buffer write queued with a frame ([`super::Recorder::upload`]).
+pub struct Write {
+    pub(super) buffer: wgpu::Buffer,
+    pub(super) offset: u64,
+    pub(super) data: Vec<u8>,
+}
+
+impl Write {
+    /// `data` for `buffer` at byte `offset`.
+    pub fn new(buffer: &wgpu::Buffer, offset: u64, data: &[u8]) -> Self {
+        Self {
+            buffer: buffer.clone(),
+            offset,
+            data: data.to_vec(),
+        }
+    }
+
+    /// Writes it to `queue` (before the queue's next submit).
+    pub(crate) fn apply(&self, queue: &wgpu::Queue) {
+        queue.write_buffer(&self.buffer, self.offset, &self.data);
+    }
+}
+
 /// A frame's commands as recorded: the compute pass still open in its encoder (ended on the
 /// submit thread, where wgpu encodes what it holds), and the tail encoder submitted after it.
 pub struct Commands {
+    /// Buffer writes that land before every command of the frame.
+    pub writes: Vec<Write>,
     /// Passes recorded first, into an encoder submitted before `encoder`.
     pub head: Vec<Head>,
     /// The open compute pass, if any.
@@ -179,11 +204,15 @@ fn run(
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let Commands {
+        writes,
         head,
         pass,
         encoder,
         tail,
     } = job.commands;
+    for w in &writes {
+        w.apply(queue);
+    }
     let mut buffers: Vec<_> = record_heads(device, head).into_iter().collect();
     drop(pass);
     buffers.push(encoder.finish());

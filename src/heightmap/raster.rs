@@ -8,7 +8,7 @@ use super::record::{FramePasses, LayerPass};
 use super::shapes::{ShapeMesh, tessellate};
 use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
-use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader};
+use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader, Upload};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -387,7 +387,8 @@ impl HeightmapRaster {
     /// recorded commands must be submitted (a frame dropped unsubmitted leaves the ground
     /// layer behind its record; [`HeightmapRaster::redraw_ground`] forgets it).
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
-        self.plan(solids).record(enc, None);
+        let mut gpu = self.gpu.clone();
+        self.plan(solids, &mut gpu).record(enc, None);
     }
 
     /// How many times the ground layer's pass was recorded (diagnostics and tests).
@@ -402,14 +403,14 @@ impl HeightmapRaster {
 
     /// The frame's passes over `solids` as owned data, to record here or on the submit thread
     /// ([`FramePasses::record`]): the CPU work of [`HeightmapRaster::encode`] (the meshes
-    /// cached, the moving slots, the instances written, the draw calls planned) is done now.
-    pub fn plan(&mut self, solids: &[Solid]) -> FramePasses {
+    /// cached, the moving slots, the draw calls planned) is done now, the instances and the
+    /// slots written through `up` (with the frame: [`crate::gpu::Recorder::upload`]).
+    pub fn plan(&mut self, solids: &[Solid], up: &mut impl Upload) -> FramePasses {
         self.refresh_cache(solids);
         let (slot_of, used) = moving_slots(&self.spec, solids);
         self.used = used;
         let slots_offset = std::mem::offset_of!(HeightmapGrid, slots) as u64;
-        self.gpu
-            .write_buffer(&self.grid, slots_offset, bytemuck::bytes_of(&used));
+        up.upload(&self.grid, slots_offset, bytemuck::bytes_of(&used));
         // The instances in the order of the draw calls: by pass, then by mesh size.
         let classes: Vec<(PassOf, u32)> = (solids.iter().zip(&slot_of))
             .map(|(v, &slot)| {
@@ -443,7 +444,7 @@ impl HeightmapRaster {
         }
         let ib = self.instances.as_ref().unwrap();
         if !inst.is_empty() {
-            self.gpu.write_buffer(ib, 0, bytemuck::cast_slice(&inst));
+            up.upload(ib, 0, bytemuck::cast_slice(&inst));
         }
         let meshes = self.meshes.as_ref().unwrap();
         // The ground layer only where its fixed solids changed since it was last drawn.
