@@ -301,13 +301,14 @@ fn print_cpu(per_frame: &mut [f64], submit_thread: &mut [f64], stages: &[StepTim
             stages.iter().map(|t| f(t).as_secs_f64()).sum::<f64>() * 1e6 / stages.len() as f64
         };
         line += &format!(
-            "; stages (mean): impulses in {:.0}, bodies to GPU {:.0}, begin {:.0}, raster {:.0}, stages {:.0}, submit {:.0}",
+            "; stages (mean): impulses in {:.0}, bodies to GPU {:.0}, begin {:.0}, raster {:.0}, stages {:.0}, submit {:.0}, polls {:.1}",
             mean(|t| t.impulses_in),
             mean(|t| t.bodies_to_gpu),
             mean(|t| t.begin),
             mean(|t| t.raster),
             mean(|t| t.stages),
-            mean(|t| t.submit)
+            mean(|t| t.submit),
+            mean(|t| t.polls)
         );
     }
     println!("{line}");

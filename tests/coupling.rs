@@ -443,6 +443,11 @@ fn a_frame_reports_where_its_cpu_time_went() {
         w.step();
         let s = water.last_timings();
         assert!(s.total() <= call, "stages {s:?} past the call's {call:?}");
+        // The polls are part of the stages (the call polls at least once, for the sums).
+        assert!(
+            s.polls > std::time::Duration::ZERO && s.polls <= s.total(),
+            "polls {s:?}"
+        );
         for (name, d) in [
             ("impulses in", s.impulses_in),
             ("bodies to GPU", s.bodies_to_gpu),

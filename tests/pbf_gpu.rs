@@ -72,10 +72,8 @@ fn pbf_passes_match_cpu() {
 }
 
 /// Checks the GPU's neighbour lists against the CPU twin: the same indices in the same (grid)
-/// order, the full count kept, the first `list_len` entries when there are more; lists written
-/// with several invocations a particle (`d.lane_lists`), lane by lane against
-/// `pbf2013::lane_lists`, each lane keeping its first `list_len / LANES`. A pair within 1e-5
-/// of h^2 may fall either side (the GPU may fuse the multiply-adds of r^2), so those are
+/// order, the full count kept, the first `list_len` entries when there are more. A pair within
+/// 1e-5 of h^2 may fall either side (the GPU may fuse the multiply-adds of r^2), so those are
 /// compared loosely. Returns the most neighbours and how many lists were cut.
 fn check_lists(
     d: &cascata::fluid::DebugArrays,
@@ -84,8 +82,6 @@ fn check_lists(
     p: &FluidParams,
 ) -> (u32, usize) {
     let lists = pbf2013::neighbour_lists(grid, x, p);
-    let by_lane =
-        (!d.lane_lists.is_empty()).then(|| pbf2013::lane_lists(grid, x, p, cascata::fluid::LANES));
     let len = pbf2013::list_len(p) as usize;
     let h2 = p.h * p.h;
     let edge = |i: usize, j: u32| ((x[i] - x[j as usize]).length_squared() - h2).abs() < 1e-5 * h2;
@@ -98,33 +94,17 @@ fn check_lists(
                 .filter(|&j| !edge(i, j))
                 .collect::<Vec<_>>()
         };
-        // One list (or lane) against its twin: the kept prefix of `want`, `slots` at most.
-        let same = |got: &[u32], want: &[u32], slots: usize, what: &str| {
-            let (s_got, s_want) = (sure(got), sure(want));
-            if want.len() <= slots {
-                assert_eq!(s_got, s_want, "{what} of {i}");
-            } else {
-                assert_eq!(s_got[..], s_want[..s_got.len()], "cut {what} of {i}");
-            }
-            let uncertain = want.iter().filter(|&&j| edge(i, j)).count();
-            assert!(
-                got.len().abs_diff(want.len().min(slots)) <= uncertain,
-                "entries kept in the {what} of {i}"
+        let (s_got, s_want) = (sure(got), sure(want));
+        if count <= len {
+            assert_eq!(s_got, s_want, "neighbour list of {i}");
+        } else {
+            assert_eq!(
+                s_got[..],
+                s_want[..s_got.len()],
+                "cut neighbour list of {i}"
             );
-            want.len() > slots
-        };
-        let was_cut = match &by_lane {
-            None => same(got, want, len, "neighbour list"),
-            Some(lanes) => {
-                let slots = len / cascata::fluid::LANES as usize;
-                let mut any = false;
-                for (l, (g, w)) in d.lane_lists[i].iter().zip(&lanes[i]).enumerate() {
-                    any |= same(g, w, slots, &format!("lane {l}'s list"));
-                }
-                any
-            }
-        };
-        cut += was_cut as usize;
+            cut += 1;
+        }
         assert!(
             got.iter().all(|j| want.contains(j) || edge(i, *j)),
             "list of {i}"
@@ -134,9 +114,7 @@ fn check_lists(
             count.abs_diff(want.len()) <= uncertain,
             "neighbour count of {i}"
         );
-        if by_lane.is_none() {
-            assert_eq!(got.len(), count.min(len), "entries kept of {i}");
-        }
+        assert_eq!(got.len(), count.min(len), "entries kept of {i}");
         most = most.max(count as u32);
     }
     assert_eq!(d.state.max_neighbours, most, "the frame's most neighbours");

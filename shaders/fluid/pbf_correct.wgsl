@@ -32,12 +32,9 @@ struct Correction {
 fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
     let scale = P.mass / P.rest_density;
     var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
-    let n = list_end(list_count[i], step, P);
+    let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
-        if j == i {
-            break;
-        }
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {

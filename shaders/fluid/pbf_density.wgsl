@@ -12,9 +12,8 @@
 // with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,
 // the full count stored, the frame's largest in state.max_neighbours); `pbf_density`, every
 // later sweep, sums over those lists (pairs that left h since drop out by the r < h test), as
-// pbf_correct and pbf_velocity do. Below a few hundred thousand particles both run with
-// LANES invocations a particle (`_lanes`, at the end). CPU twins:
-// `sph::pbf2013::constraint_terms`, `neighbour_lists`, `lane_lists`.
+// pbf_correct and pbf_velocity do. CPU twins: `sph::pbf2013::constraint_terms`,
+// `neighbour_lists`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
@@ -122,12 +121,9 @@ fn pbf_density(
 // `s` plus the pairs within h of particle i over list entries first, first + step, ...
 fn list_sums(s0: Sums, i: u32, xi: vec3<f32>, first: u32, step: u32) -> Sums {
     var s = s0;
-    let n = list_end(list_count[i], step, P);
+    let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
-        if j == i {
-            break;
-        }
         let d = xi - pos[j].xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {
@@ -175,85 +171,5 @@ fn pbf_density_lanes(
             t.count += part_n[l];
         }
         store(id.i, xi, t);
-    }
-}
-
-// The listing sweep with LANES invocations a particle (as `pbf_density_lanes`). Lane l visits
-// the candidates whose place in the 27 cells' visiting order is l mod LANES (the place runs on
-// across the rows, so the lanes share every row's candidates evenly) and keeps its k-th
-// neighbour at entry k LANES + l, its first P.list_len / LANES of them; when they end before
-// its slots do, the next slot holds i itself, where the later sweeps' lanes stop (prelude
-// `list_end`). Each lane's entries come in grid order and the first lane adds the lanes' sums
-// and counts in lane order: deterministic. CPU twin of the lists: `sph::pbf2013::lane_lists`.
-var<workgroup> part_full: array<u32, 256>;
-
-@compute @workgroup_size(256)
-fn pbf_density_listing_lanes(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) lid: u32,
-) {
-    let id = lane_id(wid, nwg, lid);
-    let i = id.i;
-    let valid = i < cell_start[P.num_cells];
-    var xi = vec3<f32>(0.0);
-    var s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
-    var n = 0u;
-    if valid {
-        xi = pos[i].xyz;
-        let c = cell_coords(xi, P);
-        let slots = P.list_len / LANES;
-        var seen = 0u;
-        for (var dz = -1; dz <= 1; dz++) {
-            for (var dy = -1; dy <= 1; dy++) {
-                let rr = row_cells(c, dy, dz, P);
-                if rr.x == rr.y {
-                    continue;
-                }
-                let a = cell_start[rr.x];
-                let b = cell_start[rr.y];
-                // This lane's first candidate of the row: place seen + t = lane mod LANES.
-                let first = a + (id.lane + LANES - seen % LANES) % LANES;
-                for (var j = first; j < b; j += LANES) {
-                    let d = xi - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if r2 < P.h2 && j != i {
-                        if n < slots {
-                            list[list_word(i, n * LANES + id.lane, P)] = j;
-                            add_pair(&s, i, j, d, r2);
-                        }
-                        n += 1u;
-                    }
-                }
-                seen += b - a;
-            }
-        }
-        if n < slots {
-            list[list_word(i, n * LANES + id.lane, P)] = i;
-        }
-    }
-    part_w[lid] = s.w;
-    part_g[lid] = vec4<f32>(s.grad, s.others);
-    part_n[lid] = s.count;
-    part_full[lid] = n;
-    workgroupBarrier();
-    var total = 0u;
-    if valid && id.lane == 0u {
-        var t = own_sums();
-        for (var q = 0u; q < LANES; q++) {
-            let l = id.lp + q * PER_LANE_GROUP;
-            t.w += part_w[l];
-            t.grad += part_g[l].xyz;
-            t.others += part_g[l].w;
-            t.count += part_n[l];
-            total += part_full[l];
-        }
-        list_count[i] = total;
-        store(i, xi, t);
-    }
-    atomicMax(&wg_most, total);
-    workgroupBarrier();
-    if lid == 0u {
-        atomicMax(&state.max_neighbours, atomicLoad(&wg_most));
     }
 }

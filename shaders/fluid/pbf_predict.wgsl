@@ -1,6 +1,6 @@
 // PBF predict (Macklin and Müller 2013): v* = v + dt g, x* = x + dt v* (m/s, m), with no wall
 // response yet (the iterations clamp); the start x goes to `start` in this unsorted order, and
-// the grid carries it into sorted order (`grid_carry.wgsl`) as `prev`, the start A of each
+// the grid carries it into sorted order (`grid_permute_carry`) as `prev`, the start A of each
 // particle's segment A -> B for the contact search. CPU twin: `sph::pbf2013::predict`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;

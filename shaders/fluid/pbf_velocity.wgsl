@@ -32,12 +32,9 @@ fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
 // sum_j (m / rho_j) (v_j - v_i) W_poly6(r) without the factor c (m/s).
 fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step: u32) -> vec3<f32> {
     var dv = vec3<f32>(0.0);
-    let n = list_end(list_count[i], step, P);
+    let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
-        if j == i {
-            break;
-        }
         let xj = pos[j].xyz;
         let d = xi - xj;
         let r2 = dot(d, d);

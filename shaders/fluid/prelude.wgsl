@@ -299,18 +299,6 @@ fn list_kept(count: u32, sp: SimParams) -> u32 {
     return min(count, sp.list_len);
 }
 
-// The end of particle i's entries for a sweep taking entries first, first + step, ...: its
-// kept count with one invocation a particle (step 1: the lists of `pbf_density_listing`);
-// with LANES of them, the lanes' slots (the lists of `pbf_density_listing_lanes`, where a
-// lane's entries end early at i itself). Sweeps stop at an entry i in both cases (one
-// invocation's lists never hold it).
-fn list_end(count: u32, step: u32, sp: SimParams) -> u32 {
-    if step == 1u {
-        return list_kept(count, sp);
-    }
-    return sp.list_len / step * step;
-}
-
 // x moved back inside the closed faces of the domain (m).
 fn clamp_to_walls(x: vec3<f32>, sp: SimParams) -> vec3<f32> {
     var y = x;

@@ -25,6 +25,9 @@ pub struct StepTimings {
     /// command buffer finished and submitted (`wgpu::CommandEncoder::finish` replays the
     /// frame into the driver's commands here), and the impulse prediction.
     pub submit: Duration,
+    /// Of the stages above, the time in the device's polls ([`crate::Gpu::poll_time`]: the
+    /// read-backs' callbacks, and wgpu freeing what finished frames held).
+    pub polls: Duration,
 }
 
 impl StepTimings {

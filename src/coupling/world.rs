@@ -180,6 +180,7 @@ impl WaterWorld {
     ) -> Result<()> {
         self.waited = Duration::ZERO;
         let mut t = StepTimings::default();
+        let polled = self.fluid.gpu().poll_time();
         let mut lap = Lap::start();
         // Impulses in: the sums that came back, applied to the bodies; the answers that came
         // back, read into the bodies' water data.
@@ -297,6 +298,7 @@ impl WaterWorld {
             }
         }
         lap.lap(&mut t.submit);
+        t.polls = self.fluid.gpu().poll_time().saturating_sub(polled);
         self.timings = t;
         self.frame += 1;
         Ok(())

@@ -251,7 +251,6 @@ impl GpuFluid {
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
-                self.list_rows = rows;
                 frame.rec.stage("pbf_density_listing", |p| {
                     pbf.encode_density(p, cur, upper, true, false, rows)
                 })

@@ -39,13 +39,10 @@ pub struct DebugArrays {
     pub prev: Vec<[f32; 4]>,
     pub cell_start: Vec<u32>,
     pub state: buffers::StateGpu,
-    /// PBF: each particle's neighbour list (its kept entries, in grid order) and full count;
-    /// empty under WCSPH.
+    /// PBF: each particle's neighbour list (its kept entries) and full count; empty under
+    /// WCSPH.
     pub lists: Vec<Vec<u32>>,
     pub list_counts: Vec<u32>,
-    /// PBF, lists written with [`LANES`] invocations a particle ([`Rows::Split`]): each
-    /// particle's entries by lane (empty otherwise); `lists` holds their union.
-    pub lane_lists: Vec<Vec<Vec<u32>>>,
     /// PBF: each particle's lambda (empty under WCSPH).
     pub lambda: Vec<f32>,
 }
@@ -67,8 +64,6 @@ pub struct GpuFluid {
     /// PBF: the grid was rebuilt since the neighbour lists were written (the next density
     /// sweep writes them).
     lists_stale: bool,
-    /// The spread the lists were last written with (their layout: [`GpuFluid::debug_read`]).
-    list_rows: Rows,
     /// PBF, inside a substep's iterations: the latest positions x* are in the scratch array
     /// (a correction wrote them there), not in the particle array; the next correction writes
     /// them back ([`GpuFluid::correct_positions`]).
@@ -132,7 +127,6 @@ impl GpuFluid {
                 crate::params::Solver::Wcsph => None,
             },
             lists_stale: true,
-            list_rows: Rows::Whole,
             in_scratch: false,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
@@ -432,7 +426,6 @@ impl GpuFluid {
         let c = self.cur;
         let g = &self.gpu;
         let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
-        let mut lane_lists = Vec::new();
         if self.pbf.is_some() {
             lambda = self.bufs.lambda.read(g, n)?;
             let (len, stride) = (
@@ -441,41 +434,12 @@ impl GpuFluid {
             );
             let all = self.bufs.list.read(g, self.bufs.list.len())?;
             list_counts = self.bufs.list_count.read(g, n)?;
-            let word = |i: usize, k: usize| all[k * stride + i];
-            match self.list_rows {
-                Rows::Whole => {
-                    lists = (0..n as usize)
-                        .map(|i| {
-                            let kept = (list_counts[i] as usize).min(len);
-                            (0..kept).map(|k| word(i, k)).collect()
-                        })
-                        .collect();
-                }
-                Rows::Split => {
-                    // Lane l's entries at k LANES + l, ending at i itself or its slots' end.
-                    let lanes = LANES as usize;
-                    lane_lists = (0..n as usize)
-                        .map(|i| {
-                            (0..lanes)
-                                .map(|l| {
-                                    (0..len / lanes)
-                                        .map(|k| word(i, k * lanes + l))
-                                        .take_while(|&j| j as usize != i)
-                                        .collect()
-                                })
-                                .collect()
-                        })
-                        .collect();
-                    lists = lane_lists
-                        .iter()
-                        .map(|l: &Vec<Vec<u32>>| {
-                            let mut all = l.concat();
-                            all.sort_unstable();
-                            all
-                        })
-                        .collect();
-                }
-            }
+            lists = (0..n as usize)
+                .map(|i| {
+                    let kept = (list_counts[i] as usize).min(len);
+                    (0..kept).map(|k| all[k * stride + i]).collect()
+                })
+                .collect();
         }
         Ok(DebugArrays {
             count: self.known.count,
@@ -490,7 +454,6 @@ impl GpuFluid {
             state: self.known,
             lists,
             list_counts,
-            lane_lists,
             lambda,
         })
     }

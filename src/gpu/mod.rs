@@ -50,6 +50,8 @@ pub struct Gpu {
     uncaptured: Arc<AtomicU64>,
     last: Arc<Mutex<Option<wgpu::SubmissionIndex>>>,
     submitter: Arc<submit::Submitter>,
+    /// Nanoseconds spent in [`Gpu::poll`] so far (by any clone).
+    polled: Arc<AtomicU64>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -132,6 +134,7 @@ impl Gpu {
             uncaptured,
             last: Arc::default(),
             submitter: Arc::default(),
+            polled: Arc::default(),
         })
     }
 
@@ -147,6 +150,7 @@ impl Gpu {
             uncaptured: Arc::default(),
             last: Arc::default(),
             submitter: Arc::default(),
+            polled: Arc::default(),
         }
     }
 
@@ -297,10 +301,19 @@ impl Gpu {
     /// submit thread met (without waiting for the frames it still holds).
     pub fn poll(&self) -> Result<()> {
         self.submitter.take_error()?;
-        self.device
-            .poll(wgpu::PollType::Poll)
-            .map(|_| ())
-            .map_err(|e| self.poll_error(e))
+        let t = std::time::Instant::now();
+        let r = self.device.poll(wgpu::PollType::Poll);
+        let ns = t.elapsed().as_nanos() as u64;
+        self.polled
+            .fetch_add(ns, std::sync::atomic::Ordering::Relaxed);
+        r.map(|_| ()).map_err(|e| self.poll_error(e))
+    }
+
+    /// The time this context (all its clones) has spent in [`Gpu::poll`] so far: wgpu
+    /// delivers the map callbacks of finished read-backs and frees what finished submissions
+    /// held (the staging buffers of their writes among them) there.
+    pub fn poll_time(&self) -> std::time::Duration {
+        std::time::Duration::from_nanos(self.polled.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     fn poll_error(&self, e: wgpu::PollError) -> CascataError {

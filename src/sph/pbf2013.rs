@@ -186,35 +186,6 @@ pub fn neighbour_lists(grid: &NeighbourGrid, sorted: &[Vec3], p: &FluidParams) -
         .collect()
 }
 
-/// The neighbour lists of the listing sweep with `lanes` invocations a particle
-/// (`pbf_density_listing_lanes`, [`crate::fluid::Rows::Split`]): lane l takes the candidates
-/// whose place in the grid's visiting order ([`NeighbourGrid::candidate_rows`], the place
-/// running on across the rows) is l mod `lanes`, and lists its j != i with |x_i - x_j| < h in
-/// that order. `result[i][l]` is lane l's list of particle i; their union is
-/// [`neighbour_lists`]. Uncapped: the GPU keeps each lane's first [`list_len`] / `lanes`.
-pub fn lane_lists(
-    grid: &NeighbourGrid,
-    sorted: &[Vec3],
-    p: &FluidParams,
-    lanes: u32,
-) -> Vec<Vec<Vec<u32>>> {
-    let (h2, lanes) = (p.h * p.h, lanes.max(1) as usize);
-    sorted
-        .iter()
-        .enumerate()
-        .map(|(i, &xi)| {
-            let mut l = vec![Vec::new(); lanes];
-            let candidates = grid.candidate_rows(xi).flatten();
-            for (place, j) in candidates.enumerate() {
-                if j != i && (xi - sorted[j]).length_squared() < h2 {
-                    l[place % lanes].push(j as u32);
-                }
-            }
-            l
-        })
-        .collect()
-}
-
 /// Substeps of a frame of `dt` seconds (s) when the fastest particle moves at `v_max` (m/s):
 /// at least `s.substeps`, and enough that (v_max + |g| dt) dt_sub <= max_move h; at most
 /// `max_substeps`.

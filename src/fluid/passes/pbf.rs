@@ -1,7 +1,8 @@
 //! The position-based solver's passes (Macklin and Müller 2013, `shaders/fluid/pbf_*.wgsl`;
 //! CPU twins in [`crate::sph::pbf2013`]): predict (the grid carries the start positions into
-//! sorted order, [`super::GridPass`]), the density constraint (the substep's first sweep writing the neighbour lists the others
-//! read), the position correction and the velocity update.
+//! sorted order, [`super::GridPass`]), the density constraint (the substep's first sweep
+//! writing the neighbour lists the others read), the position correction and the velocity
+//! update.
 
 use super::{Rows, shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
@@ -178,10 +179,7 @@ impl PbfPasses {
                     b.scratch.raw(),
                 ]
             }),
-            listing: density((
-                "pbf_density_listing",
-                Some(("pbf_density_listing_lanes", PER_LANE_GROUP)),
-            )),
+            listing: density(("pbf_density_listing", None)),
             density: later,
             correct,
             density_in_scratch,
