@@ -13,7 +13,8 @@
 use crate::queries::{WaterAnswer, WaterQuery};
 use glam::Vec3;
 use rapier3d::prelude::{ColliderHandle, ColliderSet, RigidBodyHandle, RigidBodySet};
-use std::collections::{HashMap, VecDeque};
+use foldhash::HashMap;
+use std::collections::VecDeque;
 
 /// The water's effect on one body.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

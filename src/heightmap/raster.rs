@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader, Upload};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
-use std::collections::HashMap;
+use foldhash::HashMap;
 
 /// `shaders/heightmap/raster.wgsl`.
 pub(crate) const SOURCE: &str = include_str!("../../shaders/heightmap/raster.wgsl");
@@ -279,7 +279,7 @@ impl HeightmapRaster {
             used: 1,
             surface,
             owner,
-            cache: HashMap::new(),
+            cache: HashMap::default(),
             mesh_layout,
             meshes: None,
             instances: None,
