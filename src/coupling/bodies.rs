@@ -5,12 +5,12 @@
 
 use super::gpu_bodies::BodyGpu;
 use crate::heightmap::Solid;
+use foldhash::{HashMap, HashSet};
 use glam::Vec3;
 use rapier3d::prelude::{
     Collider, ColliderHandle, ColliderSet, InteractionGroups, RigidBody, RigidBodyHandle,
     RigidBodySet,
 };
-use foldhash::{HashMap, HashSet};
 
 /// Compact ids of the bodies the water sees; texel owners are id + 1. Ids are kept for a
 /// body's life (a removed body's id draws nothing and gets a zero [`BodyGpu`]).

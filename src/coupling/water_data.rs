@@ -11,9 +11,9 @@
 //! water up to the stream's top.
 
 use crate::queries::{WaterAnswer, WaterQuery};
+use foldhash::HashMap;
 use glam::Vec3;
 use rapier3d::prelude::{ColliderHandle, ColliderSet, RigidBodyHandle, RigidBodySet};
-use foldhash::HashMap;
 use std::collections::VecDeque;
 
 /// The water's effect on one body.

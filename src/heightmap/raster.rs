@@ -10,8 +10,8 @@ use super::{HeightmapSpec, Layer, MOVING_SLOTS, Solid, Texel, moving_slots};
 use crate::error::Result;
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot, TextureReader, Upload};
 use bytemuck::{Pod, Zeroable};
-use glam::Vec3;
 use foldhash::HashMap;
+use glam::Vec3;
 
 /// `shaders/heightmap/raster.wgsl`.
 pub(crate) const SOURCE: &str = include_str!("../../shaders/heightmap/raster.wgsl");
