@@ -133,7 +133,7 @@ fn contact_once(
             }
         })
         .collect();
-    gpu_bodies.upload(&mut gpu.clone(), &body_data);
+    gpu_bodies.upload(&mut &*gpu, &body_data);
     let dt = 4e-3;
     f.debug_stages(dt, stages).unwrap();
     let before = f.debug_read().unwrap();

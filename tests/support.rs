@@ -121,7 +121,7 @@ fn support_terms_and_body_update_match_cpu() {
             }
         })
         .collect();
-    gpu_bodies.upload(&mut gpu.clone(), &body_data);
+    gpu_bodies.upload(&mut &gpu, &body_data);
     let dt = 2e-4;
     let layers = Layers {
         spec: &spec,

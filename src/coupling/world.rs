@@ -420,7 +420,7 @@ impl WaterWorld {
         colliders: &ColliderSet,
     ) -> Result<Vec<Visible>> {
         let (visible, packed) = self.visible_bodies(bodies, colliders)?;
-        self.bodies.upload(&mut self.fluid.gpu().clone(), &packed);
+        self.bodies.upload(&mut self.fluid.gpu(), &packed);
         Ok(visible)
     }
 

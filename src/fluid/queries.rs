@@ -99,8 +99,8 @@ impl Queries {
 impl GpuFluid {
     /// Sets the queries every following frame answers (at most [`MAX_QUERIES`]; none to stop).
     pub fn set_queries(&mut self, queries: &[WaterQuery]) -> Result<()> {
-        let mut gpu = self.gpu.clone();
-        self.write_queries(queries, &mut gpu)
+        let gpu = self.gpu.clone();
+        self.write_queries(queries, &mut &gpu)
     }
 
     /// [`GpuFluid::set_queries`] from this frame on, written with the frame (the coupling's

@@ -5,7 +5,7 @@ use crate::error::{CascataError, Result};
 use bytemuck::Pod;
 use std::marker::PhantomData;
 
-/// Where buffer writes go: the queue now ([`Gpu`]: [`Gpu::write_buffer`]), or a frame's
+/// Where buffer writes go: the queue now (`&Gpu`: [`Gpu::write_buffer`]), or a frame's
 /// recorder, which writes them where the frame is submitted ([`super::Recorder::upload`]: on
 /// the submit thread for a frame handed over, so the caller's thread pays a copy of the bytes,
 /// not wgpu's staging of a write, about 15-20 us each on lavapipe's host).
@@ -14,7 +14,7 @@ pub trait Upload {
     fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]);
 }
 
-impl Upload for Gpu {
+impl Upload for &Gpu {
     fn upload(&mut self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
         self.write_buffer(buffer, offset, data);
     }
@@ -85,16 +85,10 @@ impl<T: Pod> GpuArray<T> {
 
     /// Writes `data` starting at element `first` (queued; applied before the next submit).
     pub fn write(&self, gpu: &Gpu, first: u64, data: &[T]) {
-        if !data.is_empty() {
-            gpu.write_buffer(
-                &self.buffer,
-                first * std::mem::size_of::<T>() as u64,
-                bytemuck::cast_slice(data),
-            );
-        }
+        self.upload(&mut &*gpu, first, data);
     }
 
-    /// Writes `data` starting at element `first` through `up`: the queue now ([`Gpu`]), or
+    /// Writes `data` starting at element `first` through `up`: the queue now (`&Gpu`), or
     /// with a frame ([`super::Recorder`]).
     pub fn upload(&self, up: &mut impl Upload, first: u64, data: &[T]) {
         if !data.is_empty() {

@@ -387,8 +387,8 @@ impl HeightmapRaster {
     /// recorded commands must be submitted (a frame dropped unsubmitted leaves the ground
     /// layer behind its record; [`HeightmapRaster::redraw_ground`] forgets it).
     pub fn encode(&mut self, enc: &mut wgpu::CommandEncoder, solids: &[Solid]) {
-        let mut gpu = self.gpu.clone();
-        self.plan(solids, &mut gpu).record(enc, None);
+        let gpu = self.gpu.clone();
+        self.plan(solids, &mut &gpu).record(enc, None);
     }
 
     /// How many times the ground layer's pass was recorded (diagnostics and tests).

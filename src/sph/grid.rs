@@ -95,28 +95,9 @@ impl NeighbourGrid {
         }
     }
 
-    /// The sorted index ranges of the 3 x 3 rows of 3 cells around `p`, in the order the GPU
-    /// passes visit them (z, then y; each row's cells x-1..x+1 contiguous): every candidate
-    /// neighbour of `p` once, in ascending order.
-    pub fn candidate_rows(&self, p: Vec3) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
-        let [nx, ny, nz] = self.spec.dims;
-        let c = self.spec.coords(p);
-        let x0 = c[0].saturating_sub(1);
-        let x1 = (c[0] + 1).min(nx - 1);
-        let ys = c[1].saturating_sub(1)..=(c[1] + 1).min(ny - 1);
-        (c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1)).flat_map(move |z| {
-            ys.clone().map(move |y| {
-                let row = nx * (y + ny * z);
-                self.cell_start[(row + x0) as usize] as usize
-                    ..self.cell_start[(row + x1 + 1) as usize] as usize
-            })
-        })
-    }
-
     /// Calls `f(j, r_ij, r^2)` for every sorted index j with |p - x_j|^2 < h^2, where
     /// r_ij = p - x_j and `sorted` are the positions in sorted order. Includes p itself if it
-    /// is one of the particles. Visits the same 3 x 3 rows of 3 cells as the GPU passes
-    /// ([`NeighbourGrid::candidate_rows`]).
+    /// is one of the particles. Visits the same 3 x 3 rows of 3 cells as the GPU passes.
     pub fn for_each_neighbour(
         &self,
         sorted: &[Vec3],
@@ -124,12 +105,21 @@ impl NeighbourGrid {
         h2: f32,
         mut f: impl FnMut(usize, Vec3, f32),
     ) {
-        for rows in self.candidate_rows(p) {
-            for (j, &xj) in sorted.iter().enumerate().take(rows.end).skip(rows.start) {
-                let d = p - xj;
-                let r2 = d.dot(d);
-                if r2 < h2 {
-                    f(j, d, r2);
+        let [nx, ny, nz] = self.spec.dims;
+        let c = self.spec.coords(p);
+        let x0 = c[0].saturating_sub(1);
+        let x1 = (c[0] + 1).min(nx - 1);
+        for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
+            for y in c[1].saturating_sub(1)..=(c[1] + 1).min(ny - 1) {
+                let row = nx * (y + ny * z);
+                let a = self.cell_start[(row + x0) as usize] as usize;
+                let b = self.cell_start[(row + x1 + 1) as usize] as usize;
+                for (j, &xj) in sorted.iter().enumerate().take(b).skip(a) {
+                    let d = p - xj;
+                    let r2 = d.dot(d);
+                    if r2 < h2 {
+                        f(j, d, r2);
+                    }
                 }
             }
         }

@@ -124,7 +124,7 @@ pub fn slab_box_and_ball(
             }
         })
         .collect();
-    gpu_bodies.upload(&mut gpu.clone(), &body_data);
+    gpu_bodies.upload(&mut &*gpu, &body_data);
     let texels = super::heightmap::read(&raster);
     let scene = BodyScene {
         raster,

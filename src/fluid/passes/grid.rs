@@ -91,15 +91,15 @@ impl GridPass {
             ],
         );
         let m = shader(gpu, "grid_permute", source("grid_permute"));
-        let permuted = [ru, ru, r4, r4, ru, w4, w4, wu];
-        let permute = match carry {
-            false => ComputeKernel::new(gpu, &m, "grid_permute", &permuted),
+        let mut slots = vec![ru, ru, r4, r4, ru, w4, w4, wu];
+        let entry = match carry {
+            false => "grid_permute",
             true => {
-                let carried = [Slot::read::<[u32; 2]>(), r4, w4];
-                let slots: Vec<Slot> = permuted.into_iter().chain(carried).collect();
-                ComputeKernel::new(gpu, &m, "grid_permute_carry", &slots)
+                slots.extend([Slot::read::<[u32; 2]>(), r4, w4]);
+                "grid_permute_carry"
             }
         };
+        let permute = ComputeKernel::new(gpu, &m, entry, &slots);
         // After the scatter from `[c]` the particles are in `[1 - c]`.
         let rank_groups = [0, 1].map(|c| {
             rank.bind(
@@ -115,27 +115,20 @@ impl GridPass {
             )
         });
         let permute_groups = [0, 1].map(|c| {
-            permute.bind(
-                gpu,
-                &[
-                    b.cells.raw(),
-                    b.slots.raw(),
-                    b.pos[1 - c].raw(),
-                    b.vel[1 - c].raw(),
-                    b.ids[1 - c].raw(),
-                    b.pos[c].raw(),
-                    b.vel[c].raw(),
-                    b.ids[c].raw(),
-                ]
-                .into_iter()
-                .chain(
-                    carry
-                        .then_some([b.cellrank.raw(), b.scratch.raw(), b.prev.raw()])
-                        .into_iter()
-                        .flatten(),
-                )
-                .collect::<Vec<_>>(),
-            )
+            let mut buffers = vec![
+                b.cells.raw(),
+                b.slots.raw(),
+                b.pos[1 - c].raw(),
+                b.vel[1 - c].raw(),
+                b.ids[1 - c].raw(),
+                b.pos[c].raw(),
+                b.vel[c].raw(),
+                b.ids[c].raw(),
+            ];
+            if carry {
+                buffers.extend([b.cellrank.raw(), b.scratch.raw(), b.prev.raw()]);
+            }
+            permute.bind(gpu, &buffers)
         });
         let m = shader(gpu, "grid_clear", source("grid_clear"));
         let clear = ComputeKernel::new(gpu, &m, "grid_clear", &[wu]);
