@@ -250,15 +250,20 @@ fn resolve_imports(src: &str) -> String {
 }
 
 fn parse(label: &str, src: &str) -> naga::Module {
+    parse_with_info(label, src).0
+}
+
+/// The module and its validation info (which globals each entry point uses).
+fn parse_with_info(label: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(src)
         .unwrap_or_else(|e| panic!("{label}: {}", e.emit_to_string(src)));
-    naga::valid::Validator::new(
+    let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::all(),
     )
     .validate(&module)
     .unwrap_or_else(|e| panic!("{label}: {}", e.emit_to_string(src)));
-    module
+    (module, info)
 }
 
 /// (size, named members' (name, offset)) of struct `name` in `m`.
@@ -301,6 +306,36 @@ fn every_shader_parses_and_validates() {
             f.display()
         );
     }
+}
+
+#[test]
+fn every_kernel_fits_the_workgroup_memory_the_device_is_asked_for() {
+    // `Gpu::check_limits` asks the adapter for WORKGROUP_STORAGE bytes of workgroup memory:
+    // every compute entry point's workgroup variables (those it or its callees use) fit.
+    let mut largest = (0, String::new());
+    for (label, src) in modules() {
+        let (m, info) = parse_with_info(&label, &src);
+        for (k, ep) in m.entry_points.iter().enumerate() {
+            let uses = info.get_entry_point(k);
+            let bytes: u32 = m
+                .global_variables
+                .iter()
+                .filter(|(h, g)| g.space == naga::AddressSpace::WorkGroup && !uses[*h].is_empty())
+                .map(|(_, g)| m.types[g.ty].inner.size(m.to_ctx()))
+                .sum();
+            assert!(
+                bytes <= crate::gpu::WORKGROUP_STORAGE,
+                "{label}::{} uses {bytes} bytes of workgroup memory",
+                ep.name
+            );
+            if bytes > largest.0 {
+                largest = (bytes, format!("{label}::{}", ep.name));
+            }
+        }
+    }
+    // The largest users, PBF's sweeps by lanes and by rows (partial sums, rows' counts),
+    // take 6-7 KB: the sizes are counted, not zero.
+    assert!(largest.0 > 6000, "largest {largest:?}");
 }
 
 #[test]
@@ -392,6 +427,11 @@ fn shared_constants_agree() {
         (
             "PER_LANE_GROUP",
             vec![crate::fluid::passes::PER_LANE_GROUP as f64],
+        ),
+        ("ROWS", vec![crate::fluid::passes::ROWS as f64]),
+        (
+            "PER_ROW_GROUP",
+            vec![crate::fluid::passes::PER_ROW_GROUP as f64],
         ),
         (
             "WORDS_PER_BODY",

@@ -26,6 +26,10 @@ use std::sync::{Arc, Mutex};
 /// Workgroup size of every 1-D compute pass.
 pub const WORKGROUP: u32 = 256;
 
+/// Workgroup memory the crate's kernels need at most (bytes): PBF's listing by rows keeps
+/// its rows' counts and partial sums there (7.2 KB); half of WebGPU's guaranteed 16 KB.
+pub const WORKGROUP_STORAGE: u32 = 8192;
+
 /// What the simulation needs from a device, checked against its actual `limits()`.
 #[derive(Debug, Clone, Copy)]
 pub struct Requirements {
@@ -255,7 +259,7 @@ impl Gpu {
             ),
             (
                 "max_compute_workgroup_storage_size",
-                4 * 4 * WORKGROUP as u64,
+                WORKGROUP_STORAGE as u64,
                 l.max_compute_workgroup_storage_size as u64,
             ),
         ];
