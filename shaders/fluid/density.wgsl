@@ -54,8 +54,6 @@ fn density_pass(
 // The same sum with nine invocations per particle, one per (dy, dz) row of neighbour cells,
 // added in the same row order: more parallelism for small particle counts, where one
 // invocation per particle leaves the GPU mostly idle and each waits on its own loads.
-const SPLIT: u32 = 9u;
-const PER_GROUP: u32 = 28u;
 var<workgroup> part_sum: array<f32, 256>;
 var<workgroup> part_cnt: array<u32, 256>;
 
@@ -65,16 +63,16 @@ fn density_split(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let lp = lid / SPLIT;
-    let r = lid % SPLIT;
-    let i = (wid.y * nwg.x + wid.x) * PER_GROUP + lp;
-    let valid = lp < PER_GROUP && i < cell_start[P.num_cells];
+    let id = row_id(wid, nwg, lid);
+    let i = id.i;
+    let r = id.row;
+    let valid = id.lp < PER_ROW_GROUP && i < cell_start[P.num_cells];
     var sum = 0.0;
     var count = 0u;
     var xi = vec3<f32>(0.0);
     if valid {
         xi = pos[i].xyz;
-        let acc = row_density(xi, row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P));
+        let acc = row_density(xi, row_of(cell_coords(xi, P), r, P));
         sum = acc.x;
         count = u32(acc.y);
     }
@@ -84,7 +82,7 @@ fn density_split(
     if valid && r == 0u {
         var s = 0.0;
         var k = 0u;
-        for (var q = 0u; q < SPLIT; q++) {
+        for (var q = 0u; q < ROWS; q++) {
             s += part_sum[lid + q];
             k += part_cnt[lid + q];
         }

@@ -75,8 +75,6 @@ fn forces_pass(
 
 // The same force with nine invocations per particle (one per neighbour row), see
 // density_split.
-const SPLIT: u32 = 9u;
-const PER_GROUP: u32 = 28u;
 var<workgroup> part_f: array<vec3<f32>, 256>;
 
 @compute @workgroup_size(256)
@@ -85,10 +83,10 @@ fn forces_split(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let lp = lid / SPLIT;
-    let r = lid % SPLIT;
-    let i = (wid.y * nwg.x + wid.x) * PER_GROUP + lp;
-    let valid = lp < PER_GROUP && i < cell_start[P.num_cells];
+    let id = row_id(wid, nwg, lid);
+    let i = id.i;
+    let r = id.row;
+    let valid = id.lp < PER_ROW_GROUP && i < cell_start[P.num_cells];
     var f = vec3<f32>(0.0);
     var xi = vec3<f32>(0.0);
     var rhoi = 1.0;
@@ -98,14 +96,14 @@ fn forces_split(
         let vi = vel[i].xyz;
         rhoi = density[i];
         pi = pressure(rhoi, P);
-        f = row_force(i, xi, vi, pi, row_cells(cell_coords(xi, P), i32(r % 3u) - 1, i32(r / 3u) - 1, P));
+        f = row_force(i, xi, vi, pi, row_of(cell_coords(xi, P), r, P));
     }
     part_f[lid] = f;
     workgroupBarrier();
     var amax = 0.0;
     if valid && r == 0u {
         var s = vec3<f32>(0.0);
-        for (var q = 0u; q < SPLIT; q++) {
+        for (var q = 0u; q < ROWS; q++) {
             s += part_f[lid + q];
         }
         let a = P.gravity + s / rhoi + wall_terms(xi, P).xyz * (pi * P.rest_density / (rhoi * rhoi));

@@ -31,6 +31,30 @@ fn lane_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> LaneId {
     return LaneId((wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp, lid / PER_LANE_GROUP, lp);
 }
 
+// The neighbour sweeps' `_split` entry points (WCSPH's density and forces, PBF's listing):
+// ROWS invocations a particle, one per neighbour row in the visiting order, PER_ROW_GROUP
+// particles a workgroup (`fluid::passes::rows`). Invocation `lid`'s particle i, its row and
+// the particle's place lp (its rows' partial sums sit at lp ROWS + row in workgroup memory).
+const ROWS: u32 = 9u;
+const PER_ROW_GROUP: u32 = 28u;
+
+struct RowId {
+    i: u32,
+    row: u32,
+    lp: u32,
+}
+
+fn row_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> RowId {
+    let lp = lid / ROWS;
+    return RowId((wid.y * nwg.x + wid.x) * PER_ROW_GROUP + lp, lid % ROWS, lp);
+}
+
+// Cells of neighbour row `row` (0..ROWS, dz outer, dy inner, as the whole sweeps visit them)
+// of cell c: `row_cells` at dy = row % 3 - 1, dz = row / 3 - 1.
+fn row_of(c: vec3<u32>, row: u32, sp: SimParams) -> vec2<u32> {
+    return row_cells(c, i32(row % 3u) - 1, i32(row / 3u) - 1, sp);
+}
+
 // Simulation constants, SI units (uniform, written once).
 struct SimParams {
     domain_min: vec3<f32>,

@@ -10,8 +10,10 @@ pub(crate) struct RowPass {
     groups: [wgpu::BindGroup; 2],
 }
 
-/// Particles one workgroup of a split kernel covers (256 invocations, nine per particle).
-const PER_SPLIT_GROUP: u32 = 28;
+/// Invocations a particle of a split kernel, one per neighbour row (WGSL `ROWS`).
+pub(crate) const ROWS: u32 = 9;
+/// Particles one workgroup of a split kernel covers (WGSL `PER_ROW_GROUP`).
+pub(crate) const PER_ROW_GROUP: u32 = crate::gpu::WORKGROUP / ROWS;
 
 impl RowPass {
     /// Builds `fluid/NAME.wgsl` with `slots`, bound to `buffers(c)` for parities 0 and 1.
@@ -43,7 +45,7 @@ impl RowPass {
     ) {
         match rows {
             Rows::Split => {
-                let groups = upper.div_ceil(PER_SPLIT_GROUP);
+                let groups = upper.div_ceil(PER_ROW_GROUP);
                 self.split
                     .dispatch(pass, &self.groups[cur], groups * crate::gpu::WORKGROUP)
             }
