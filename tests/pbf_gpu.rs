@@ -125,38 +125,31 @@ fn check_lists(
 fn a_crowded_particle_keeps_its_first_neighbours() {
     // A block at 0.6 of the spacing (about 4.6 x rho0): every interior particle has more
     // neighbours than its list holds, so the lists are cut; the count stays the full one.
-    // Both listing sweeps (one invocation a particle, one a neighbour row) cut them alike.
     let gpu = common::gpu();
     let mut r = common::rng("a_crowded_particle_keeps_its_first_neighbours");
     let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), 2000);
     p.solver = Solver::Pbf(PbfParams::default());
     let s = p.spacing * r.random_range(0.55..0.65);
     let pos = common::jittered_block(&mut r, Vec3::splat(0.02), [12, 12, 12], s, 0.2);
-    for rows in [Rows::Whole, Rows::Split] {
-        let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
-        f.set_rows(Some(rows));
-        f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
-        f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
-            .unwrap();
-        let d = f.debug_read().unwrap();
-        let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
-        let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
-        let (most, cut) = check_lists(&d, &x, &grid, &p);
-        // The sweep summed the kept neighbours only, as the later ones do.
-        let terms = pbf2013::constraint_terms(&d.lists, &x, &p);
-        for (i, t) in terms.iter().enumerate() {
-            assert!(
-                (d.density[i] - t.rho).abs() <= 1e-4 * t.rho,
-                "rho of {i} ({rows:?})"
-            );
-        }
-        let len = pbf2013::list_len(&p);
-        assert!(
-            most > len && cut > 100,
-            "{cut} lists cut (most {most} of {len}, {rows:?})"
-        );
-        assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
+    let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
+    let d = f.debug_read().unwrap();
+    let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
+    let (most, cut) = check_lists(&d, &x, &grid, &p);
+    // The sweep summed the kept neighbours only, as the later ones do.
+    let terms = pbf2013::constraint_terms(&d.lists, &x, &p);
+    for (i, t) in terms.iter().enumerate() {
+        assert!((d.density[i] - t.rho).abs() <= 1e-4 * t.rho, "rho of {i}");
     }
+    let len = pbf2013::list_len(&p);
+    assert!(
+        most > len && cut > 100,
+        "{cut} lists cut (most {most} of {len})"
+    );
+    assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
 }
 
 fn check_chain(

@@ -7,7 +7,7 @@
 // `pbf_lambda_of`): no pass runs between the density and the correction. A coupling pass
 // that adds the solids' share to a particle's terms (coupling/ground_support.wgsl,
 // body_support.wgsl) writes that particle's lambda again from them.
-// Two sweeps: `pbf_density_listing` (or `_split`), the first sweep after the grid, visits the 27
+// Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
 // cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
 // with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,
 // the full count stored, the frame's largest in state.max_neighbours); `pbf_density`, every
@@ -98,111 +98,6 @@ fn pbf_density_listing(
         store(i, xi, s);
     }
     atomicMax(&wg_most, n);
-    workgroupBarrier();
-    if lid == 0u {
-        atomicMax(&state.max_neighbours, atomicLoad(&wg_most));
-    }
-}
-
-// The listing sweep with ROWS invocations a particle, for small particle counts (as
-// `pbf_density_lanes` for the later sweeps). A row's invocation walks its row once, keeping
-// its first ROW_KEEP hits and their sums; the counts of the rows before it (workgroup memory)
-// say where its entries begin in the particle's list. Where the row's hits all fit in the
-// list (the usual case) it writes the kept ones and walks again only past ROW_KEEP hits;
-// where the list is cut inside or before the row, it walks again, writing and summing the
-// entries that fit. The first row adds the rows' sums in row order. The same lists, counts
-// and kept entries as `pbf_density_listing` (which visits the rows in this order), the sums
-// up to rounding.
-const ROW_KEEP: u32 = 16u;
-
-var<workgroup> row_n: array<u32, 256>;
-
-@compute @workgroup_size(256)
-fn pbf_density_listing_split(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) lid: u32,
-) {
-    let id = row_id(wid, nwg, lid);
-    let i = id.i;
-    let valid = id.lp < PER_ROW_GROUP && i < cell_start[P.num_cells];
-    var xi = vec3<f32>(0.0);
-    var a = 0u;
-    var b = 0u;
-    var hits = 0u;
-    var kept: array<u32, ROW_KEEP>;
-    var s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
-    if valid {
-        xi = pos[i].xyz;
-        let rr = row_of(cell_coords(xi, P), id.row, P);
-        if rr.x != rr.y {
-            a = cell_start[rr.x];
-            b = cell_start[rr.y];
-        }
-        for (var j = a; j < b; j++) {
-            let d = xi - pos[j].xyz;
-            let r2 = dot(d, d);
-            if r2 < P.h2 && j != i {
-                if hits < ROW_KEEP {
-                    kept[hits] = j;
-                }
-                add_pair(&s, i, j, d, r2);
-                hits += 1u;
-            }
-        }
-    }
-    row_n[lid] = hits;
-    workgroupBarrier();
-    let first = id.lp * ROWS;
-    var start = 0u;
-    for (var q = 0u; q < id.row; q++) {
-        start += row_n[first + q];
-    }
-    if start + hits <= P.list_len {
-        for (var q = 0u; q < min(hits, ROW_KEEP); q++) {
-            list[list_word(i, start + q, P)] = kept[q];
-        }
-        var n = 0u;
-        for (var j = a; j < b && hits > ROW_KEEP; j++) {
-            let d = xi - pos[j].xyz;
-            if dot(d, d) < P.h2 && j != i {
-                if n >= ROW_KEEP {
-                    list[list_word(i, start + n, P)] = j;
-                }
-                n += 1u;
-            }
-        }
-    } else {
-        s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
-        var n = start;
-        for (var j = a; j < b && n < P.list_len; j++) {
-            let d = xi - pos[j].xyz;
-            let r2 = dot(d, d);
-            if r2 < P.h2 && j != i {
-                list[list_word(i, n, P)] = j;
-                add_pair(&s, i, j, d, r2);
-                n += 1u;
-            }
-        }
-    }
-    part_w[lid] = s.w;
-    part_g[lid] = vec4<f32>(s.grad, s.others);
-    part_n[lid] = s.count;
-    workgroupBarrier();
-    var total = 0u;
-    if valid && id.row == 0u {
-        var t = own_sums();
-        for (var q = 0u; q < ROWS; q++) {
-            t.w += part_w[lid + q];
-            t.grad += part_g[lid + q].xyz;
-            t.others += part_g[lid + q].w;
-            t.count += part_n[lid + q];
-            total += row_n[lid + q];
-        }
-        list_count[i] = total;
-        store(i, xi, t);
-    }
-    atomicMax(&wg_most, total);
     workgroupBarrier();
     if lid == 0u {
         atomicMax(&state.max_neighbours, atomicLoad(&wg_most));

@@ -31,7 +31,7 @@ fn lane_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> LaneId {
     return LaneId((wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp, lid / PER_LANE_GROUP, lp);
 }
 
-// The neighbour sweeps' `_split` entry points (WCSPH's density and forces, PBF's listing):
+// WCSPH's neighbour sweeps' `_split` entry points (density.wgsl, forces.wgsl):
 // ROWS invocations a particle, one per neighbour row in the visiting order, PER_ROW_GROUP
 // particles a workgroup (`fluid::passes::rows`). Invocation `lid`'s particle i, its row and
 // the particle's place lp (its rows' partial sums sit at lp ROWS + row in workgroup memory).

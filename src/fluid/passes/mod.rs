@@ -19,9 +19,9 @@ pub use pbf::LANES;
 pub(crate) use pbf::PER_LANE_GROUP;
 pub(crate) use pbf::PbfPasses;
 pub(crate) use plan::PlanPass;
+pub(crate) use rows::RowPass;
 #[cfg(test)]
-pub(crate) use rows::ROWS;
-pub(crate) use rows::{PER_ROW_GROUP, RowPass};
+pub(crate) use rows::{PER_ROW_GROUP, ROWS};
 #[cfg(test)]
 pub(crate) use spawn::SpawnBatchGpu;
 pub(crate) use spawn::{SpawnBatch, SpawnPass};
@@ -36,9 +36,9 @@ pub enum Rows {
     Whole,
     /// Several invocations per particle: WCSPH's density and force passes take nine, one per
     /// neighbour row; PBF's later density sweeps, its correction and its velocity update take
-    /// [`LANES`], each over every LANES-th entry of the particle's neighbour list; PBF's
-    /// listing sweep takes nine, one per neighbour row, writing the same lists. Faster below
-    /// about 400k particles on an H100 (BENCHMARKS runs 11, 24 and 26).
+    /// [`LANES`], each over every LANES-th entry of the particle's neighbour list (PBF's
+    /// listing sweep stays whole: BENCHMARKS run 26). Faster below about 400k particles on
+    /// an H100 (BENCHMARKS runs 11 and 24).
     Split,
 }
 

@@ -4,7 +4,7 @@
 //! writing the neighbour lists the others read), the position correction and the velocity
 //! update.
 
-use super::{PER_ROW_GROUP, Rows, shader, source};
+use super::{Rows, shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, Slot, WORKGROUP};
 use crate::sph::pbf2013::PbfParams;
@@ -179,10 +179,7 @@ impl PbfPasses {
                     b.scratch.raw(),
                 ]
             }),
-            listing: density((
-                "pbf_density_listing",
-                Some(("pbf_density_listing_split", PER_ROW_GROUP)),
-            )),
+            listing: density(("pbf_density_listing", None)),
             density: later,
             correct,
             density_in_scratch,
