@@ -65,7 +65,7 @@ fn density_split(
 ) {
     let id = row_id(wid, nwg, lid);
     let i = id.i;
-    let r = id.row;
+    let r = id.part;
     let valid = id.lp < PER_ROW_GROUP && i < cell_start[P.num_cells];
     var sum = 0.0;
     var count = 0u;

@@ -85,7 +85,7 @@ fn forces_split(
 ) {
     let id = row_id(wid, nwg, lid);
     let i = id.i;
-    let r = id.row;
+    let r = id.part;
     let valid = id.lp < PER_ROW_GROUP && i < cell_start[P.num_cells];
     var f = vec3<f32>(0.0);
     var xi = vec3<f32>(0.0);

@@ -96,12 +96,12 @@ fn pbf_correct_lanes(
     if valid {
         xi = pos[id.i].xyz;
         li = lambda[id.i];
-        c = correction_sums(id.i, xi, li, id.lane, LANES);
+        c = correction_sums(id.i, xi, li, id.part, LANES);
     }
     part_dx[lid] = c.dx;
     part_own[lid] = c.own;
     workgroupBarrier();
-    if valid && id.lane == 0u {
+    if valid && id.part == 0u {
         for (var q = 1u; q < LANES; q++) {
             c.dx += part_dx[id.lp + q * PER_LANE_GROUP];
             c.own += part_own[id.lp + q * PER_LANE_GROUP];

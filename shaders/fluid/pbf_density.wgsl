@@ -155,13 +155,13 @@ fn pbf_density_lanes(
     var s = Sums(0.0, 0u, vec3<f32>(0.0), 0.0);
     if valid {
         xi = pos[id.i].xyz;
-        s = list_sums(s, id.i, xi, id.lane, LANES);
+        s = list_sums(s, id.i, xi, id.part, LANES);
     }
     part_w[lid] = s.w;
     part_g[lid] = vec4<f32>(s.grad, s.others);
     part_n[lid] = s.count;
     workgroupBarrier();
-    if valid && id.lane == 0u {
+    if valid && id.part == 0u {
         var t = own_sums();
         for (var q = 0u; q < LANES; q++) {
             let l = id.lp + q * PER_LANE_GROUP;

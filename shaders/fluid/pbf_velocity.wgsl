@@ -139,12 +139,12 @@ fn pbf_velocity_lanes(
     if valid {
         xi = pos[id.i].xyz;
         vi = raw_velocity(id.i, inv_dt);
-        dv = xsph_sum(id.i, xi, vi, inv_dt, id.lane, LANES);
+        dv = xsph_sum(id.i, xi, vi, inv_dt, id.part, LANES);
     }
     part_dv[lid] = dv;
     workgroupBarrier();
     var vmax = 0.0;
-    if valid && id.lane == 0u {
+    if valid && id.part == 0u {
         for (var q = 1u; q < LANES; q++) {
             dv += part_dv[id.lp + q * PER_LANE_GROUP];
         }

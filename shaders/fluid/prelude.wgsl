@@ -12,41 +12,35 @@ const SINK_SPHERE: u32 = 1u;
 const QUERY_COLUMN: f32 = 1.0;
 const BIG: f32 = 1.0e30;
 const COINCIDENT_DIR: vec3<f32> = vec3<f32>(0.48, 0.6, 0.64);
-// The PBF list sweeps' `_lanes` entry points: invocations a particle, particles a workgroup
-// (`fluid::passes::pbf`).
+// The split entry points take several invocations a particle: PBF's list sweeps' `_lanes`
+// LANES, PER_LANE_GROUP particles a workgroup (`fluid::passes::pbf`), lane l over list
+// entries l, l + LANES, ...; WCSPH's neighbour sweeps' `_split` (density.wgsl, forces.wgsl)
+// ROWS, PER_ROW_GROUP particles a workgroup (`fluid::passes::rows`), one per neighbour row
+// in the visiting order.
 const LANES: u32 = 4u;
 const PER_LANE_GROUP: u32 = 64u;
-
-// Invocation `lid` of workgroup `wid` of a `_lanes` entry point: its particle i, its lane (it
-// takes list entries lane, lane + LANES, ...) and the particle's place lp in the workgroup
-// (its lanes' partial sums sit at lp + q PER_LANE_GROUP in workgroup memory).
-struct LaneId {
-    i: u32,
-    lane: u32,
-    lp: u32,
-}
-
-fn lane_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> LaneId {
-    let lp = lid % PER_LANE_GROUP;
-    return LaneId((wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp, lid / PER_LANE_GROUP, lp);
-}
-
-// WCSPH's neighbour sweeps' `_split` entry points (density.wgsl, forces.wgsl):
-// ROWS invocations a particle, one per neighbour row in the visiting order, PER_ROW_GROUP
-// particles a workgroup (`fluid::passes::rows`). Invocation `lid`'s particle i, its row and
-// the particle's place lp (its rows' partial sums sit at lp ROWS + row in workgroup memory).
 const ROWS: u32 = 9u;
 const PER_ROW_GROUP: u32 = 28u;
 
-struct RowId {
+// Invocation `lid` of workgroup `wid` of a split entry point: its particle i, its part (the
+// lane or the row it takes) and the particle's place lp in the workgroup.
+struct SplitId {
     i: u32,
-    row: u32,
+    part: u32,
     lp: u32,
 }
 
-fn row_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> RowId {
+// Lanes lane-major: the lanes' partial sums sit at lp + q PER_LANE_GROUP, so a subgroup
+// reads consecutive particles' list entries.
+fn lane_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> SplitId {
+    let lp = lid % PER_LANE_GROUP;
+    return SplitId((wid.y * nwg.x + wid.x) * PER_LANE_GROUP + lp, lid / PER_LANE_GROUP, lp);
+}
+
+// Rows particle-major: the rows' partial sums sit at lp ROWS + row.
+fn row_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> SplitId {
     let lp = lid / ROWS;
-    return RowId((wid.y * nwg.x + wid.x) * PER_ROW_GROUP + lp, lid % ROWS, lp);
+    return SplitId((wid.y * nwg.x + wid.x) * PER_ROW_GROUP + lp, lid % ROWS, lp);
 }
 
 // Cells of neighbour row `row` (0..ROWS, dz outer, dy inner, as the whole sweeps visit them)
