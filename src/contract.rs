@@ -333,7 +333,7 @@ fn every_kernel_fits_the_workgroup_memory_the_device_is_asked_for() {
             }
         }
     }
-    // The largest users, PBF's sweeps by lanes (their partial sums), take 6 KB: the sizes
+    // The largest users, PBF's sweeps by lanes (their partial sums), take 6-8 KB: the sizes
     // are counted, not zero.
     assert!(largest.0 > 6000, "largest {largest:?}");
 }

@@ -26,8 +26,9 @@ use std::sync::{Arc, Mutex};
 /// Workgroup size of every 1-D compute pass.
 pub const WORKGROUP: u32 = 256;
 
-/// Workgroup memory the crate's kernels need at most (bytes): PBF's sweeps by lanes keep
-/// their lanes' partial sums there (6 KB); half of WebGPU's guaranteed 16 KB.
+/// Workgroup memory the crate's kernels need at most (bytes): PBF's correction by lanes
+/// keeps its lanes' partial sums there (8 KB, the most of any kernel; the contract test
+/// checks every one); half of WebGPU's guaranteed 16 KB.
 pub const WORKGROUP_STORAGE: u32 = 8192;
 
 /// What the simulation needs from a device, checked against its actual `limits()`.
