@@ -430,3 +430,20 @@ fn the_submit_thread_keeps_order_and_reports_errors() {
     assert!(gpu.flush().is_ok(), "an error is returned once");
     assert_eq!(gpu.uncaptured_errors(), 0, "the thread's scopes caught it");
 }
+
+#[test]
+fn the_device_is_sought_on_the_primary_backends_unless_wgpu_backend_says_otherwise() {
+    // Without WGPU_BACKEND: Vulkan, Metal, DX12 and never GL (wgpu's GL adapter on a machine
+    // with no Vulkan driver panicked inside wgpu-hal instead of giving Gpu::new's error).
+    let default = cascata::gpu::instance_backends(None);
+    assert_eq!(default, wgpu::Backends::PRIMARY);
+    assert!(!default.contains(wgpu::Backends::GL));
+    // WGPU_BACKEND's list, parsed as wgpu parses it, is taken as it is.
+    let gl = wgpu::Backends::from_comma_list("gl");
+    assert_eq!(
+        cascata::gpu::instance_backends(Some(gl)),
+        wgpu::Backends::GL
+    );
+    let both = wgpu::Backends::from_comma_list("vulkan, gl");
+    assert_eq!(cascata::gpu::instance_backends(Some(both)), both);
+}

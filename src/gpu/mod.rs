@@ -65,6 +65,12 @@ impl std::fmt::Debug for Gpu {
     }
 }
 
+/// The backends [`Gpu::new`] asks wgpu for: those `WGPU_BACKEND` names (`from_env`, as
+/// [`wgpu::Backends::from_env`] reads it), else the primary ones (Vulkan, Metal, DX12).
+pub fn instance_backends(from_env: Option<wgpu::Backends>) -> wgpu::Backends {
+    from_env.unwrap_or(wgpu::Backends::PRIMARY)
+}
+
 fn adapter_rank(info: &wgpu::AdapterInfo) -> u32 {
     match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -79,12 +85,23 @@ impl Gpu {
     /// Creates a headless device: a discrete GPU if there is one, else any adapter (lavapipe
     /// included). `CASCATA_ADAPTER=<substring>` picks an adapter by name. Requests the
     /// adapter's own limits and `TIMESTAMP_QUERY` where available.
+    ///
+    /// Only wgpu's primary backends (Vulkan, Metal, DX12) are tried unless `WGPU_BACKEND`
+    /// names others ([`instance_backends`]): on a machine with no Vulkan driver wgpu's GL
+    /// adapter is all that is left, and a headless GL context there panics inside wgpu; the
+    /// error says what to install instead.
     pub fn new() -> Result<Self> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = instance_backends(wgpu::Backends::from_env());
+        let backends = desc.backends;
+        let instance = wgpu::Instance::new(desc);
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
         if adapters.is_empty() {
-            return Err(CascataError::NoDevice("no wgpu adapter found".into()));
+            return Err(CascataError::NoDevice(format!(
+                "no wgpu adapter for the backends {backends:?} (no Vulkan driver? on Debian \
+                 `apt install mesa-vulkan-drivers` gives lavapipe, Vulkan on the CPU; \
+                 WGPU_BACKEND=gl tries OpenGL, untested here)"
+            )));
         }
         let wanted = std::env::var("CASCATA_ADAPTER")
             .ok()
