@@ -43,6 +43,9 @@ fn random_settings(r: &mut rand::rngs::StdRng) -> Solver {
 fn pbf_passes_match_cpu() {
     // Jittered lattice at 0.85-1.1 of the spacing (compressed and loose regions, lambda both
     // zero and not), strays anywhere, particles against every wall; two closed-wall layouts.
+    // The first at one iteration a substep: check_chain's correction is then the substep's
+    // last, which writes the raw velocities, and the velocity update reads them; the second at
+    // three, where it is not, and the update takes them from the positions.
     for (k, open) in [
         OpenSides::default(),
         OpenSides {
@@ -58,7 +61,13 @@ fn pbf_passes_match_cpu() {
         for _ in 0..k {
             r.random::<u64>();
         }
-        let solver = random_settings(&mut r);
+        let solver = match random_settings(&mut r) {
+            Solver::Pbf(s) => Solver::Pbf(PbfParams {
+                iterations: [1, 3][k],
+                ..s
+            }),
+            other => other,
+        };
         let dt = r.random_range(5e-4..2e-3);
         // Both spreads of the list sweeps: one invocation a particle, and LANES of them.
         for rows in [Rows::Whole, Rows::Split] {

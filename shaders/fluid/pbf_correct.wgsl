@@ -8,10 +8,16 @@
 // the particle array, the particle array when `pos` is the scratch array (the iterations
 // alternate between them; pbf_commit.wgsl copies back after an odd count).
 // The sum runs over the substep's neighbour lists (pbf_neighbours.wgsl).
-// A non-finite correction is dropped. CPU twin: `sph::pbf2013::corrections`, `clamp_to_walls`.
+// A non-finite correction is dropped. The substep's last correction (RAW) also writes each
+// particle's raw velocity v_i = (x*_i - x_i) / dt (m/s) from its corrected position and its
+// start, and its density (kg/m^3), into `raw` for pbf_velocity.wgsl, whose neighbour loads
+// then take one array instead of three. CPU twin: `sph::pbf2013::corrections`,
+// `clamp_to_walls`, `velocities`.
 
 // The exponent n of s_corr (PbfParams::scorr_n), compiled into the pipeline.
 override SCORR_N: u32 = 4u;
+// Whether this is the substep's last correction (it writes `raw`), compiled into the pipeline.
+override RAW: bool = false;
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
@@ -21,6 +27,10 @@ override SCORR_N: u32 = 4u;
 @group(0) @binding(5) var<storage, read_write> out: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> list: array<u32>;
 @group(0) @binding(7) var<storage, read> list_count: array<u32>;
+@group(0) @binding(8) var<storage, read_write> state: SimState;
+@group(0) @binding(9) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read> density: array<f32>;
+@group(0) @binding(11) var<storage, read_write> raw: array<vec4<f32>>;
 
 // The correction's sums over list entries first, first + step, ... of particle i (multiplier
 // li): sum_j (li + lambda_j + s_corr) grad W and sum_j grad W, both times m / rho0.
@@ -58,7 +68,12 @@ fn store_corrected(i: u32, xi: vec3<f32>, li: f32, c: Correction) {
     if !finite3(x) {
         x = xi;
     }
-    out[i] = vec4<f32>(clamp_to_walls(x, P), pos[i].w);
+    let xo = clamp_to_walls(x, P);
+    out[i] = vec4<f32>(xo, pos[i].w);
+    if RAW {
+        // pbf_velocity.wgsl's `raw_velocity`, the same f32 operations.
+        raw[i] = vec4<f32>((xo - prev[i].xyz) * (1.0 / state.dt), density[i]);
+    }
 }
 
 @compute @workgroup_size(256)

@@ -8,7 +8,9 @@
 // substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
 // and non-finite ones; reduces the substep's max |v|. Last, the closed walls' friction
 // (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
-// (pbf_neighbours.wgsl). CPU twin: `sph::pbf2013::velocities`, `xsph`,
+// (pbf_neighbours.wgsl). After the substep's last correction (RAW) the raw velocities and
+// densities come from `raw`, which that correction wrote (pbf_correct.wgsl), one load a
+// neighbour instead of three; else from the positions, the start and the densities. CPU twin: `sph::pbf2013::velocities`, `xsph`,
 // `sph::walls::wall_friction`, `sph::pbf2013::clamp_speed`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
@@ -20,11 +22,18 @@
 @group(0) @binding(6) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read> list: array<u32>;
 @group(0) @binding(8) var<storage, read> list_count: array<u32>;
+@group(0) @binding(9) var<storage, read> raw: array<vec4<f32>>;
+
+// Whether `raw` holds this substep's raw velocities (pbf_correct.wgsl), compiled in.
+override RAW: bool = false;
 
 var<workgroup> wg_vmax: atomic<u32>;
 
 // v_i = (x*_i - x_i) / dt of particle i (m/s).
 fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
+    if RAW {
+        return raw[i].xyz;
+    }
     return (pos[i].xyz - prev[i].xyz) * inv_dt;
 }
 
@@ -39,10 +48,18 @@ fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step:
         let d = xi - xj;
         let r2 = dot(d, d);
         if r2 < P.h2 {
-            let rhoj = density[j];
+            var vj: vec3<f32>;
+            var rhoj: f32;
+            if RAW {
+                let q = raw[j];
+                vj = q.xyz;
+                rhoj = q.w;
+            } else {
+                vj = (xj - prev[j].xyz) * inv_dt;
+                rhoj = density[j];
+            }
             if rhoj > 0.0 {
                 let w = P.h2 - r2;
-                let vj = (xj - prev[j].xyz) * inv_dt;
                 dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
             }
         }

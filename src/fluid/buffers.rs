@@ -214,6 +214,9 @@ pub(crate) struct FluidBuffers {
     pub(crate) scratch: GpuArray<[f32; 4]>,
     /// PBF: lambda_i of the current iteration (m^2), from `density` and `accel`.
     pub(crate) lambda: GpuArray<f32>,
+    /// PBF: each particle's raw velocity (x* - x) / dt (m/s) and its density (kg/m^3, w) as
+    /// the substep's last correction left them, for the velocity update's neighbour loads.
+    pub(crate) raw: GpuArray<[f32; 4]>,
     /// PBF: each particle's neighbours within h at the substep's predicted positions (sorted
     /// indices, entry k of particle i at k capacity + i; [`pbf2013::list_len`] entries each).
     pub(crate) list: GpuArray<u32>,
@@ -268,6 +271,7 @@ impl FluidBuffers {
             prev: vec4("prev"),
             scratch: GpuArray::new(gpu, "scratch", pbf_len, none),
             lambda: GpuArray::new(gpu, "lambda", pbf_len, none),
+            raw: GpuArray::new(gpu, "raw velocities", pbf_len, none),
             list: GpuArray::new(gpu, "neighbour lists", list_entries(p).max(1), none),
             list_count: GpuArray::new(gpu, "neighbour counts", pbf_len, none),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),

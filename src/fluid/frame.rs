@@ -238,6 +238,8 @@ impl GpuFluid {
         if self.pbf.is_some() {
             self.lists_stale = true;
         }
+        self.corrections = 0;
+        self.raw_ready = false;
     }
 
     /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's
@@ -248,6 +250,7 @@ impl GpuFluid {
             self.settle_positions(frame);
         }
         let (in_scratch, rows) = (self.in_scratch, self.rows());
+        self.raw_ready = false;
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
@@ -282,14 +285,22 @@ impl GpuFluid {
     /// after the iterations copy them back when the last one left them in the scratch array
     /// (one copy a substep at an odd iteration count, none at an even one, instead of one an
     /// iteration).
+    ///
+    /// The substep's last correction (its `frame.iterations()`-th since the grid) also writes
+    /// each particle's raw velocity and density for [`GpuFluid::update_velocities`], which then
+    /// loads one array a neighbour instead of three; stages recorded between the two must not
+    /// move or reorder the particles.
     pub fn correct_positions(&mut self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
             let (cur, upper, from_scratch) = (self.cur, self.upper, self.in_scratch);
             let rows = self.rows();
+            self.corrections += 1;
+            let last = self.corrections == frame.iterations();
             frame.rec.stage("pbf_correct", |p| {
-                pbf.encode_correct(p, cur, upper, from_scratch, rows)
+                pbf.encode_correct(p, cur, upper, from_scratch, last, rows)
             });
             self.in_scratch = !from_scratch;
+            self.raw_ready = last;
         }
     }
 
@@ -309,11 +320,12 @@ impl GpuFluid {
     pub fn update_velocities(&mut self, frame: &mut Frame) {
         self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
-            let (cur, upper, rows) = (self.cur, self.upper, self.rows());
-            frame
-                .rec
-                .stage("pbf_velocity", |p| pbf.encode_velocity(p, cur, upper, rows));
+            let (cur, upper, rows, raw) = (self.cur, self.upper, self.rows(), self.raw_ready);
+            frame.rec.stage("pbf_velocity", |p| {
+                pbf.encode_velocity(p, cur, upper, raw, rows)
+            });
         }
+        self.raw_ready = false;
     }
 
     /// Stage: pressure, viscosity and gravity accelerations.

@@ -68,6 +68,12 @@ pub struct GpuFluid {
     /// (a correction wrote them there), not in the particle array; the next correction writes
     /// them back ([`GpuFluid::correct_positions`]).
     in_scratch: bool,
+    /// PBF: corrections recorded since the grid (the substep's last one writes the raw
+    /// velocities).
+    corrections: u32,
+    /// PBF: the last stage was the substep's last correction, so the raw velocities are
+    /// current and the velocity update reads them.
+    raw_ready: bool,
     spawner: SpawnPass,
     sources: Sources,
     queries: queries::Queries,
@@ -128,6 +134,8 @@ impl GpuFluid {
             },
             lists_stale: true,
             in_scratch: false,
+            corrections: 0,
+            raw_ready: false,
             spawner: SpawnPass::new(gpu),
             sources: Sources::new(gpu),
             queries: queries::Queries::new(gpu, &bufs),

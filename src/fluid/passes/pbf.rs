@@ -99,8 +99,13 @@ pub(crate) struct PbfPasses {
     /// the iterations alternate between the particle array and the scratch one.
     density_in_scratch: [wgpu::BindGroup; 2],
     correct_in_scratch: [wgpu::BindGroup; 2],
+    /// The substep's last correction, which writes the raw velocities too.
+    correct_last: ParticlePass,
+    correct_last_in_scratch: [wgpu::BindGroup; 2],
     commit: ParticlePass,
     velocity: ParticlePass,
+    /// The velocity update reading the raw velocities the last correction wrote.
+    velocity_raw: ParticlePass,
 }
 
 impl PbfPasses {
@@ -156,19 +161,52 @@ impl PbfPasses {
                 to,
                 b.list.raw(),
                 b.list_count.raw(),
+                b.state.raw(),
+                b.prev.raw(),
+                b.density.raw(),
+                b.raw.raw(),
             ]
         };
-        let correct = ParticlePass::with_constants(
-            gpu,
-            "pbf_correct",
-            ("pbf_correct", Some(("pbf_correct_lanes", PER_LANE_GROUP))),
-            &[uniform, ru, r4, rf, r4, w4, ru, ru],
-            &[("SCORR_N", s.scorr_n as f64)],
-            |c| correct_over(c, false),
-        );
+        // The substep's last correction (`raw`) writes the raw velocities too.
+        let correct_with = |raw: bool| {
+            ParticlePass::with_constants(
+                gpu,
+                "pbf_correct",
+                ("pbf_correct", Some(("pbf_correct_lanes", PER_LANE_GROUP))),
+                &[uniform, ru, r4, rf, r4, w4, ru, ru, state, r4, rf, w4],
+                &[("SCORR_N", s.scorr_n as f64), ("RAW", raw as u8 as f64)],
+                |c| correct_over(c, false),
+            )
+        };
+        let (correct, correct_last) = (correct_with(false), correct_with(true));
         let later = density(("pbf_density", Some(("pbf_density_lanes", PER_LANE_GROUP))));
         let density_in_scratch = later.bind(gpu, |c| density_over(c, true));
         let correct_in_scratch = correct.bind(gpu, |c| correct_over(c, true));
+        let correct_last_in_scratch = correct_last.bind(gpu, |c| correct_over(c, true));
+        // After the last correction (`raw`) the velocity update reads the raw velocities.
+        let velocity_with = |raw: bool| {
+            ParticlePass::with_constants(
+                gpu,
+                "pbf_velocity",
+                ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
+                &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4],
+                &[("RAW", raw as u8 as f64)],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.state.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.prev.raw(),
+                        b.density.raw(),
+                        b.vel[c].raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                        b.raw.raw(),
+                    ]
+                },
+            )
+        };
         Self {
             predict: ParticlePass::new(gpu, "pbf_predict", &[uniform, state, w4, w4, w4], |c| {
                 vec![
@@ -182,8 +220,10 @@ impl PbfPasses {
             listing: density(("pbf_density_listing", None)),
             density: later,
             correct,
+            correct_last,
             density_in_scratch,
             correct_in_scratch,
+            correct_last_in_scratch,
             commit: ParticlePass::new(gpu, "pbf_commit", &[uniform, ru, r4, w4], |c| {
                 vec![
                     b.params.raw(),
@@ -192,26 +232,8 @@ impl PbfPasses {
                     b.pos[c].raw(),
                 ]
             }),
-            velocity: ParticlePass::with_constants(
-                gpu,
-                "pbf_velocity",
-                ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
-                &[uniform, state, ru, w4, r4, rf, w4, ru, ru],
-                &[],
-                |c| {
-                    vec![
-                        b.params.raw(),
-                        b.state.raw(),
-                        b.cells.raw(),
-                        b.pos[c].raw(),
-                        b.prev.raw(),
-                        b.density.raw(),
-                        b.vel[c].raw(),
-                        b.list.raw(),
-                        b.list_count.raw(),
-                    ]
-                },
-            ),
+            velocity: velocity_with(false),
+            velocity_raw: velocity_with(true),
         }
     }
 
@@ -241,20 +263,24 @@ impl PbfPasses {
     }
 
     /// Corrected positions of particles `[cur]`: from the particle array into the scratch
-    /// array, or, when `in_scratch`, from the scratch array back into the particle array.
+    /// array, or, when `in_scratch`, from the scratch array back into the particle array;
+    /// with `last` (the substep's last correction) the raw velocities and densities too.
     pub(crate) fn encode_correct(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
         in_scratch: bool,
+        last: bool,
         rows: Rows,
     ) {
-        let groups = match in_scratch {
-            false => &self.correct.groups,
-            true => &self.correct_in_scratch,
+        let (p, groups) = match (last, in_scratch) {
+            (false, false) => (&self.correct, &self.correct.groups),
+            (false, true) => (&self.correct, &self.correct_in_scratch),
+            (true, false) => (&self.correct_last, &self.correct_last.groups),
+            (true, true) => (&self.correct_last, &self.correct_last_in_scratch),
         };
-        self.correct.encode_over(pass, groups, cur, upper, rows);
+        p.encode_over(pass, groups, cur, upper, rows);
     }
 
     /// The corrected positions in the scratch array over particles `[cur]`.
@@ -262,15 +288,21 @@ impl PbfPasses {
         self.commit.encode(pass, cur, upper);
     }
 
-    /// Velocities from the substep's displacement, with XSPH.
+    /// Velocities from the substep's displacement, with XSPH; with `raw`, from the raw
+    /// velocities the substep's last correction wrote.
     pub(crate) fn encode_velocity(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
+        raw: bool,
         rows: Rows,
     ) {
-        let groups = &self.velocity.groups;
-        self.velocity.encode_over(pass, groups, cur, upper, rows);
+        let p = if raw {
+            &self.velocity_raw
+        } else {
+            &self.velocity
+        };
+        p.encode_over(pass, &p.groups, cur, upper, rows);
     }
 }
