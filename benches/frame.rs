@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit (the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -331,9 +331,12 @@ fn solver_of(name: &str) -> (Solver, String) {
                 max_move: env_or("CASCATA_MAX_MOVE", d.max_move),
                 iterations: env_or("CASCATA_ITERATIONS", d.iterations),
                 substeps: env_or("CASCATA_SUBSTEPS", d.substeps),
-                max_speed: std::env::var("CASCATA_MAX_SPEED")
-                    .ok()
-                    .and_then(|v| v.parse().ok()),
+                // `CASCATA_MAX_SPEED=none` takes the default guard away.
+                max_speed: match std::env::var("CASCATA_MAX_SPEED") {
+                    Ok(v) if v == "none" => None,
+                    Ok(v) => v.parse().ok().or(d.max_speed),
+                    Err(_) => d.max_speed,
+                },
                 ..d
             };
             let label = if p == d {

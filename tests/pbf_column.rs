@@ -270,3 +270,40 @@ fn a_speed_limit_bounds_the_water_speed_and_the_frames_substeps() {
         );
     }
 }
+
+#[test]
+fn the_default_speed_guard_holds_a_runaway_to_fifty_metres_a_second() {
+    // Particles thrown at up to 1.5-4 x the default guard (PbfParams::max_speed's default):
+    // after one frame at the default settings none is faster than the guard, the clamp being
+    // the velocity update's last step (f32 rounding of v * (max / |v|): 1e-5 of it).
+    let gpu = common::gpu();
+    let mut r = common::rng("the_default_speed_guard_holds_a_runaway_to_fifty_metres_a_second");
+    let guard = pbf2013::DEFAULT_MAX_SPEED;
+    assert_eq!(PbfParams::default().max_speed, Some(guard));
+    let p = FluidParams {
+        solver: Solver::Pbf(PbfParams::default()),
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(1.0)),
+        capacity: 300,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    let pos = common::random_points(&mut r, 300, Vec3::splat(0.2), Vec3::splat(0.8));
+    // Components within +-speed: among 300 some particle is past 0.9 speed >= 1.35 x guard.
+    let speed = guard * r.random_range(1.5..4.0);
+    let vel = common::random_velocities(&mut r, 300, speed);
+    let fastest = vel.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+    assert!(fastest > guard, "nothing over the guard: {fastest} m/s");
+    f.spawn(&pos, &vel).unwrap();
+    f.step(1.0 / 60.0).unwrap();
+    let parts = f.particles().unwrap();
+    assert_eq!(parts.velocities.len(), 300, "particles lost");
+    let after = parts
+        .velocities
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0f32, f32::max);
+    assert!(
+        after.is_finite() && after <= guard * (1.0 + 1e-5),
+        "{after} m/s"
+    );
+}

@@ -113,7 +113,8 @@ pub struct PbfSpec {
     /// Where the fixed boundaries' virtual fluid begins, in spacings in front of their faces
     /// ([`PbfParams::boundary_shift`]).
     pub boundary_shift: Option<f32>,
-    /// Speed limit of the water (m/s, [`PbfParams::max_speed`]; left out: none).
+    /// Speed limit of the water (m/s, [`PbfParams::max_speed`]; left out: its default,
+    /// [`crate::sph::pbf2013::DEFAULT_MAX_SPEED`]).
     pub max_speed: Option<f32>,
 }
 

@@ -75,13 +75,21 @@ pub struct PbfParams {
     /// limits). Moving bodies' faces keep their virtual fluid at the face.
     pub boundary_shift: f32,
     /// Speed limit (m/s; 0.01..=1e4): each substep's final velocity is clamped to |v| <=
-    /// max_speed ([`clamp_speed`], last in `pbf_velocity.wgsl`). `None` (the default) leaves the
-    /// water free. With a limit the speed rule never asks for more than
+    /// max_speed ([`clamp_speed`], last in `pbf_velocity.wgsl`). The default,
+    /// [`DEFAULT_MAX_SPEED`], is a guard far above what game water reaches (the benchmark
+    /// pools' fastest spray: 4-15 m/s), so it leaves such water bit for bit as it is; `None`
+    /// leaves the water free. With a limit the speed rule never asks for more than
     /// [`substeps_for`]`(max_speed, ..)` substeps a frame: a bound on what a frame costs where
     /// spray is fast (a tall column's collapse, a body dropped from high), at the price of
     /// spray slower than ballistic (FleX's `maxSpeed` does the same).
     pub max_speed: Option<f32>,
 }
+
+/// Default [`PbfParams::max_speed`] (m/s): a guard against a runaway, not a look. Without it
+/// the 262k coupled benchmark pool (100 boxes squeezing water, no limit) blew up on an H200
+/// when `max_move` went from 1 to 0.999 (v_max 25 000 m/s, density error 21 %); with 50 (or
+/// 20) m/s the same run stayed sound, fastest particle 12.9 m/s (BENCHMARKS run 27).
+pub const DEFAULT_MAX_SPEED: f32 = 50.0;
 
 /// Default [`PbfParams::wall_friction`] (1/s).
 pub const WALL_FRICTION: f32 = 12.0;
@@ -100,7 +108,7 @@ impl Default for PbfParams {
             over_relaxation: 1.0,
             wall_friction: WALL_FRICTION,
             boundary_shift: 0.0,
-            max_speed: None,
+            max_speed: Some(DEFAULT_MAX_SPEED),
         }
     }
 }
