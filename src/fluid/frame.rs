@@ -16,7 +16,8 @@
 //!     per iteration:
 //!         compute_density          density, constraint gradients and lambda at x*
 //!         correct_positions        dx, walls; x* + dx into the other of the particle
-//!                                  and scratch arrays (the iterations alternate)
+//!                                  and scratch arrays (the iterations alternate); the
+//!                                  last also (x* - x) / dt and rho for the velocities
 //!     update_velocities            x* back into the particle array if the last
 //!                                  correction left it in the scratch one;
 //!                                  v = (x* - x) / dt, XSPH
