@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile). Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics. Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -73,6 +73,22 @@ fn frames() -> u32 {
     env_or("CASCATA_FRAMES", 30)
 }
 const PROFILED: u32 = 5;
+
+/// `CASCATA_TRACE=1` prints each warm-up and timed frame's statistics as it ends (substeps so
+/// far, v_max, most neighbours, particles removed as non-finite, time debt): where a row's
+/// water runs away, and when (BENCHMARKS run 27's blow-up). The read-backs it takes do not
+/// change the frames, which wait for each other anyway.
+fn trace(s: &mut dyn Scene, frame: u32) -> cascata::Result<()> {
+    if std::env::var("CASCATA_TRACE").is_ok_and(|v| v == "1") {
+        let st = s.fluid().stats_sync()?;
+        println!(
+            "trace frame {frame}: substeps {}, v_max {:.2} m/s, most neighbours {}, \
+             non-finite {}, time debt {:.4} s",
+            st.substeps, st.v_max, st.max_neighbours, st.removed_non_finite, st.time_debt
+        );
+    }
+    Ok(())
+}
 const DT: f32 = 1.0 / 60.0;
 
 /// `CASCATA_SPLIT=0/1` forces one invocation a particle or several in the neighbour sweeps
@@ -219,15 +235,16 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     // The warm-up frames are waited for one by one too, as the timed ones: each is planned
     // from the last frame's statistics, so a row comes out the same run after run (frames
     // queued ahead are planned from whatever statistics are back, which depends on timing).
-    for _ in 0..WARM {
+    for k in 0..WARM {
         s.frame()?;
         s.fluid().wait()?;
+        trace(s, k)?;
     }
     let s0 = s.fluid().stats_sync()?.substeps;
     let (mut cpu, mut wait, mut rapier, t) = (0.0, 0.0, 0.0, Instant::now());
     let frames = frames();
     let (mut per_frame, mut stages, mut submit_thread) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..frames {
+    for k in 0..frames {
         let c = Instant::now();
         let apart = s.frame()?;
         let e = c.elapsed().as_secs_f64();
@@ -242,6 +259,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         // they could not cover as debt that the next frames pay back.
         s.fluid().wait()?;
         submit_thread.push(s.fluid().gpu().last_submit_cpu().as_secs_f64());
+        trace(s, WARM + k)?;
     }
     let wall = t.elapsed().as_secs_f64() * 1e3 / frames as f64;
     print_cpu(&mut per_frame, &mut submit_thread, &stages);
