@@ -105,6 +105,7 @@ fn mirrors() -> Vec<Mirror> {
                 paused,
                 v_cap,
                 max_neighbours,
+                scorr_scale,
             ]
         ),
         mirror!(SpawnBatchGpu, "SpawnBatch", [count]),

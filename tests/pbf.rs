@@ -38,7 +38,7 @@ fn position_corrections_conserve_momentum() {
     let pos = common::jittered_block(&mut r, Vec3::splat(0.35), [12, 12, 12], spacing, 0.3);
     let (g, x) = sorted(&p, &pos);
     let terms = pbf2013::constraint_terms(&g, &x, &p);
-    let dx = pbf2013::corrections(&g, &x, &terms, &p, &s);
+    let dx = pbf2013::corrections(&g, &x, &terms, &p, &s, 1.0);
     let sum: Vec3 = dx.iter().sum();
     let scale: f32 = dx.iter().map(|d| d.length()).sum();
     assert!(scale > 0.0, "no correction at all");
@@ -84,7 +84,7 @@ fn iterations_take_a_compressed_block_to_rest_density() {
     for it in 0..10 {
         let (g, xs) = sorted(&p, &x);
         let terms = pbf2013::constraint_terms(&g, &xs, &p);
-        let dx = pbf2013::corrections(&g, &xs, &terms, &p, &s);
+        let dx = pbf2013::corrections(&g, &xs, &terms, &p, &s, 1.0);
         x = xs.iter().zip(&dx).map(|(a, d)| *a + *d).collect();
         let now = mean_c(&x);
         // The first two Jacobi steps overshoot where the jitter is, then it falls (measured

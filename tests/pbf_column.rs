@@ -307,3 +307,54 @@ fn the_default_speed_guard_holds_a_runaway_to_fifty_metres_a_second() {
         "{after} m/s"
     );
 }
+
+/// Resting water whose substeps the speed rule raises (a small max_move) is as quiet as at
+/// the nominal count: s_corr, which moves particles the same distance a substep whatever its
+/// length, is weighed by (dt / nominal)^2 (`pbf2013::scorr_scale`). Without the weight this
+/// pool (16 x 8 x 16, settling from a lattice for 1 s) boiled, and the noise raised its
+/// substeps further: rms 2.4 m/s at 53 substeps a frame against 0.065 m/s at the nominal 3 (on
+/// lavapipe; with the weight 0.081 m/s at 12).
+#[test]
+fn resting_water_stays_quiet_when_the_speed_rule_raises_its_substeps() {
+    let quiet = |s: PbfParams| {
+        let gpu = common::gpu();
+        let (cols, depth, sp) = (16u32, 8u32, 0.02f32);
+        let w = cols as f32 * sp;
+        let p = FluidParams {
+            solver: Solver::Pbf(s),
+            domain: Domain::new(Vec3::ZERO, Vec3::new(w, 2.0 * depth as f32 * sp, w)),
+            capacity: cols * cols * depth,
+            ..Default::default()
+        };
+        let mut f = GpuFluid::new(&gpu, p).unwrap();
+        f.spawn_block(Vec3::ZERO, [cols, depth, cols]).unwrap();
+        let (mut sum, mut n) = (0.0f64, 0);
+        for k in 0..60 {
+            f.step(1.0 / 60.0).unwrap();
+            if k >= 30 && k % 5 == 4 {
+                let v = f.particles().unwrap().velocities;
+                sum += v.iter().map(|v| v.length_squared() as f64).sum::<f64>() / v.len() as f64;
+                n += 1;
+            }
+        }
+        let substeps = f.stats_sync().unwrap().substeps as f64 / 60.0;
+        ((sum / n as f64).sqrt(), substeps)
+    };
+    let (nominal, k0) = quiet(PbfParams::default());
+    let (raised, k1) = quiet(PbfParams {
+        max_move: 0.015,
+        ..Default::default()
+    });
+    eprintln!(
+        "rms speed over the last 0.5 s: {nominal:.4} m/s at {k0:.1} substeps a frame, \
+         {raised:.4} m/s at {k1:.1}"
+    );
+    assert!(
+        k1 >= 2.0 * k0,
+        "the speed rule did not raise the substeps ({k1:.1} a frame)"
+    );
+    assert!(
+        raised <= 1.5 * nominal + 0.01,
+        "raised substeps: rms {raised:.4} m/s against {nominal:.4} at the nominal count"
+    );
+}

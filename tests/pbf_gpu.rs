@@ -247,7 +247,7 @@ fn check_chain(
     // Correction: Jacobi dx from the CPU's terms, walls clamped.
     f.debug_stages(dt, &[Stage::Correct]).unwrap();
     let d = f.debug_read().unwrap();
-    let dx = pbf2013::corrections(&lists, &x, &terms, p, s);
+    let dx = pbf2013::corrections(&lists, &x, &terms, p, s, 1.0);
     let largest = dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     assert!(largest > 1e-5, "no correction at all ({largest} m)");
     let corrected: Vec<Vec3> = d.pos.iter().map(v3).collect();
@@ -321,6 +321,94 @@ fn iterations_in_one_frame_match_cpu() {
     }
 }
 
+/// A substep the speed rule shortened weighs s_corr by (dt / nominal)^2 (`plan.wgsl`'s
+/// `scorr_scale`, CPU twin `pbf2013::scorr_scale`): the plan of an adaptive frame whose
+/// water moves far faster than max_move allows, then the correction, against the CPU twin
+/// with that weight. s_corr is made large (k 0.3-0.5) so that the unweighted correction differs
+/// by far more than the tolerance: a GPU that left the weight out fails.
+#[test]
+fn a_shortened_substep_weighs_s_corr_by_its_length_squared() {
+    let mut r = common::rng("a_shortened_substep_weighs_s_corr_by_its_length_squared");
+    let frame_dt = 1.0 / 60.0;
+    let solver = Solver::Pbf(PbfParams {
+        scorr_k: r.random_range(0.3..0.5),
+        scorr_n: r.random_range(1..5),
+        scorr_dq: r.random_range(0.1..0.3),
+        // reach = max_move h <= 3.2 mm at this h: a particle at 1.2 m/s already takes
+        // substeps under half the nominal 1/180 s (the fastest after the first frame: 3.2-3.6
+        // m/s over 10 seeds).
+        max_move: r.random_range(0.03..0.08),
+        max_speed: None,
+        ..Default::default()
+    });
+    let (mut f, p, _, _) = common::random_fluid(
+        "a_shortened_substep_weighs_s_corr_by_its_length_squared",
+        1500,
+        OpenSides::default(),
+        solver,
+    );
+    let s = pbf_of(&p);
+    let nominal = frame_dt / s.substeps as f32;
+    // The plan reads the fastest speed of the velocity pass before it: one whole frame first
+    // (particles thrown at up to 2 sqrt(3) m/s, strays falling freely).
+    f.step(frame_dt).unwrap();
+    let fastest = f.debug_read().unwrap().state.v_max;
+    // An adaptive frame's first substep up to the density, then its correction alone.
+    let mut frame = f.begin_frame(frame_dt).unwrap();
+    f.plan_substep(&mut frame);
+    f.predict_positions(&mut frame);
+    f.build_grid(&mut frame);
+    f.compute_density(&mut frame);
+    f.end_frame(frame).unwrap();
+    let d = f.debug_read().unwrap();
+    let dt = d.state.dt;
+    eprintln!(
+        "fastest {fastest:.3} m/s: substep {dt:.2e} s of the nominal {nominal:.2e} s, s_corr \
+         weighed {:.4}",
+        d.state.scorr_scale
+    );
+    assert!(
+        dt < 0.5 * nominal,
+        "the speed rule did not shorten the substep ({dt} s, fastest {fastest} m/s)"
+    );
+    let w = pbf2013::scorr_scale(dt, nominal);
+    // The same f32 division and product (WGSL's division within 2.5 ulp).
+    assert!(
+        (d.state.scorr_scale - w).abs() <= 1e-6 * w + 1e-12,
+        "s_corr's weight: gpu {} cpu {w}",
+        d.state.scorr_scale
+    );
+    let lists = d.lists.clone();
+    let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+    let terms = pbf2013::constraint_terms(&lists, &x, &p);
+    let mut frame = f.begin_fixed(frame_dt, 1).unwrap();
+    f.correct_positions(&mut frame);
+    f.end_frame(frame).unwrap();
+    let got: Vec<Vec3> = f.debug_read().unwrap().pos.iter().map(v3).collect();
+    let dx = pbf2013::corrections(&lists, &x, &terms, &p, &s, w);
+    let unweighed = pbf2013::corrections(&lists, &x, &terms, &p, &s, 1.0);
+    let largest = dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+    let tol = 1e-3 * largest + 1e-6;
+    let apart = dx
+        .iter()
+        .zip(&unweighed)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0f32, f32::max);
+    assert!(
+        apart > 20.0 * tol,
+        "s_corr too weak to tell the weight ({apart} m against {tol} m)"
+    );
+    for i in 0..x.len() {
+        // As check_chain: dx sums ~30 terms of up to `largest`, 1e-3 of it.
+        let want = pbf2013::clamp_to_walls(x[i] + dx[i], &p);
+        assert!(
+            (got[i] - want).length() <= tol,
+            "corrected x of {i}: gpu {} cpu {want}",
+            got[i]
+        );
+    }
+}
+
 fn iterations_match_cpu(solver: Solver, dt: f32, k: usize, rows: Rows) {
     let (mut f, p, _, _) = common::random_fluid(
         "iterations_in_one_frame_match_cpu",
@@ -344,7 +432,7 @@ fn iterations_match_cpu(solver: Solver, dt: f32, k: usize, rows: Rows) {
     let mut moved = 0.0f32;
     for _ in 0..k {
         let terms = pbf2013::constraint_terms(&lists, &x, &p);
-        let dx = pbf2013::corrections(&lists, &x, &terms, &p, &s);
+        let dx = pbf2013::corrections(&lists, &x, &terms, &p, &s, 1.0);
         moved += dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
         x = x
             .iter()

@@ -2,7 +2,8 @@
 // lambda_i = -C_i / (|grad_i|^2 + others_i + epsilon) (m^2) of pbf_density.wgsl (written again
 // by a coupling pass that adds a solid's share) and the constraint terms (the same),
 //   dx_i = omega (m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky(x_i - x_j) + lambda_i g_b
-//   with s_corr = -k (W_poly6(r) / W_poly6(dq))^n / S0 and g_b = grad_i - (m / rho0) sum_j
+//   with s_corr = -k w (W_poly6(r) / W_poly6(dq))^n / S0 (w = state.scorr_scale, (dt / nominal)^2
+//   in a substep the speed rule shortened, else 1) and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
 // then x* + dx moved back inside the closed walls, into `out`: the scratch array when `pos` is
 // the particle array, the particle array when `pos` is the scratch array (the iterations
@@ -41,6 +42,7 @@ struct Correction {
 
 fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
     let scale = P.mass / P.rest_density;
+    let k_s = P.scorr_k * state.scorr_scale;
     var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
     let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
@@ -54,7 +56,7 @@ fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Cor
             for (var e = 0u; e < SCORR_N; e++) {
                 s *= q * q * q;
             }
-            c.dx += (li + lambda[j] - P.scorr_k * s) * g;
+            c.dx += (li + lambda[j] - k_s * s) * g;
             c.own += g;
         }
     }

@@ -50,6 +50,11 @@ fn plan() {
         nominal = F.dt / f32(max(P.pbf_substeps, 1u));
     }
     state.v_cap = P.pbf_cap_reach / nominal;
+    // s_corr moves particles the same distance a substep whatever its length: in a substep the
+    // speed rule shortened it is weighed by (dt / nominal)^2, the same pressure as at the
+    // nominal substep (pbf_correct.wgsl; CPU twin `sph::pbf2013::scorr_scale`).
+    let short = min(dt / nominal, 1.0);
+    state.scorr_scale = short * short;
     state.substeps_lo += 1u;
     if state.substeps_lo == 0u {
         state.substeps_hi += 1u;

@@ -123,6 +123,7 @@ struct SimState {
     paused: u32,                    // faucets that did not fit in the capacity last frame
     v_cap: f32,                     // PBF: most speed a substep's corrections may add (m/s)
     max_neighbours: atomic<u32>,    // PBF: most neighbours within h (self excluded) this frame
+    scorr_scale: f32,               // PBF: s_corr's weight this substep, min(dt / nominal, 1)^2
 }
 
 // Water queries of one frame (uniform, written when they change).

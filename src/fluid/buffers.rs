@@ -162,6 +162,8 @@ pub struct StateGpu {
     pub v_cap: f32,
     /// PBF: the most neighbours within h (self excluded) a particle had in the frame.
     pub max_neighbours: u32,
+    /// PBF: s_corr's weight this substep, (dt / nominal dt)^2 at most 1.
+    pub scorr_scale: f32,
 }
 
 impl StateGpu {

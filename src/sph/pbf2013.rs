@@ -47,7 +47,8 @@ pub struct PbfParams {
     /// full neighbourhood at rest ([`rest_gradient_sum`]); Macklin and Müller's epsilon is
     /// about 0.01 of it.
     pub relaxation: f32,
-    /// Tensile-instability term s_corr = -k (W(r) / W(dq))^n: k.
+    /// Tensile-instability term s_corr = -k (W(r) / W(dq))^n: k, at the nominal substep; in
+    /// a substep the speed rule shortened it is weighed by [`scorr_scale`] (dt / nominal)^2.
     pub scorr_k: f32,
     /// Its exponent n.
     pub scorr_n: u32,
@@ -349,15 +350,17 @@ pub fn lambdas(
 }
 
 /// Position correction dx_i (m) of every particle from the lambdas:
-/// omega ((m / rho0) sum_j (lambda_i + lambda_j + s_corr) grad W_spiky + lambda_i g_b), where the
-/// boundary's gradient g_b is what `terms.grad` holds beyond the neighbours' own sum (the
-/// walls', and on the GPU the solids'); over the pairs of `lists` still within h.
+/// omega ((m / rho0) sum_j (lambda_i + lambda_j + w s_corr) grad W_spiky + lambda_i g_b), where
+/// the boundary's gradient g_b is what `terms.grad` holds beyond the neighbours' own sum (the
+/// walls', and on the GPU the solids'); over the pairs of `lists` still within h. `w` is the
+/// substep's [`scorr_scale`] (1 at the nominal substep).
 pub fn corrections(
     lists: &[Vec<u32>],
     pos: &[Vec3],
     terms: &[ConstraintTerms],
     p: &FluidParams,
     s: &PbfParams,
+    w: f32,
 ) -> Vec<Vec3> {
     let k = SmoothingKernels::new(p.h);
     let h2 = p.h * p.h;
@@ -369,7 +372,7 @@ pub fn corrections(
         .collect();
     let dq = s.scorr_dq * p.h;
     let inv_dq = 1.0 / (h2 - dq * dq);
-    let unit = s.scorr_k / rest_gradient_sum(p);
+    let unit = s.scorr_k * w / rest_gradient_sum(p);
     pos.iter()
         .enumerate()
         .map(|(i, &xi)| {
@@ -391,6 +394,18 @@ pub fn corrections(
             s.over_relaxation * (dx + lambda[i] * (terms[i].grad - own))
         })
         .collect()
+}
+
+/// The weight of s_corr in a substep of `dt` seconds when the frame's nominal substep is
+/// `nominal` (s): min(dt / nominal, 1)^2 (`plan.wgsl`'s `state.scorr_scale`). s_corr moves a
+/// particle by the same distance every iteration whatever the substep's length, so as a
+/// pressure it acts as (that distance) / dt^2: in a substep the speed rule shortened it would
+/// push dt^-2 harder than at the nominal substep it was tuned at (a resting pool whose
+/// substeps the rule raised 4-8x boiled at 6x the velocity noise, and the noise raised the
+/// substeps further). Weighed so, it stays the same pressure.
+pub fn scorr_scale(dt: f32, nominal: f32) -> f32 {
+    let short = (dt / nominal).min(1.0);
+    short * short
 }
 
 /// `x` moved back inside the closed faces of the domain (m).
