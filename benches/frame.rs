@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics. Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics (`2`: and where the fastest particle and body are), `CASCATA_READBACK=sync` makes the coupled rows wait for each frame's impulses. Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -76,16 +76,45 @@ const PROFILED: u32 = 5;
 
 /// `CASCATA_TRACE=1` prints each warm-up and timed frame's statistics as it ends (substeps so
 /// far, v_max, most neighbours, particles removed as non-finite, time debt): where a row's
-/// water runs away, and when (BENCHMARKS run 27's blow-up). The read-backs it takes do not
-/// change the frames, which wait for each other anyway.
+/// water runs away, and when (BENCHMARKS run 27's blow-up). `CASCATA_TRACE=2` adds where: the
+/// fastest particle (position, velocity, density, its distance to the nearest body's centre)
+/// and the fastest body. The read-backs it takes do not change the frames, which wait for each
+/// other anyway.
 fn trace(s: &mut dyn Scene, frame: u32) -> cascata::Result<()> {
-    if std::env::var("CASCATA_TRACE").is_ok_and(|v| v == "1") {
+    let level = std::env::var("CASCATA_TRACE").map_or(0, |v| v.parse().unwrap_or(0));
+    if level >= 1 {
         let st = s.fluid().stats_sync()?;
         println!(
             "trace frame {frame}: substeps {}, v_max {:.2} m/s, most neighbours {}, \
              non-finite {}, time debt {:.4} s",
             st.substeps, st.v_max, st.max_neighbours, st.removed_non_finite, st.time_debt
         );
+    }
+    if level >= 2 {
+        let p = s.fluid().particles()?;
+        let fastest = (0..p.len()).max_by(|&a, &b| {
+            p.velocities[a]
+                .length()
+                .total_cmp(&p.velocities[b].length())
+        });
+        if let Some(k) = fastest {
+            let (x, v) = (p.positions[k], p.velocities[k]);
+            let near = s
+                .body_centres()
+                .iter()
+                .map(|c| c.distance(x))
+                .fold(f32::INFINITY, f32::min);
+            println!(
+                "  fastest particle {}: x {x:.3}, v {v:.2} ({:.2} m/s), rho {:.1}, \
+                 nearest body centre {near:.3} m",
+                p.ids[k],
+                v.length(),
+                p.densities[k]
+            );
+        }
+        if let Some(b) = s.fastest_body() {
+            println!("  {b}");
+        }
     }
     Ok(())
 }
@@ -132,6 +161,14 @@ struct Apart {
 trait Scene {
     fn frame(&mut self) -> cascata::Result<Apart>;
     fn fluid(&mut self) -> &mut GpuFluid;
+    /// The bodies' centres of mass (m), for `CASCATA_TRACE=2`.
+    fn body_centres(&self) -> Vec<glam::Vec3> {
+        Vec::new()
+    }
+    /// The fastest body, in words, for `CASCATA_TRACE=2`.
+    fn fastest_body(&self) -> Option<String> {
+        None
+    }
     /// Timestamps on or off for every GPU module of the set-up; false when not available.
     fn set_profiling(&mut self, on: bool) -> bool {
         self.fluid().set_profiling(on)
@@ -208,6 +245,33 @@ impl Scene for Coupled {
     }
     fn fluid(&mut self) -> &mut GpuFluid {
         &mut self.water.fluid
+    }
+    fn body_centres(&self) -> Vec<glam::Vec3> {
+        let b = self.rapier.bodies.iter().filter(|(_, b)| b.is_dynamic());
+        b.map(|(_, b)| glam::Vec3::from(b.center_of_mass().to_array()))
+            .collect()
+    }
+    fn fastest_body(&self) -> Option<String> {
+        let b = || self.rapier.bodies.iter().filter(|(_, b)| b.is_dynamic());
+        let (h, fast) =
+            b().max_by(|a, b| a.1.linvel().length().total_cmp(&b.1.linvel().length()))?;
+        let spin = b().map(|(_, b)| b.angvel().length()).fold(0.0, f32::max);
+        let d = self.water.fluid.params().domain;
+        let out = b()
+            .filter(|(_, b)| {
+                let c = b.center_of_mass();
+                c.cmplt(d.min).any() || c.cmpgt(d.max).any()
+            })
+            .count();
+        Some(format!(
+            "fastest body {:?}: centre {:.3?}, linvel {:.2?} ({:.2} m/s), angvel {:.2} rad/s; \
+             fastest spin {spin:.2} rad/s; {out} bodies' centres outside the domain",
+            h.into_raw_parts(),
+            fast.center_of_mass().to_array(),
+            fast.linvel().to_array(),
+            fast.linvel().length(),
+            fast.angvel().length()
+        ))
     }
 }
 
@@ -423,7 +487,11 @@ fn run(
             let res = env_or("CASCATA_RESOLUTION", if cpu_adapter { 256 } else { 1024 });
             let cp = CouplingParams {
                 resolution: [res, res],
-                readback: Readback::Async,
+                // `CASCATA_READBACK=sync` waits for each frame's impulses (for comparison).
+                readback: match std::env::var("CASCATA_READBACK").as_deref() {
+                    Ok("sync") => Readback::Sync,
+                    _ => Readback::Async,
+                },
                 ..Default::default()
             };
             let mut water = WaterWorld::new(gpu, params, cp)?;
