@@ -167,6 +167,7 @@ fn mirrors() -> Vec<Mirror> {
                 max_steps,
                 radius,
                 friction,
+                support_share,
             ]
         ),
         mirror!(

@@ -260,12 +260,18 @@ fn support_terms_and_body_update_match_cpu() {
     );
     let sums = gpu_bodies.read_impulses(&gpu).unwrap();
     let contacts = gpu_bodies.read_contacts(&gpu).unwrap();
+    let supports = gpu_bodies.read_supports(&gpu).unwrap();
     assert!(contacts.iter().any(|&c| c > 0), "no body was touched");
     let got = gpu_bodies.read_bodies(&gpu).unwrap();
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
         let mut want = *b;
         let s = sums[k].map(|x| x as f32);
-        let water = contacts[k] as f32 * p.particle_mass();
+        // The water it met: the contacts, and PBF's support terms over the iterations.
+        let share = match p.solver {
+            Solver::Pbf(s) => 1.0 / s.iterations as f32,
+            Solver::Wcsph => 0.0,
+        };
+        let water = (contacts[k] as f32 + supports[k] as f32 * share) * p.particle_mass();
         want.apply(
             Vec3::new(s[0], s[1], s[2]),
             Vec3::new(s[3], s[4], s[5]),
@@ -359,6 +365,17 @@ fn body_support_matches_cpu() {
         "body terms: {agree} of {n} agree"
     );
     let got = gpu_bodies.read_impulses(&gpu).unwrap();
+    // Each push counted once in its body's support count, the water body_update.wgsl weighs;
+    // a particle whose terms disagree (a texel edge) may count on one side only.
+    let supports = gpu_bodies.read_supports(&gpu).unwrap();
+    for k in 0..body_data.len() {
+        assert!(
+            supports[k].abs_diff(adds[k]) as usize <= n - agree,
+            "body {k}: {} support terms counted, CPU {}",
+            supports[k],
+            adds[k]
+        );
+    }
     // The fused pass (ground, then bodies, one dispatch) from the same density: the same terms
     // bit for bit, and the same impulses again (integer sums: exactly twice the first's).
     f.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
@@ -372,7 +389,13 @@ fn body_support_matches_cpu() {
     assert_eq!(t3.accel, t1.accel, "fused pass: constraint terms differ");
     assert_eq!(t3.lambda, t1.lambda, "fused pass: lambdas differ");
     let twice = gpu_bodies.read_impulses(&gpu).unwrap();
+    let counted = gpu_bodies.read_supports(&gpu).unwrap();
     for k in 0..body_data.len() {
+        assert_eq!(
+            counted[k],
+            2 * supports[k],
+            "fused pass: body {k}'s support count"
+        );
         for a in 0..6 {
             assert_eq!(twice[k][a], 2.0 * got[k][a], "fused pass: body {k} sum {a}");
         }
@@ -392,6 +415,33 @@ fn body_support_matches_cpu() {
                 "body {k} sum {a}: GPU {} vs CPU {} (tolerance {tol})",
                 got[k][a],
                 want[k][a]
+            );
+        }
+    }
+    // The body update from these sums (both passes'): the support terms count as water the
+    // body met, 1 / iterations of a particle each, v += (J / m + g dt) / (1 + m_w / m).
+    common::once(&mut f, dt, |f, frame| {
+        gpu_bodies.update_bodies(frame, f, raster)
+    });
+    let moved = gpu_bodies.read_bodies(&gpu).unwrap();
+    let Solver::Pbf(s) = p.solver else {
+        unreachable!("a PBF scene")
+    };
+    for (k, (b, g)) in body_data.iter().zip(&moved).enumerate() {
+        let mut want = *b;
+        let j = twice[k].map(|x| x as f32);
+        let water = counted[k] as f32 / s.iterations as f32 * mass;
+        want.apply(
+            Vec3::new(j[0], j[1], j[2]),
+            Vec3::new(j[3], j[4], j[5]),
+            water,
+            dt,
+        );
+        for (w, g) in [(want.linvel, g.linvel), (want.angvel, g.angvel)] {
+            let (w, g) = (Vec3::from_slice(&w[..3]), Vec3::from_slice(&g[..3]));
+            assert!(
+                (w - g).length() <= 1e-5 * (1.0 + w.length()),
+                "body {k} after the update: GPU {g} vs CPU {w}"
             );
         }
     }

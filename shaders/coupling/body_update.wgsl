@@ -1,17 +1,21 @@
 // Before each substep's contact pass, one invocation per body: the impulse the body received
 // in the last substep (the change of its 64-bit sums since the last update) changes the velocity
 // the water sees, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m) with m_w the
-// mass of the particles it stopped (an inelastic collision's shared change: the contact pass
-// stops each particle as if the body were immovable, and a body lighter than the water it meets
-// in one substep would otherwise take J / m beyond the water's speed and blow up), so a body
-// slows as it pushes water within a frame
+// mass of the water it met: the particles it stopped, and under PBF those its faces pushed as
+// virtual fluid (the support count over the iterations, C.support_share a term). An inelastic
+// collision's shared change: the contact pass and the support terms push each particle as if
+// the body were immovable, and a body lighter than the water it meets in one substep would
+// otherwise take J / m beyond the water's speed and blow up (with the support terms left out,
+// a body over compressed water in tests/support.rs took 3800 m/s in one substep where the
+// shared change gives 4.4), so a body slows as it pushes water within a frame
 // instead of only at the next frame (a body that did not respond for a whole frame of
 // substeps would overshoot, and light bodies would be thrown out). Gravity (the fluid's, times
 // the body's gravity scale) is added too, v += g dt, so a body resting on the water is seen
 // at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
 // moves its layers to where the body is at the end of this substep, which is where the contact
 // pass then keeps the particles out of it (with a contact before the move, particles pushed by
-// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s). rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
+// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s). rapier still receives the frame's
+// impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 
@@ -53,8 +57,11 @@ fn body_update(
         t[a] = delta(base + 6u + 2u * a) / C.scale;
     }
     let count = atomicLoad(&accum[base + 12u]);
-    let water = f32(count - seen[base + 12u]) * C.mass;
+    let support = atomicLoad(&accum[base + 13u]);
+    let met = f32(count - seen[base + 12u]) + f32(support - seen[base + 13u]) * C.support_share;
+    let water = met * C.mass;
     seen[base + 12u] = count;
+    seen[base + 13u] = support;
     var body = bodies[b];
     let ia = body.inv_inertia_a;
     let ib = body.inv_inertia_b;

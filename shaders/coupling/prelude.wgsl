@@ -11,6 +11,7 @@ struct ContactParams {
     max_steps: u32,
     radius: f32,         // particle radius kept off moving bodies (m)
     friction: f32,       // friction rate k of the water on moving bodies (1/s)
+    support_share: f32,  // water a body meets per PBF support term: 1 / iterations (0: WCSPH)
 }
 
 struct Body {
@@ -26,7 +27,8 @@ struct Body {
 
 @group(2) @binding(0) var<uniform> C: ContactParams;
 @group(2) @binding(1) var<storage, read_write> bodies: array<Body>;
-// Per body: six 64-bit fixed-point sums (impulse, angular impulse), the contact count, a pad.
+// Per body: six 64-bit fixed-point sums (impulse, angular impulse), the contact count (word 12)
+// and the support count (word 13: PBF's virtual-fluid terms that pushed on it).
 const WORDS_PER_BODY: u32 = 14u;
 @group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // WORDS_PER_BODY a body
 @group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update

@@ -33,6 +33,10 @@ pub struct ContactParams {
     pub radius: f32,
     /// Friction rate k of the water on moving bodies (1/s; `body_friction.wgsl`).
     pub friction: f32,
+    /// Weight of one of PBF's body-support terms in the water a body meets in a substep:
+    /// 1 / iterations (each iteration counts the particles supporting the body again); 0 under
+    /// WCSPH, which has none.
+    pub support_share: f32,
 }
 
 impl ContactParams {
@@ -53,11 +57,17 @@ impl ContactParams {
                 Solver::Wcsph => 0.0,
                 Solver::Pbf(_) => super::contact::BODY_FRICTION,
             }),
+            support_share: match p.solver {
+                Solver::Wcsph => 0.0,
+                Solver::Pbf(s) => 1.0 / s.iterations.max(1) as f32,
+            },
         }
     }
 }
 
-/// u32 words of one body's impulse sums: 6 components (J, then T), 64-bit (lo, hi) each.
+/// u32 words of one body's impulse sums: 6 components (J, then T), 64-bit (lo, hi) each, then
+/// the contact count (particles the contact pass stopped) and the support count (PBF's
+/// virtual-fluid terms that pushed on the body, one a particle an iteration).
 pub const WORDS_PER_BODY: u64 = 14;
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
@@ -86,8 +96,9 @@ pub struct BodyGpu {
 
 impl BodyGpu {
     /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s), for an impulse
-    /// `j` (N s) and angular impulse `t` (N m s) from contacts with particles of total mass
-    /// `water` (kg): the body and the water it stopped share the change, as in an inelastic
+    /// `j` (N s) and angular impulse `t` (N m s) from water of total mass `water` (kg): the
+    /// particles its contacts stopped plus, under PBF, its support terms times
+    /// [`ContactParams::support_share`]. The body and that water share the change, as in an inelastic
     /// collision, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m_min), then
     /// offset += v dt. (The contact pass stops each particle as if the body were immovable; a
     /// body lighter than the water it meets in one substep would otherwise take
@@ -265,10 +276,15 @@ impl BodyBuffers {
     pub fn read_contacts(&self, gpu: &Gpu) -> Result<Vec<u32>> {
         Ok(decode_contacts(&self.accum.read(gpu, self.accum.len())?))
     }
+
+    /// PBF's support terms counted per body since the sums were last cleared (blocking).
+    pub fn read_supports(&self, gpu: &Gpu) -> Result<Vec<u32>> {
+        Ok(decode_word(&self.accum.read(gpu, self.accum.len())?, 13))
+    }
 }
 
 /// Decodes the GPU impulse sums ([`WORDS_PER_BODY`] u32 per body: six 64-bit sums, then the
-/// contact count) into (impulse, angular impulse) per body.
+/// contact and support counts) into (impulse, angular impulse) per body.
 pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
     words
         .chunks_exact(WORDS_PER_BODY as usize)
@@ -285,8 +301,13 @@ pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
 
 /// The contact count of each body from the GPU sums (see [`decode_impulses`]).
 pub fn decode_contacts(words: &[u32]) -> Vec<u32> {
+    decode_word(words, 12)
+}
+
+/// Word `k` of each body's sums.
+fn decode_word(words: &[u32], k: usize) -> Vec<u32> {
     words
         .chunks_exact(WORDS_PER_BODY as usize)
-        .map(|w| w[12])
+        .map(|w| w[k])
         .collect()
 }
