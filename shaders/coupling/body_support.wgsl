@@ -116,7 +116,7 @@ fn add_body_constraint(i: u32) {
             continue;
         }
         let cpt = x - grads[k].w * normals[k];
-        add_impulse(owner, j, cross(cpt - bodies[owner - 1u].com.xyz, j));
+        add_impulse(owner, j, cross(cpt - centre_of(bodies[owner - 1u]), j));
         atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + 13u], 1u);
     }
 }

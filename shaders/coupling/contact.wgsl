@@ -194,7 +194,7 @@ fn resolve_contact(i: u32) {
     var com = cpt;
     if owner != 0u {
         let body = bodies[owner - 1u];
-        com = body.com.xyz;
+        com = centre_of(body);
         vb = body.linvel.xyz + cross(body.angvel.xyz, cpt - com);
     }
     var vr = v0 - vb;

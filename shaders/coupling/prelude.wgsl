@@ -144,6 +144,14 @@ fn add64(slot: u32, x: f32) {
     }
 }
 
+// Where body b's centre of mass is now (m): where it was when the heightmap was drawn, moved by
+// the body's displacement since (its layers are moved the same way). Lever arms and surface
+// velocities are taken about it; the frame's com is stale by up to a frame of the body's
+// motion (7 cm at 4 m/s), which gave impulses a spurious torque. CPU twin `BodyGpu::centre`.
+fn centre_of(b: Body) -> vec3<f32> {
+    return b.com.xyz + b.offset.xyz;
+}
+
 // Adds impulse j (N s) and angular impulse tq (N m s) to body `owner`'s sums (owner = id + 1).
 fn add_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
     let base = (owner - 1u) * WORDS_PER_BODY;
@@ -227,7 +235,7 @@ fn add_body_friction(i: u32) {
         let n = face.xyz;
         let cpt = x - face.w * n;
         let body = bodies[m.owner - 1u];
-        let vr = v - body.linvel.xyz - cross(body.angvel.xyz, cpt - body.com.xyz);
+        let vr = v - body.linvel.xyz - cross(body.angvel.xyz, cpt - centre_of(body));
         let vt = vr - dot(vr, n) * n;
         let c = footprint_cover(x - m.off, k, m.owner);
         let keep = max(1.0 - C.friction * c * wall_density_fraction(face.w, P.h) * state.dt, 0.0);
@@ -237,7 +245,7 @@ fn add_body_friction(i: u32) {
             continue;
         }
         v += dv;
-        add_impulse(m.owner, j, cross(cpt - body.com.xyz, j));
+        add_impulse(m.owner, j, cross(cpt - centre_of(body), j));
     }
     if any(v != v0) {
         vel[i] = vec4<f32>(v, vel[i].w);

@@ -306,7 +306,7 @@ pub fn contact_cpu(
     }
     let (vb, com) = if owner != 0 {
         let body = &bodies[owner as usize - 1];
-        (body.velocity_at(cpt), Vec3::from_slice(&body.com[..3]))
+        (body.velocity_at(cpt), body.centre())
     } else {
         (Vec3::ZERO, cpt)
     };

@@ -77,7 +77,7 @@ pub fn body_friction(
         };
         let owner = m.top.owner;
         let body = &l.bodies[owner as usize - 1];
-        let (com, at) = (v3(&body.com), x - d * n);
+        let (com, at) = (body.centre(), x - d * n);
         let vr = out.vel - v3(&body.linvel) - v3(&body.angvel).cross(at - com);
         let vt = vr - vr.dot(n) * n;
         let c = footprint_cover(l, p, x - m.offset, k, owner);

@@ -78,7 +78,8 @@ pub struct BodyGpu {
     pub linvel: [f32; 4],
     /// Angular velocity (rad/s), w unused.
     pub angvel: [f32; 4],
-    /// Centre of mass (m), w unused.
+    /// Centre of mass (m) when the frame's heightmap was drawn, w unused; where it is now is
+    /// [`BodyGpu::centre`].
     pub com: [f32; 4],
     /// Inverse mass per axis (1/kg); 0 for fixed and kinematic bodies.
     pub inv_mass: [f32; 4],
@@ -120,10 +121,16 @@ impl BodyGpu {
         }
     }
 
-    /// Velocity of the body at world point `p` (m/s).
+    /// Where the centre of mass is now (m): `com` moved by `offset`, as the body's layers are
+    /// (`centre_of` of the coupling prelude).
+    pub fn centre(&self) -> Vec3 {
+        Vec3::from_slice(&self.com[..3]) + Vec3::from_slice(&self.offset[..3])
+    }
+
+    /// Velocity of the body at world point `p` (m/s), about its [`BodyGpu::centre`].
     pub fn velocity_at(&self, p: Vec3) -> Vec3 {
         Vec3::from_slice(&self.linvel[..3])
-            + Vec3::from_slice(&self.angvel[..3]).cross(p - Vec3::from_slice(&self.com[..3]))
+            + Vec3::from_slice(&self.angvel[..3]).cross(p - self.centre())
     }
 }
 

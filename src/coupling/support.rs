@@ -202,8 +202,7 @@ pub fn body_terms(
             if !j.is_finite() {
                 continue;
             }
-            let com = l.bodies[owner as usize - 1].com;
-            let com = Vec3::new(com[0], com[1], com[2]);
+            let com = l.bodies[owner as usize - 1].centre();
             impulses.push((owner, j, (at - com).cross(j)));
         }
     }
