@@ -439,6 +439,14 @@ fn shared_constants_agree() {
             "WORDS_PER_BODY",
             vec![crate::coupling::gpu_bodies::WORDS_PER_BODY as f64],
         ),
+        (
+            "CONTACT_WORD",
+            vec![crate::coupling::gpu_bodies::CONTACT_WORD as f64],
+        ),
+        (
+            "SUPPORT_WORD",
+            vec![crate::coupling::gpu_bodies::SUPPORT_WORD as f64],
+        ),
     ];
     let parsed: Vec<naga::Module> = modules().iter().map(|(l, s)| parse(l, s)).collect();
     for (name, value) in want {

@@ -117,6 +117,6 @@ fn add_body_constraint(i: u32) {
         }
         let cpt = x - grads[k].w * normals[k];
         add_impulse(owner, j, cross(cpt - centre_of(bodies[owner - 1u]), j));
-        atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + 13u], 1u);
+        atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + SUPPORT_WORD], 1u);
     }
 }

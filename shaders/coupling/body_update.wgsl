@@ -14,8 +14,8 @@
 // at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
 // moves its layers to where the body is at the end of this substep, which is where the contact
 // pass then keeps the particles out of it (with a contact before the move, particles pushed by
-// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s). rapier still receives the frame's
-// impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
+// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s).
+// rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 
@@ -56,12 +56,14 @@ fn body_update(
         j[a] = delta(base + 2u * a) / C.scale;
         t[a] = delta(base + 6u + 2u * a) / C.scale;
     }
-    let count = atomicLoad(&accum[base + 12u]);
-    let support = atomicLoad(&accum[base + 13u]);
-    let met = f32(count - seen[base + 12u]) + f32(support - seen[base + 13u]) * C.support_share;
+    let kc = base + CONTACT_WORD;
+    let ks = base + SUPPORT_WORD;
+    let count = atomicLoad(&accum[kc]);
+    let support = atomicLoad(&accum[ks]);
+    let met = f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share;
     let water = met * C.mass;
-    seen[base + 12u] = count;
-    seen[base + 13u] = support;
+    seen[kc] = count;
+    seen[ks] = support;
     var body = bodies[b];
     let ia = body.inv_inertia_a;
     let ib = body.inv_inertia_b;

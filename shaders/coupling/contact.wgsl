@@ -219,6 +219,6 @@ fn resolve_contact(i: u32) {
     if owner != 0u {
         let j = -C.mass * (v1 - v0); // impulse on the body (N s)
         add_impulse(owner, j, cross(cpt - com, j));
-        atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + 12u], 1u);
+        atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + CONTACT_WORD], 1u);
     }
 }

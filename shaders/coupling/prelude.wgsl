@@ -30,6 +30,8 @@ struct Body {
 // Per body: six 64-bit fixed-point sums (impulse, angular impulse), the contact count (word 12)
 // and the support count (word 13: PBF's virtual-fluid terms that pushed on it).
 const WORDS_PER_BODY: u32 = 14u;
+const CONTACT_WORD: u32 = 12u;
+const SUPPORT_WORD: u32 = 13u;
 @group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // WORDS_PER_BODY a body
 @group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update
 

@@ -69,6 +69,10 @@ impl ContactParams {
 /// the contact count (particles the contact pass stopped) and the support count (PBF's
 /// virtual-fluid terms that pushed on the body, one a particle an iteration).
 pub const WORDS_PER_BODY: u64 = 14;
+/// The word of a body's sums that holds its contact count.
+pub const CONTACT_WORD: u32 = 12;
+/// The word of a body's sums that holds its support count.
+pub const SUPPORT_WORD: u32 = 13;
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
 #[repr(C)]
@@ -286,7 +290,10 @@ impl BodyBuffers {
 
     /// PBF's support terms counted per body since the sums were last cleared (blocking).
     pub fn read_supports(&self, gpu: &Gpu) -> Result<Vec<u32>> {
-        Ok(decode_word(&self.accum.read(gpu, self.accum.len())?, 13))
+        Ok(decode_word(
+            &self.accum.read(gpu, self.accum.len())?,
+            SUPPORT_WORD,
+        ))
     }
 }
 
@@ -308,13 +315,13 @@ pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
 
 /// The contact count of each body from the GPU sums (see [`decode_impulses`]).
 pub fn decode_contacts(words: &[u32]) -> Vec<u32> {
-    decode_word(words, 12)
+    decode_word(words, CONTACT_WORD)
 }
 
 /// Word `k` of each body's sums.
-fn decode_word(words: &[u32], k: usize) -> Vec<u32> {
+fn decode_word(words: &[u32], k: u32) -> Vec<u32> {
     words
         .chunks_exact(WORDS_PER_BODY as usize)
-        .map(|w| w[k])
+        .map(|w| w[k as usize])
         .collect()
 }
