@@ -56,20 +56,17 @@ fn random_shape(r: &mut StdRng, a: f32, s: f32) -> (ColliderBuilder, &'static st
     }
 }
 
-#[test]
-fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
-    let gpu = common::gpu();
-    let mut r = common::rng("bodies_of_every_shape_dropped_into_a_pool_stay_sound");
-    let (side, height, s) = (0.6f32, 0.6f32, 0.025f32);
-    let layers = 6;
-    let level = layers as f32 * s;
+/// Still water 6 spacings deep (s = 0.025 m) in a 0.6 m basin, under the defaults and the
+/// async read-back, settled for 20 frames: the world, the water, its particle count.
+fn settled_pool(gpu: &cascata::Gpu) -> (World, WaterWorld, u32) {
+    let (side, height, s) = (SIDE, 0.6f32, SPACING);
     let mut w = World::new(Vector::new(0.0, -9.81, 0.0));
     common::world::basin(&mut w, side, 0.6);
     let p = FluidParams {
         spacing: s,
         h: 2.0 * s,
         domain: Domain::new(Vec3::ZERO, Vec3::new(side, height, side)),
-        capacity: 24 * 24 * layers,
+        capacity: 24 * 24 * LAYERS,
         ..Default::default()
     };
     let cp = CouplingParams {
@@ -77,12 +74,67 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
         readback: Readback::Async,
         ..Default::default()
     };
-    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    let mut water = WaterWorld::new(gpu, p, cp).unwrap();
     water
         .fluid
-        .spawn_block(Vec3::ZERO, [24, layers, 24])
+        .spawn_block(Vec3::ZERO, [24, LAYERS, 24])
         .unwrap();
     let n = water.fluid.stats_sync().unwrap().alive;
+    for _ in 0..20 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+    }
+    (w, water, n)
+}
+
+const SIDE: f32 = 0.6;
+const SPACING: f32 = 0.025;
+const LAYERS: u32 = 6;
+
+/// Drops a body of `builder`'s shape (about `a` m in size) and density `density` (raised to
+/// four particle masses at least) over quarter `q` of the pool, turned at random, at rest with
+/// its lowest point one to five spacings above the still water. Returns it and its height.
+fn drop_over_quarter(
+    w: &mut World,
+    r: &mut StdRng,
+    builder: ColliderBuilder,
+    density: f32,
+    q: u32,
+    particle_mass: f32,
+) -> (RigidBodyHandle, f32) {
+    let s = SPACING;
+    let level = LAYERS as f32 * s;
+    let rot = Vector::new(
+        r.random_range(-3.1..3.1),
+        r.random_range(-3.1..3.1),
+        r.random_range(-3.1..3.1),
+    );
+    let (cx, cz) = (0.15 + 0.3 * (q % 2) as f32, 0.15 + 0.3 * (q / 2) as f32);
+    // At least four particle masses: a body lighter than a few particles is thrown about
+    // by single particles' corrections (README, limits of the coupling).
+    let volume = builder.shape.mass_properties(1.0).mass();
+    let density = density.max(4.0 * particle_mass / volume);
+    let collider = builder.density(density).build();
+    let aabb = collider.shared_shape().compute_aabb(&Pose::rotation(rot));
+    let y = level + r.random_range(1.0..5.0) * s - aabb.mins.y;
+    let b = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(cx, y, cz))
+            .rotation(rot)
+            .can_sleep(false),
+    );
+    w.colliders.insert_with_parent(collider, b, &mut w.bodies);
+    eprintln!("density {density:.0} kg/m^3, released at y = {y:.3} m");
+    (b, y)
+}
+
+#[test]
+fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
+    let gpu = common::gpu();
+    let mut r = common::rng("bodies_of_every_shape_dropped_into_a_pool_stay_sound");
+    let (side, height, s) = (SIDE, 0.6f32, SPACING);
+    let (mut w, mut water, n) = settled_pool(&gpu);
+    let p = *water.fluid.params();
     // Inside the domain: the contact pass keeps what it reflects inside the closed walls.
     let inside = |x: Vec3| p.domain.contains(x);
     let g = 9.81f32;
@@ -103,10 +155,6 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
             .map(|(_, b)| (b.kinetic_energy() + b.mass() * g * b.center_of_mass().y) as f64)
             .sum()
     };
-    for _ in 0..20 {
-        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
-        w.step();
-    }
     // Four bodies, one over each quarter of the pool, each between 1.5 and 3.4 spacings in
     // size a (its bounding sphere, at most sqrt(3) a = 0.147 m for a box or a hull, within
     // its quarter's 0.15 m: they never overlap nor start inside a wall; up to 3.5 spacings a
@@ -119,27 +167,8 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
         let a = r.random_range(1.5..3.4) * s;
         let (builder, kind) = random_shape(&mut r, a, s);
         let density = 10f32.powf(r.random_range(2.0f32..3.477));
-        let rot = Vector::new(
-            r.random_range(-3.1..3.1),
-            r.random_range(-3.1..3.1),
-            r.random_range(-3.1..3.1),
-        );
-        let (cx, cz) = (0.15 + 0.3 * (q % 2) as f32, 0.15 + 0.3 * (q / 2) as f32);
-        // At least four particle masses: a body lighter than a few particles is thrown about
-        // by single particles' corrections (README, limits of the coupling).
-        let volume = builder.shape.mass_properties(1.0).mass();
-        let density = density.max(4.0 * p.particle_mass() / volume);
-        let collider = builder.density(density).build();
-        let aabb = collider.shared_shape().compute_aabb(&Pose::rotation(rot));
-        let y = level + r.random_range(1.0..5.0) * s - aabb.mins.y;
-        let b = w.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(cx, y, cz))
-                .rotation(rot)
-                .can_sleep(false),
-        );
-        w.colliders.insert_with_parent(collider, b, &mut w.bodies);
-        eprintln!("{kind} of {a:.3} m, {density:.0} kg/m^3, released at y = {y:.3} m");
+        eprintln!("{kind} of {a:.3} m:");
+        let (b, y) = drop_over_quarter(&mut w, &mut r, builder, density, q, m);
         drops.push((b, kind, y));
     }
     // The water and the bodies only lose energy from here on (viscosity, friction, inelastic
@@ -219,5 +248,51 @@ fn bodies_of_every_shape_dropped_into_a_pool_stay_sound() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn light_bodies_dropped_into_still_water_gain_no_energy() {
+    // Four light bodies (100 to 300 kg/m^3, at least four particle masses) of random shapes
+    // and turns, dropped at once as in the test above. A body let go at rest above still
+    // water has, from then on, at most the energy it had: kinetic (with its spin) plus
+    // potential, E = 1/2 m v^2 + 1/2 w.I w + m g y_com. The water's buoyancy returns what the
+    // plunge stored, less what the water carries off. A light body took the whole push the
+    // water was given as if the body were immovable, J / m, where the water itself saw it
+    // share the change (body_update.wgsl): a 62 g cone entering at 1.5 m/s left at 3.2 m/s
+    // spinning at 40 rad/s, to twice its release height above the water. Allowed: a tenth
+    // of the energy of its fall to the water's level, m g (y0 - level), for the splashes of
+    // the other three.
+    let gpu = common::gpu();
+    let mut r = common::rng("light_bodies_dropped_into_still_water_gain_no_energy");
+    let (mut w, mut water, _) = settled_pool(&gpu);
+    let m = water.fluid.params().particle_mass();
+    let (g, level) = (9.81f32, LAYERS as f32 * SPACING);
+    let energy = |rb: &RigidBody| rb.kinetic_energy() + rb.mass() * g * rb.center_of_mass().y;
+    let mut drops = Vec::new();
+    for q in 0..4 {
+        let a = r.random_range(2.0..3.4) * SPACING;
+        let (builder, kind) = random_shape(&mut r, a, SPACING);
+        let density = r.random_range(100.0..300.0);
+        eprintln!("{kind} of {a:.3} m:");
+        let (b, _) = drop_over_quarter(&mut w, &mut r, builder, density, q, m);
+        let rb = &w.bodies[b];
+        let (e0, fall) = (energy(rb), rb.mass() * g * (rb.center_of_mass().y - level));
+        drops.push((b, kind, e0, fall, f32::MIN));
+    }
+    for _ in 0..60 {
+        water.step(&mut w.bodies, &w.colliders, &w.ip).unwrap();
+        w.step();
+        for (b, _, e0, _, gain) in &mut drops {
+            *gain = gain.max(energy(&w.bodies[*b]) - *e0);
+        }
+    }
+    for (_, kind, _, fall, gain) in drops {
+        eprintln!("{kind}: fall to the water {fall:.4} J, largest gain {gain:.4} J");
+        assert!(fall > 0.0, "the {kind} was released under the water");
+        assert!(
+            gain < 0.1 * fall,
+            "the {kind} gained {gain:.4} J after its release (its fall to the water: {fall:.4} J)"
+        );
     }
 }

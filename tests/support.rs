@@ -230,8 +230,7 @@ fn support_terms_and_body_update_match_cpu() {
     f.debug_stages(dt, &[Stage::Integrate]).unwrap();
     let moved = f.debug_read().unwrap();
     common::once(&mut f, dt, |f, frame| {
-        pass.resolve_contacts(frame, f, &raster, &gpu_bodies);
-        gpu_bodies.update_bodies(frame, f, &raster);
+        pass.resolve_contacts(frame, f, &raster, &gpu_bodies)
     });
     let after = f.debug_read().unwrap();
     let mut imp = vec![[0.0f64; 6]; body_data.len()];
@@ -262,7 +261,13 @@ fn support_terms_and_body_update_match_cpu() {
     let contacts = gpu_bodies.read_contacts(&gpu).unwrap();
     let supports = gpu_bodies.read_supports(&gpu).unwrap();
     assert!(contacts.iter().any(|&c| c > 0), "no body was touched");
+    // Then the update, and the sums rewritten to what each body received.
+    common::once(&mut f, dt, |f, frame| {
+        gpu_bodies.update_bodies(frame, f, &raster)
+    });
     let got = gpu_bodies.read_bodies(&gpu).unwrap();
+    let received = gpu_bodies.read_impulses(&gpu).unwrap();
+    let mut shared = 0;
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
         let mut want = *b;
         let s = sums[k].map(|x| x as f32);
@@ -272,7 +277,7 @@ fn support_terms_and_body_update_match_cpu() {
             Solver::Wcsph => 0.0,
         };
         let water = (contacts[k] as f32 + supports[k] as f32 * share) * p.particle_mass();
-        want.apply(
+        let (j, t) = want.apply(
             Vec3::new(s[0], s[1], s[2]),
             Vec3::new(s[3], s[4], s[5]),
             water,
@@ -289,7 +294,20 @@ fn support_terms_and_body_update_match_cpu() {
                 "body {k}: GPU {g} vs CPU {w}"
             );
         }
+        // The rewrite rounds each component to 1 / FIXED_SCALE once more (1e-6 N s) on top
+        // of f32's 1e-7 relative of the change.
+        let want: Vec<f32> = j.to_array().into_iter().chain(t.to_array()).collect();
+        for a in 0..6 {
+            let (w, g) = (want[a] as f64, received[k][a]);
+            assert!(
+                (w - g).abs() <= 2e-6 + 1e-5 * w.abs(),
+                "body {k} sum {a}: received {g} on the GPU vs {w} on the CPU (met {})",
+                sums[k][a]
+            );
+        }
+        shared += (water > 0.0 && b.inv_mass[0] > 0.0) as usize;
     }
+    assert!(shared > 0, "no free body met water: nothing was shared");
 }
 
 #[test]
@@ -445,6 +463,50 @@ fn body_support_matches_cpu() {
             );
         }
     }
+    // The terms once more (the bodies moved a little in the update), then the frame's
+    // closing pass: the new sums rewritten to what each body received, the bodies left as
+    // they are.
+    let after_update = gpu_bodies.read_impulses(&gpu).unwrap();
+    let counted_before = gpu_bodies.read_supports(&gpu).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        support.add_solid_constraints(frame, f, raster, gpu_bodies, true, true)
+    });
+    let met = gpu_bodies.read_impulses(&gpu).unwrap();
+    let counted_now = gpu_bodies.read_supports(&gpu).unwrap();
+    common::once(&mut f, dt, |f, frame| {
+        gpu_bodies.share_sums(frame, f, raster)
+    });
+    assert_eq!(
+        gpu_bodies.read_bodies(&gpu).unwrap(),
+        moved,
+        "share_sums moved the bodies"
+    );
+    let closed = gpu_bodies.read_impulses(&gpu).unwrap();
+    let mut shared = 0;
+    for (k, b) in moved.iter().enumerate() {
+        let j: [f32; 6] = std::array::from_fn(|a| (met[k][a] - after_update[k][a]) as f32);
+        let water = (counted_now[k] - counted_before[k]) as f32 / s.iterations as f32 * mass;
+        let (rj, rt) = b.received(
+            Vec3::new(j[0], j[1], j[2]),
+            Vec3::new(j[3], j[4], j[5]),
+            water,
+            dt,
+        );
+        let want: Vec<f32> = rj.to_array().into_iter().chain(rt.to_array()).collect();
+        for a in 0..6 {
+            let (w, g) = (want[a] as f64, closed[k][a] - after_update[k][a]);
+            // Rounded to 1 / FIXED_SCALE (1e-6 N s) once more, f32 to 1e-7 of the change.
+            assert!(
+                (w - g).abs() <= 2e-6 + 1e-5 * w.abs(),
+                "body {k} sum {a}: the closing pass gave {g}, the CPU {w} (met {})",
+                j[a]
+            );
+        }
+        shared += (water > 0.0
+            && b.inv_mass[0] > 0.0
+            && (rj - Vec3::new(j[0], j[1], j[2])).length() > 1e-4) as usize;
+    }
+    assert!(shared > 0, "no body's sums changed in the closing pass");
 }
 
 /// Every particle's lambda after a solids pass is the one its stored terms give, the pass

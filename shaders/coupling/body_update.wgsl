@@ -15,7 +15,12 @@
 // moves its layers to where the body is at the end of this substep, which is where the contact
 // pass then keeps the particles out of it (with a contact before the move, particles pushed by
 // a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s).
-// rapier still receives the frame's impulse. CPU twin: `coupling::contact::BodyGpu::apply`.
+// The body's sums are then rewritten to the impulse it received, J' = (J - m_w g dt) / (1 +
+// m_w / m), T' = T / (1 + m_w / m_min) (so that m (v' - v) = J' + m g dt): what comes back to
+// rapier is the change the water made here, not the J an immovable body would take. With J,
+// a body lighter than the water it met left the frame J / m fast while the water saw it
+// stop (tests/drops.rs: a 62 g cone entering the water at 1.5 m/s was thrown out at 3.2 m/s).
+// The water keeps the push it was given. CPU twin: `coupling::gpu_bodies::BodyGpu::apply`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 
@@ -39,6 +44,71 @@ fn delta(k: u32) -> f32 {
     return f32(bitcast<i32>(dhi)) * 4294967296.0 + f32(dlo);
 }
 
+// Adds x (N s) to the 64-bit sum at accum[k], accum[k + 1] and to its copy in `seen` (equal
+// to it after `delta`), so the change is not seen again. One invocation a body, in a pass of
+// its own: no other access races these words.
+fn rewrite(k: u32, x: f32) {
+    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+    if v == 0 {
+        return;
+    }
+    let u = bitcast<u32>(v);
+    let lo = seen[k] + u;
+    let hi = seen[k + 1u] + select(0u, 0xffffffffu, v < 0) + select(0u, 1u, lo < u);
+    atomicStore(&accum[k], lo);
+    atomicStore(&accum[k + 1u], hi);
+    seen[k] = lo;
+    seen[k + 1u] = hi;
+}
+
+// What body b met since the last update: the change of its sums (N s, N m s) and the mass of
+// the water (kg), its contacts' particles and its support terms times C.support_share; the
+// sums are marked seen.
+struct Met {
+    j: vec3<f32>,
+    t: vec3<f32>,
+    water: f32,
+}
+
+fn take(b: u32) -> Met {
+    let base = b * WORDS_PER_BODY;
+    var m = Met(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
+    for (var a = 0u; a < 3u; a++) {
+        m.j[a] = delta(base + 2u * a) / C.scale;
+        m.t[a] = delta(base + 6u + 2u * a) / C.scale;
+    }
+    let kc = base + CONTACT_WORD;
+    let ks = base + SUPPORT_WORD;
+    let count = atomicLoad(&accum[kc]);
+    let support = atomicLoad(&accum[ks]);
+    m.water = (f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share) * C.mass;
+    seen[kc] = count;
+    seen[ks] = support;
+    return m;
+}
+
+// The body's share of the change it and the water it met make together, per axis for the
+// velocity, 1 / (1 + m_w / m), and with the smallest mass for the spin, 1 / (1 + m_w / m_min).
+fn share_of(body: Body, water: f32) -> vec3<f32> {
+    return 1.0 / (1.0 + water * body.inv_mass.xyz);
+}
+
+fn spin_share_of(body: Body, water: f32) -> f32 {
+    let im = body.inv_mass.xyz;
+    return 1.0 / (1.0 + water * max(im.x, max(im.y, im.z)));
+}
+
+// Rewrites body b's sums from what it met, m.j and m.t, to what it received (see the top).
+fn write_received(b: u32, body: Body, m: Met) {
+    let base = b * WORDS_PER_BODY;
+    let jr = (m.j - m.water * body.gravity.xyz * state.dt) * share_of(body, m.water);
+    let tr = m.t * spin_share_of(body, m.water);
+    for (var a = 0u; a < 3u; a++) {
+        rewrite(base + 2u * a, jr[a] - m.j[a]);
+        rewrite(base + 6u + 2u * a, tr[a] - m.t[a]);
+    }
+}
+
 @compute @workgroup_size(256)
 fn body_update(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -49,34 +119,35 @@ fn body_update(
     if b >= arrayLength(&bodies) {
         return;
     }
-    let base = b * WORDS_PER_BODY;
-    var j = vec3<f32>(0.0);
-    var t = vec3<f32>(0.0);
-    for (var a = 0u; a < 3u; a++) {
-        j[a] = delta(base + 2u * a) / C.scale;
-        t[a] = delta(base + 6u + 2u * a) / C.scale;
-    }
-    let kc = base + CONTACT_WORD;
-    let ks = base + SUPPORT_WORD;
-    let count = atomicLoad(&accum[kc]);
-    let support = atomicLoad(&accum[ks]);
-    let met = f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share;
-    let water = met * C.mass;
-    seen[kc] = count;
-    seen[ks] = support;
+    let m = take(b);
     var body = bodies[b];
     let ia = body.inv_inertia_a;
     let ib = body.inv_inertia_b;
+    let t = m.t;
     let w = vec3<f32>(
         ia.x * t.x + ia.y * t.y + ia.z * t.z,
         ia.y * t.x + ia.w * t.y + ib.x * t.z,
         ia.z * t.x + ib.x * t.y + ib.y * t.z,
     );
-    let im = body.inv_mass.xyz;
-    let share = 1.0 / (1.0 + water * im);
-    let share_w = 1.0 / (1.0 + water * max(im.x, max(im.y, im.z)));
-    body.linvel = vec4<f32>(body.linvel.xyz + (j * im + body.gravity.xyz * state.dt) * share, 0.0);
-    body.angvel = vec4<f32>(body.angvel.xyz + w * share_w, 0.0);
+    let dv = (m.j * body.inv_mass.xyz + body.gravity.xyz * state.dt) * share_of(body, m.water);
+    body.linvel = vec4<f32>(body.linvel.xyz + dv, 0.0);
+    body.angvel = vec4<f32>(body.angvel.xyz + w * spin_share_of(body, m.water), 0.0);
     body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
     bodies[b] = body;
+    write_received(b, body, m);
+}
+
+// After the frame's last contacts: their sums rewritten as body_update would, the bodies left
+// where that contact pass saw them.
+@compute @workgroup_size(256)
+fn body_sums(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let b = linear_id(wid, nwg, lid);
+    if b >= arrayLength(&bodies) {
+        return;
+    }
+    write_received(b, bodies[b], take(b));
 }

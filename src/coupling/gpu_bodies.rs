@@ -103,26 +103,51 @@ impl BodyGpu {
     /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s), for an impulse
     /// `j` (N s) and angular impulse `t` (N m s) from water of total mass `water` (kg): the
     /// particles its contacts stopped plus, under PBF, its support terms times
-    /// [`ContactParams::support_share`]. The body and that water share the change, as in an inelastic
-    /// collision, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m_min), then
-    /// offset += v dt. (The contact pass stops each particle as if the body were immovable; a
-    /// body lighter than the water it meets in one substep would otherwise take
+    /// [`ContactParams::support_share`]. The body and that water share the change, as in an
+    /// inelastic collision, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m_min),
+    /// then offset += v dt. (The contact pass stops each particle as if the body were
+    /// immovable; a body lighter than the water it meets in one substep would otherwise take
     /// J / m > the water's own speed and throw it back harder each substep.)
-    pub fn apply(&mut self, j: Vec3, t: Vec3, water: f32, dt: f32) {
+    ///
+    /// Returns what the body received, the impulse and angular impulse the GPU writes back
+    /// into its sums in place of `j` and `t`: J' = (J - m_w g dt) / (1 + m_w / m) per axis
+    /// (so m (v' - v) = J' + m g dt) and T' = T / (1 + m_w / m_min). Equal to `j`, `t` for a
+    /// body that met no water and for fixed and kinematic bodies.
+    pub fn apply(&mut self, j: Vec3, t: Vec3, water: f32, dt: f32) -> (Vec3, Vec3) {
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
         let w = Vec3::new(
             a[0] * t.x + a[1] * t.y + a[2] * t.z,
             a[1] * t.x + a[3] * t.y + b[0] * t.z,
             a[2] * t.x + b[0] * t.y + b[1] * t.z,
         );
-        let im = self.inv_mass;
-        let share_w = 1.0 / (1.0 + water * im[0].max(im[1]).max(im[2]));
+        let received = self.received(j, t, water, dt);
+        let (share, share_w) = self.shares(water);
         for k in 0..3 {
-            let share = 1.0 / (1.0 + water * im[k]);
-            self.linvel[k] += (j[k] * im[k] + self.gravity[k] * dt) * share;
+            self.linvel[k] += (j[k] * self.inv_mass[k] + self.gravity[k] * dt) * share[k];
             self.angvel[k] += w[k] * share_w;
             self.offset[k] += self.linvel[k] * dt;
         }
+        received
+    }
+
+    /// What the body receives of impulse `j` and angular impulse `t` met with water of mass
+    /// `water` over a substep `dt` ([`BodyGpu::apply`]; the body itself unchanged): CPU twin of
+    /// `body_update.wgsl`'s `write_received`, and of the `body_sums` pass after a frame's last
+    /// contacts.
+    pub fn received(&self, j: Vec3, t: Vec3, water: f32, dt: f32) -> (Vec3, Vec3) {
+        let (share, share_w) = self.shares(water);
+        let g = Vec3::from_slice(&self.gravity[..3]);
+        ((j - water * g * dt) * share, t * share_w)
+    }
+
+    /// The body's shares of a change made with water of mass `water` (kg): per axis
+    /// 1 / (1 + m_w / m), and for the spin 1 / (1 + m_w / m_min).
+    fn shares(&self, water: f32) -> (Vec3, f32) {
+        let im = Vec3::from_slice(&self.inv_mass[..3]);
+        (
+            Vec3::ONE / (Vec3::ONE + water * im),
+            1.0 / (1.0 + water * im.max_element()),
+        )
     }
 
     /// Where the centre of mass is now (m): `com` moved by `offset`, as the body's layers are
@@ -148,6 +173,7 @@ pub struct BodyBuffers {
     accum: GpuArray<u32>,
     seen: GpuArray<u32>,
     update: ComputeKernel,
+    sums: ComputeKernel,
 }
 
 impl BodyBuffers {
@@ -193,16 +219,13 @@ impl BodyBuffers {
         // The heightmap's group is not read, but it is in the layout: every coupling pipeline
         // has the same groups 0..2, so switching between them keeps the groups bound (a gap in
         // a pipeline layout makes Vulkan treat the groups after it as incompatible).
-        let update = ComputeKernel::with_groups(
-            gpu,
-            &m,
-            "body_update",
-            &[
-                Some(fluid.groups().access_layout()),
-                Some(raster.layout()),
-                Some(&layout),
-            ],
-        );
+        let groups = [
+            Some(fluid.groups().access_layout()),
+            Some(raster.layout()),
+            Some(&layout),
+        ];
+        let update = ComputeKernel::with_groups(gpu, &m, "body_update", &groups);
+        let sums = ComputeKernel::with_groups(gpu, &m, "body_sums", &groups);
         Ok(Self {
             layout,
             group,
@@ -212,6 +235,7 @@ impl BodyBuffers {
             accum,
             seen,
             update,
+            sums,
         })
     }
 
@@ -258,10 +282,29 @@ impl BodyBuffers {
     }
 
     /// Stage: the body update after the substep's contacts (v += J / m + g dt, w += I^-1 T,
-    /// offset += v dt).
+    /// offset += v dt, shared with the water met), its sums rewritten to what it received
+    /// ([`BodyGpu::apply`]).
     pub fn update_bodies(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
-        frame.recorder().stage("body_update", |p| {
-            self.update.dispatch_groups(
+        self.stage(frame, fluid, raster, "body_update", &self.update);
+    }
+
+    /// Stage: after the frame's last contacts, their sums rewritten to what the bodies
+    /// received as [`BodyBuffers::update_bodies`] would, the bodies left as they are
+    /// ([`BodyGpu::received`]).
+    pub fn share_sums(&self, frame: &mut Frame, fluid: &GpuFluid, raster: &HeightmapRaster) {
+        self.stage(frame, fluid, raster, "body_sums", &self.sums);
+    }
+
+    fn stage(
+        &self,
+        frame: &mut Frame,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        name: &'static str,
+        kernel: &ComputeKernel,
+    ) {
+        frame.recorder().stage(name, |p| {
+            kernel.dispatch_groups(
                 p,
                 &[
                     Some(fluid.access_group()),

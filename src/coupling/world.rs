@@ -269,6 +269,9 @@ impl WaterWorld {
                 self.contact.resolve_contacts(&mut frame, f, r, b);
             }
         }
+        // The last substep's contacts' sums shared with the water they met, as every other
+        // substep's were, before the sums go out.
+        b.share_sums(&mut frame, f, r);
         lap.lap(&mut t.stages);
         // Water queries.
         f.answer_queries(&mut frame);
