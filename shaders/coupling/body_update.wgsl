@@ -44,21 +44,13 @@ fn delta(k: u32) -> f32 {
     return f32(bitcast<i32>(dhi)) * 4294967296.0 + f32(dlo);
 }
 
-// Adds x (N s) to the 64-bit sum at accum[k], accum[k + 1] and to its copy in `seen` (equal
-// to it after `delta`), so the change is not seen again. One invocation a body, in a pass of
-// its own: no other access races these words.
+// Adds x (N s) to the 64-bit sum at accum[k], accum[k + 1] (prelude `add64`) and to its copy
+// in `seen` (equal to it after `delta`), so the change is not seen again. One invocation a
+// body, in a pass of its own: no other access races these words.
 fn rewrite(k: u32, x: f32) {
-    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
-    if v == 0 {
-        return;
-    }
-    let u = bitcast<u32>(v);
-    let lo = seen[k] + u;
-    let hi = seen[k + 1u] + select(0u, 0xffffffffu, v < 0) + select(0u, 1u, lo < u);
-    atomicStore(&accum[k], lo);
-    atomicStore(&accum[k + 1u], hi);
-    seen[k] = lo;
-    seen[k + 1u] = hi;
+    add64(k, x);
+    seen[k] = atomicLoad(&accum[k]);
+    seen[k + 1u] = atomicLoad(&accum[k + 1u]);
 }
 
 // What body b met since the last update: the change of its sums (N s, N m s) and the mass of
