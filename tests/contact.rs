@@ -179,7 +179,7 @@ fn contact_once(
         if (gd - d).length() < 1e-5 && (gv - v1).length() < 1e-4 * (1.0 + v1.length()) {
             close += 1;
         }
-        run.moves.push((moved.prev, b, d));
+        run.moves.push((moved.prev, b, d, v1));
     }
     assert!(
         close as f64 >= 0.995 * before.count as f64,
@@ -202,11 +202,11 @@ fn contact_once(
 }
 
 /// What a contact pass did: particles inside a solid before it, and per particle (A, B, the
-/// CPU twin's new position).
+/// CPU twin's new position and velocity).
 #[derive(Default)]
 struct ContactRun {
     hits: usize,
-    moves: Vec<(Vec3, Vec3, Vec3)>,
+    moves: Vec<(Vec3, Vec3, Vec3, Vec3)>,
 }
 
 fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
@@ -271,7 +271,7 @@ fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
         &[Stage::Grid, Stage::Integrate],
     );
     assert_eq!(run.hits, 800, "particles inside a box");
-    for (_, b, d) in &run.moves {
+    for (_, b, d, _) in &run.moves {
         assert!(
             (d.y - b.y).abs() < 1e-6 && (d - *b).length() > 1e-4,
             "particle at {b} went to {d}, not sideways"
@@ -333,14 +333,100 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
         &[Stage::Grid, Stage::Integrate],
     );
     assert_eq!(run.hits, 400, "particles thrown into the body");
-    let at_wall = run.moves.iter().filter(|(_, _, d)| d.x == 0.0).count();
+    let at_wall = run.moves.iter().filter(|(_, _, d, _)| d.x == 0.0).count();
     assert!(
         at_wall >= 360,
         "{at_wall} of 400 reflections held at the wall plane"
     );
 }
 
+fn water_held_in_a_wedge_under_a_body_keeps_no_speed_into_it(solver: Solver) {
+    // A box tilted by 0.3-0.5 rad about a random level axis, its low edge 3 cm into the
+    // domain's floor; water in the wedge between its bottom and the floor, moving level
+    // towards the edge until it is inside the body where the bottom (less the particle radius)
+    // is under the floor. The reflection off the bottom lands under the floor or inside the
+    // bottom's texel steps, and no way out through the bottom is left, so many particles are
+    // held at their crossing. A held particle did not go where it was heading: it must keep
+    // no speed into the body along its path (else it keeps a speed it never spends, and the
+    // pressure adds to it every substep: CI's soak saw water at 8.7 m/s stuck under a sunk
+    // body, tests/drops.rs seed 88047905671703).
+    let gpu = common::gpu();
+    let mut r = common::rng("water_held_in_a_wedge_under_a_body_keeps_no_speed_into_it");
+    let domain = Domain::new(Vec3::ZERO, Vec3::new(1.0, 0.6, 1.0));
+    let texel = 1.0 / 128.0;
+    let (hx, hy, hz) = (0.15, 0.04, 0.1);
+    let (tilt, turn) = (r.random_range(0.3..0.5f32), r.random_range(-3.1..3.1f32));
+    let rot = Quat::from_rotation_y(turn) * Quat::from_rotation_z(tilt);
+    let sink = 0.03;
+    let c = Vec3::new(0.5, -sink + hx * tilt.sin() + hy * tilt.cos(), 0.5);
+    let radius = r.random_range(0.0..0.01);
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let b = bodies.insert(RigidBodyBuilder::dynamic().pose(Pose::from_parts(c, rot)));
+    colliders.insert_with_parent(ColliderBuilder::cuboid(hx, hy, hz), b, &mut bodies);
+    let drawn = common::heightmap::draw(&gpu, &bodies, &colliders, domain, [128, 128]);
+    let dt = 4e-3;
+    let slope = tilt.tan();
+    let towards_edge = Quat::from_rotation_y(turn) * Vec3::NEG_X;
+    let (mut pos, mut vel) = (Vec::new(), Vec::new());
+    for _ in 0..400 {
+        // A below the bottom by delta (more than the bottom's texel steps, so A is free), at
+        // height y; the bottom (less the radius) is at y + delta there, `dist` from the edge.
+        let y = r.random_range(0.001..0.004);
+        let delta = texel * (1.5 * slope + r.random_range(0.0..0.5));
+        let dist = (y + delta + sink + radius) / slope;
+        let on_bottom =
+            c + rot * Vec3::new(-hx + dist / tilt.cos(), -hy, r.random_range(-0.08..0.08));
+        let a = Vec3::new(on_bottom.x, y, on_bottom.z);
+        // B: level towards the edge, to where the bottom less the radius is under the floor
+        // by two texel steps, and still a texel inside the footprint.
+        let far = (y + delta + 2.0 * slope * texel) / slope + r.random_range(0.0..1.0) * texel;
+        let len = far.min(dist - texel);
+        pos.push(a);
+        vel.push(towards_edge * (len / dt));
+    }
+    let p = FluidParams {
+        solver,
+        domain,
+        capacity: pos.len() as u32,
+        gravity: Vec3::ZERO,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn(&pos, &vel).unwrap();
+    let settings = ContactSettings {
+        radius: Some(radius),
+        ..Default::default()
+    };
+    let run = contact_once(
+        &gpu,
+        &mut f,
+        &bodies,
+        &drawn,
+        &settings,
+        |_| (Vec3::ZERO, Vec3::ZERO),
+        &[Stage::Grid, Stage::Integrate],
+    );
+    assert!(run.hits >= 380, "only {} of 400 reached the body", run.hits);
+    // Held: left on its path A -> B (at its crossing, or the skin off it).
+    let mut held = 0;
+    for &(a, b, d, v) in &run.moves {
+        let u = (b - a).normalize();
+        let t = (d - a).dot(u).clamp(0.0, (b - a).length());
+        if (a + u * t - d).length() < 3.0 * settings.skin {
+            held += 1;
+            assert!(
+                v.dot(u) <= 1e-4 * v.length(),
+                "particle held at {d} (from {a} to {b}) keeps {:.3} m/s into the body",
+                v.dot(u)
+            );
+        }
+    }
+    assert!(held >= 100, "only {held} of 400 held at their crossing");
+}
+
 common::both_solvers!(
+    water_held_in_a_wedge_under_a_body_keeps_no_speed_into_it,
     contact_matches_cpu_and_leaves_no_particle_inside,
     water_caught_under_a_resting_body_is_squeezed_out_sideways,
     water_reflected_off_a_body_beside_a_wall_stays_inside,

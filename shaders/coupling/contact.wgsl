@@ -3,7 +3,10 @@
 // one texel horizontally until the first point inside a solid, then bisected; at the crossing
 // C the particle is reflected, D = B + c ((C - B) . n) n with c = 1 + e, and its velocity
 // relative to the body at C loses -(1 + e) of its normal part when it points into the surface.
-// Height jumps between texels are side faces with horizontal normals. A particle already inside
+// Height jumps between texels are side faces with horizontal normals. Where D is inside a
+// solid (`freed`), the particle goes straight out through the face at D's column, or, where
+// that is no way out (a wedge between a body and the floor, a corner), it is held at C and
+// keeps no speed into the solid along its path. A particle already inside
 // at A (the body moved into it) is pushed out through the nearer of the body's top and bottom
 // and takes the body's velocity along the normal; where the point under the bottom is below
 // the domain's floor or in another solid (a body resting on the floor), the particle is
@@ -44,6 +47,42 @@ fn squeezed_out(b: vec3<f32>) -> vec4<f32> {
         }
     }
     return vec4<f32>(b, 0.0);
+}
+
+// Whether p is free water once moved back inside the closed walls (as the pass's result is).
+fn free_in_walls(p: vec3<f32>) -> bool {
+    return solid_at(clamp_to_walls(p, P)) == 0u;
+}
+
+// The reflection r of a crossing c off a face of normal n, made free (inside the closed walls,
+// where the result goes): r where it is free; else, off a top or a bottom (n not level), r
+// moved straight out through the surface of the solid at r's column by at most a texel (a
+// face up to 45 degrees is drawn in texel steps of at most a texel, so a reflection off its
+// true plane can land inside a step); else c moved out by the skin, or c itself (the last free
+// point of the march) where both are inside, at a corner or in a wedge between a body and the
+// floor. w: 1 where the particle goes on, 0 where it is held at the crossing.
+fn freed(r: vec3<f32>, n: vec3<f32>, c: vec3<f32>) -> vec4<f32> {
+    if free_in_walls(r) {
+        return vec4<f32>(r, 1.0);
+    }
+    let kind = solid_at(r);
+    if n.y != 0.0 && kind != 0u {
+        var q = r;
+        if kind == 1u {
+            q.y = textureLoad(ground_s, texel_of(r), 0).w + C.skin;
+        } else {
+            let m = moving_at(r);
+            q.y = select(m.bot.w - C.skin, m.top.w + C.skin, n.y > 0.0);
+        }
+        if abs(q.y - r.y) <= max(H.texel.x, H.texel.y) && free_in_walls(q) {
+            return vec4<f32>(q, 1.0);
+        }
+    }
+    let s = c + C.skin * n;
+    if free_in_walls(s) {
+        return vec4<f32>(s, 0.0);
+    }
+    return vec4<f32>(c, 0.0);
 }
 
 @compute @workgroup_size(256)
@@ -89,6 +128,7 @@ fn resolve_contact(i: u32) {
     var cpt = b;
     var owner = 0u;
     var d = b;
+    var held = false;
     let big = max(H.texel.x, H.texel.y);
     if solid_at(a) == 0u {
         // Linear march, then bisection.
@@ -117,7 +157,7 @@ fn resolve_contact(i: u32) {
         let ti = texel_of(pin);
         let tc = texel_of(cpt);
         let side = vec3<f32>(f32(tc.x - ti.x), 0.0, f32(tc.y - ti.y));
-        let tol = length(seg) + 1e-4;
+        let tol = min(length(seg), big) + 1e-4;
         if solid_at(pin) == 1u {
             let g = textureLoad(ground_s, ti, 0);
             n = g.xyz;
@@ -144,15 +184,9 @@ fn resolve_contact(i: u32) {
             }
         }
         n = normalize(n);
-        d = b + (1.0 + C.restitution) * dot(cpt - b, n) * n + C.skin * n;
-        if solid_at(d) != 0u {
-            d = cpt + C.skin * n;
-        }
-        // At a solid's corner both can be inside another texel's solid: the crossing itself is
-        // free (the last free point of the march).
-        if solid_at(d) != 0u {
-            d = cpt;
-        }
+        let f = freed(b + (1.0 + C.restitution) * dot(cpt - b, n) * n + C.skin * n, n, cpt);
+        d = f.xyz;
+        held = f.w == 0.0;
     } else {
         // Inside at A as well: pushed out through the nearer face.
         let t = texel_of(b);
@@ -201,6 +235,13 @@ fn resolve_contact(i: u32) {
     let vn = dot(vr, n);
     if vn < 0.0 {
         vr -= (1.0 + C.restitution) * vn * n;
+    }
+    if held {
+        // Held at the crossing, the particle did not go where it was heading: it keeps no
+        // speed into the solid along its path (else that speed, never spent, grows every
+        // substep).
+        let u = normalize(b - a);
+        vr -= max(dot(vr, u), 0.0) * u;
     }
     let v1 = vb + vr;
     // Kept inside the closed walls (whose rule ran before this pass): a reflection off a body

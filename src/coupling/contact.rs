@@ -189,6 +189,45 @@ pub fn squeezed_out(l: &Layers, b: Vec3) -> Option<Vec3> {
     })
 }
 
+/// The reflection `r` of crossing `c` off a face of normal `n`, made free inside the closed
+/// walls (`contact.wgsl`'s `freed`): r where free; else, off a top or a bottom, r moved
+/// straight out through the surface at its column by at most a texel (a sloped face is drawn
+/// in texel steps); else c moved out by the skin, or c. The flag: held at the crossing (the
+/// particle does not go on).
+fn freed(
+    l: &Layers,
+    s: &ContactSettings,
+    p: &FluidParams,
+    r: Vec3,
+    n: Vec3,
+    c: Vec3,
+) -> (Vec3, bool) {
+    let free = |q: Vec3| l.solid_at(clamp_to_walls(q, p)) == 0;
+    if free(r) {
+        return (r, false);
+    }
+    let kind = l.solid_at(r);
+    if n.y != 0.0 && kind != 0 {
+        let y = if kind == 1 {
+            l.at(l.ground, l.texel_of(r)).height + s.skin
+        } else {
+            let m = l.moving_at(r);
+            if n.y > 0.0 {
+                m.top.height + s.skin
+            } else {
+                m.bottom.height - s.skin
+            }
+        };
+        let q = Vec3::new(r.x, y, r.z);
+        let t = l.spec.texel();
+        if (y - r.y).abs() <= t.x.max(t.y) && free(q) {
+            return (q, false);
+        }
+    }
+    let out = c + s.skin * n;
+    if free(out) { (out, true) } else { (c, true) }
+}
+
 /// CPU twin of `shaders/coupling/contact.wgsl` for one particle: returns the new (position, velocity) and adds
 /// the body's impulse and angular impulse (N s, N m s) to `impulses[owner - 1]`.
 pub fn contact_cpu(
@@ -207,6 +246,7 @@ pub fn contact_cpu(
     let t = l.spec.texel();
     let big = t.x.max(t.y);
     let (mut n, cpt, owner, d);
+    let mut held = false;
     if l.solid_at(a) == 0 {
         let seg = b - a;
         let steps = ((Vec3::new(seg.x, 0.0, seg.z).length() / t.x.min(t.y)).ceil() as u32 + 1)
@@ -233,7 +273,7 @@ pub fn contact_cpu(
         let ti = l.texel_of(pin);
         let tc = l.texel_of(c);
         let side = Vec3::new((tc.0 - ti.0) as f32, 0.0, (tc.1 - ti.1) as f32);
-        let tol = seg.length() + 1e-4;
+        let tol = seg.length().min(big) + 1e-4;
         if l.solid_at(pin) == 1 {
             let g = l.at(l.ground, ti);
             n = g.normal;
@@ -260,16 +300,8 @@ pub fn contact_cpu(
             };
         }
         n = n.normalize();
-        let mut dd = b + (1.0 + s.restitution) * (c - b).dot(n) * n + s.skin * n;
-        if l.solid_at(dd) != 0 {
-            dd = c + s.skin * n;
-        }
-        // At a solid's corner both can be inside another texel's solid: the crossing itself is
-        // free (the last free point of the march).
-        if l.solid_at(dd) != 0 {
-            dd = c;
-        }
-        d = dd;
+        let r = b + (1.0 + s.restitution) * (c - b).dot(n) * n + s.skin * n;
+        (d, held) = freed(l, s, p, r, n, c);
         cpt = c;
     } else {
         let tx = l.texel_of(b);
@@ -314,6 +346,11 @@ pub fn contact_cpu(
     let vn = vr.dot(n);
     if vn < 0.0 {
         vr -= (1.0 + s.restitution) * vn * n;
+    }
+    if held {
+        // Held at the crossing: no speed into the solid along the path it did not take.
+        let u = (b - a).normalize();
+        vr -= vr.dot(u).max(0.0) * u;
     }
     let v1 = vb + vr;
     if owner != 0 {
