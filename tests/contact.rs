@@ -279,6 +279,40 @@ fn water_caught_under_a_resting_body_is_squeezed_out_sideways(solver: Solver) {
     }
 }
 
+/// Water without gravity (integrate moves each particle along its velocity alone) of the
+/// given particles, integrated once and then through one contact pass with still `bodies`
+/// (`contact_once`, against the CPU twin).
+#[allow(clippy::too_many_arguments)]
+fn thrown_at_still_bodies(
+    gpu: &cascata::Gpu,
+    solver: Solver,
+    domain: Domain,
+    pos: &[Vec3],
+    vel: &[Vec3],
+    bodies: &RigidBodySet,
+    drawn: &common::heightmap::Drawn,
+    settings: &ContactSettings,
+) -> ContactRun {
+    let p = FluidParams {
+        solver,
+        domain,
+        capacity: pos.len() as u32,
+        gravity: Vec3::ZERO,
+        ..Default::default()
+    };
+    let mut f = GpuFluid::new(gpu, p).unwrap();
+    f.spawn(pos, vel).unwrap();
+    contact_once(
+        gpu,
+        &mut f,
+        bodies,
+        drawn,
+        settings,
+        |_| (Vec3::ZERO, Vec3::ZERO),
+        &[Stage::Grid, Stage::Integrate],
+    )
+}
+
 fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
     // Water in the gap between a closed wall (x = 0) and a body's side, thrown into the body
     // deeper than the gap is wide: its reflection (restitution 0.8-1) would cross the wall, so
@@ -310,28 +344,11 @@ fn water_reflected_off_a_body_beside_a_wall_stays_inside(solver: Solver) {
         pos.push(a);
         vel.push(Vec3::new((bx - a.x) / dt, 0.0, 0.0));
     }
-    let p = FluidParams {
-        solver,
-        domain,
-        capacity: pos.len() as u32,
-        gravity: Vec3::ZERO,
-        ..Default::default()
-    };
-    let mut f = GpuFluid::new(&gpu, p).unwrap();
-    f.spawn(&pos, &vel).unwrap();
     let settings = ContactSettings {
         restitution: r.random_range(0.8..1.0),
         ..Default::default()
     };
-    let run = contact_once(
-        &gpu,
-        &mut f,
-        &bodies,
-        &drawn,
-        &settings,
-        |_| (Vec3::ZERO, Vec3::ZERO),
-        &[Stage::Grid, Stage::Integrate],
-    );
+    let run = thrown_at_still_bodies(&gpu, solver, domain, &pos, &vel, &bodies, &drawn, &settings);
     assert_eq!(run.hits, 400, "particles thrown into the body");
     let at_wall = run.moves.iter().filter(|(_, _, d, _)| d.x == 0.0).count();
     assert!(
@@ -385,28 +402,11 @@ fn water_held_in_a_wedge_under_a_body_keeps_no_speed_into_it(solver: Solver) {
         pos.push(a);
         vel.push(towards_edge * (len / dt));
     }
-    let p = FluidParams {
-        solver,
-        domain,
-        capacity: pos.len() as u32,
-        gravity: Vec3::ZERO,
-        ..Default::default()
-    };
-    let mut f = GpuFluid::new(&gpu, p).unwrap();
-    f.spawn(&pos, &vel).unwrap();
     let settings = ContactSettings {
         radius: Some(radius),
         ..Default::default()
     };
-    let run = contact_once(
-        &gpu,
-        &mut f,
-        &bodies,
-        &drawn,
-        &settings,
-        |_| (Vec3::ZERO, Vec3::ZERO),
-        &[Stage::Grid, Stage::Integrate],
-    );
+    let run = thrown_at_still_bodies(&gpu, solver, domain, &pos, &vel, &bodies, &drawn, &settings);
     assert!(run.hits >= 380, "only {} of 400 reached the body", run.hits);
     // Held: left on its path A -> B (at its crossing, or the skin off it).
     let mut held = 0;
