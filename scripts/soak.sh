@@ -16,6 +16,8 @@ mapfile -t tests < <(for f in tests/*.rs; do
     done
 done | sort -u)
 bin=$(mktemp -d)
+# The copies are about 5 GB a run: gone when the soak ends, however it ends.
+trap 'rm -rf "$bin"' EXIT
 # Test harnesses only (the `cascata` binary is built for the tests too, and is no harness).
 cargo test --no-run --tests --message-format=json 2>/dev/null |
     grep -oE '"executable":"[^"]+/deps/[^"]+"' | cut -d'"' -f4 | while read -r exe; do cp "$exe" "$bin/"; done

@@ -4,7 +4,7 @@
 //! constants shared by Rust and WGSL agree. Every file under `shaders/` is part of some
 //! module checked here.
 
-use crate::coupling::gpu_bodies::{BodyGpu, ContactParams};
+use crate::coupling::gpu_bodies::{BodyGpu, ContactParams, WaterShare};
 use crate::fluid::buffers::{FrameGpu, SimParamsGpu, StateGpu};
 use crate::fluid::passes::SpawnBatchGpu;
 use crate::fluid::queries::QueryFrame;
@@ -184,6 +184,7 @@ fn mirrors() -> Vec<Mirror> {
                 offset,
             ]
         ),
+        mirror!(WaterShare, "WaterShare", [linear, spin, owed, carried]),
         mirror!(HeightmapGrid, "HeightmapGrid", [min_xz, texel, res, slots]),
         mirror!(
             RasterParams,
@@ -446,6 +447,10 @@ fn shared_constants_agree() {
         (
             "SUPPORT_WORD",
             vec![crate::coupling::gpu_bodies::SUPPORT_WORD as f64],
+        ),
+        (
+            "SUPPORT_SUMS",
+            vec![crate::coupling::gpu_bodies::SUPPORT_SUMS as f64],
         ),
     ];
     let parsed: Vec<naga::Module> = modules().iter().map(|(l, s)| parse(l, s)).collect();

@@ -165,7 +165,7 @@ fn contact_once(
             pos: b,
             vel: v,
         };
-        let (d, v1) = contact_cpu(&layers, settings, &p, &body_data, moved, &mut imp);
+        let (d, v1) = contact_cpu(&layers, settings, &p, &body_data, &[], moved, &mut imp);
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));
         assert_eq!(
             layers.solid_at(gd),

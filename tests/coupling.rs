@@ -8,7 +8,10 @@ use common::world::World;
 use glam::{DVec3, Vec3};
 use rapier3d::prelude::*;
 
-fn momentum_is_conserved_through_a_collision_with_a_free_body(solver: Solver) {
+/// A blob of water thrown at a free box in zero gravity, at its side (`from_above` false: the
+/// contact pass alone meets it) or down onto its top (PBF's support terms meet it too): returns
+/// the momentum before and after 15 frames, along the throw.
+fn throw_a_blob_at_a_free_box(solver: Solver, from_above: bool) -> (f64, f64) {
     let gpu = common::gpu();
     let mut w = World::new(Vector::ZERO);
     let body = w.bodies.insert(
@@ -34,21 +37,20 @@ fn momentum_is_conserved_through_a_collision_with_a_free_body(solver: Solver) {
         ..Default::default()
     };
     let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
-    // A blob flying at the body along +x, well away from the walls.
+    // A blob flying at the body along +x or -y, well away from the walls.
     let s = p.spacing;
+    let (corner, v0) = match from_above {
+        false => (Vec3::new(0.3, 0.35, 0.35), Vec3::new(2.0, 0.0, 0.0)),
+        true => (Vec3::new(0.65, 0.6, 0.35), Vec3::new(0.0, -2.0, 0.0)),
+    };
     let mut pos = Vec::new();
     for x in 0..6 {
         for y in 0..6 {
             for z in 0..6 {
-                pos.push(Vec3::new(
-                    0.3 + x as f32 * s,
-                    0.35 + y as f32 * s,
-                    0.35 + z as f32 * s,
-                ));
+                pos.push(corner + Vec3::new(x as f32, y as f32, z as f32) * s);
             }
         }
     }
-    let v0 = Vec3::new(2.0, 0.0, 0.0);
     water.fluid.spawn(&pos, &vec![v0; pos.len()]).unwrap();
     let m = p.particle_mass() as f64;
     let momentum = |water: &mut WaterWorld, w: &World| -> DVec3 {
@@ -65,27 +67,52 @@ fn momentum_is_conserved_through_a_collision_with_a_free_body(solver: Solver) {
     let after = momentum(&mut water, &w);
     let rb = &w.bodies[body];
     assert!(
-        rb.linvel().x > 0.05,
+        rb.linvel().dot(v0) > 0.1,
         "the body was not pushed: {}",
         rb.linvel()
     );
     assert_eq!(water.fluid.stats_sync().unwrap().alive, pos.len() as u32);
-    // The water and the body together gain no momentum. Under WCSPH none is lost either. Under
-    // PBF the body's support terms count the water pressed on it as water it met, and the
-    // body receives its share of their push, 1 / (1 + m_w / m) (body_update.wgsl; the push
-    // was computed as if the body were immovable, and the water keeps all of it): measured 6.4
-    // % of the blob's momentum stays with the water here. A body given more than the water
-    // lost (a gain) fails, as does a loss above 10 %.
-    let err = (after - before).length() / before.length();
-    let lost = (before.x - after.x) / before.x;
+    // Along the throw (no other component is pushed more than 1 % of it).
+    let u = v0.as_dvec3().normalize();
+    let across = ((after - before) - (after - before).dot(u) * u).length();
+    assert!(across < 0.01 * before.length(), "{before} -> {after}");
+    (before.dot(u), after.dot(u))
+}
+
+fn momentum_is_conserved_through_a_collision_with_a_free_body(solver: Solver) {
+    // The water and the body together keep their momentum, under both solvers: the contact
+    // pass pushes the water as if the body were immovable and the water keeps its share of
+    // that push, the body taking what the water lost (body_update.wgsl; with the water
+    // keeping all of it and the body its share, PBF lost 6.4 % here, and with the lagged
+    // share alone 3 %, until the body was paid what it is owed). A gain or a loss above 1 %
+    // fails.
+    let (before, after) = throw_a_blob_at_a_free_box(solver, false);
+    let lost = (before - after) / before;
+    eprintln!("momentum {before} -> {after}: {:.3} % lost", lost * 100.0);
+    assert!(
+        lost.abs() < 0.01,
+        "momentum {before} -> {after} ({:.3} % lost)",
+        lost * 100.0
+    );
+}
+
+fn momentum_is_kept_by_a_free_body_met_from_above(solver: Solver) {
+    // Thrown down onto the top, where under PBF the support terms meet the water first: the
+    // water keeps the whole of their correction and the body takes its share (as at rest,
+    // where the water must carry the body's whole weight), so some momentum is lost there
+    // (measured: 2.4 % under PBF, none under WCSPH). A gain fails, and a loss above 1 % under
+    // WCSPH, 4 % under PBF.
+    let (before, after) = throw_a_blob_at_a_free_box(solver, true);
+    let lost = (before - after) / before;
+    eprintln!("momentum {before} -> {after}: {:.3} % lost", lost * 100.0);
     let allowed = match solver {
         Solver::Wcsph => 0.01,
-        Solver::Pbf(_) => 0.1,
+        Solver::Pbf(_) => 0.04,
     };
     assert!(
-        err < 0.01 + lost.max(0.0) && lost < allowed,
-        "momentum {before} -> {after} ({:.3} %, allowed a loss of {:.0} %)",
-        err * 100.0,
+        lost > -0.01 && lost < allowed,
+        "momentum {before} -> {after} ({:.3} % lost, allowed {:.0} %)",
+        lost * 100.0,
         allowed * 100.0
     );
 }
@@ -413,6 +440,7 @@ fn body_buffers_grow_past_their_first_capacity(solver: Solver) {
 
 common::both_solvers!(
     momentum_is_conserved_through_a_collision_with_a_free_body,
+    momentum_is_kept_by_a_free_body_met_from_above,
     a_removed_body_leaves_the_heightmap_next_frame,
     rain_on_solids_and_a_moving_box_leaves_no_particle_inside,
     a_kinematic_paddle_pushes_the_water_along,

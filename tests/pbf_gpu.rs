@@ -450,3 +450,51 @@ fn iterations_match_cpu(solver: Solver, dt: f32, k: usize, rows: Rows) {
         );
     }
 }
+
+/// Inside PBF's iterations the latest positions alternate between the particle array and the
+/// scratch one, and the solids' passes read them where the last correction left them
+/// (`GpuFluid::access_group`): one frame of correction, density and the solids' terms (the
+/// positions then in the scratch array) against twin water, built from the same draws, whose
+/// frame ends after the correction (the positions copied back) before the density and the
+/// solids' terms: the same positions, densities, terms, lambdas and impulses, bit for bit.
+#[test]
+fn the_solids_read_the_positions_where_the_correction_left_them() {
+    let gpu = common::gpu();
+    let mut r = common::rng("the_solids_read_the_positions_where_the_correction_left_them");
+    let mut draws = r.clone();
+    let (a, mut fa) = common::bodies::slab_box_and_ball(&gpu, &mut r, false, &Default::default());
+    let (b, mut fb) =
+        common::bodies::slab_box_and_ball(&gpu, &mut draws, false, &Default::default());
+    let (sa, sb) = (
+        cascata::coupling::support::SupportPass::new(&fa, &a.raster, &a.bodies),
+        cascata::coupling::support::SupportPass::new(&fb, &b.raster, &b.bodies),
+    );
+    let dt = 2e-4;
+    fa.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    fb.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
+    let before = fa.debug_read().unwrap();
+    common::once(&mut fa, dt, |f, frame| {
+        f.correct_positions(frame);
+        f.compute_density(frame);
+        sa.add_solid_constraints(frame, f, &a.raster, &a.bodies, true, true);
+    });
+    common::once(&mut fb, dt, |f, frame| f.correct_positions(frame));
+    common::once(&mut fb, dt, |f, frame| {
+        f.compute_density(frame);
+        sb.add_solid_constraints(frame, f, &b.raster, &b.bodies, true, true);
+    });
+    let (ta, tb) = (fa.debug_read().unwrap(), fb.debug_read().unwrap());
+    let n = ta.count as usize;
+    let moved = (0..n).filter(|&i| ta.pos[i] != before.pos[i]).count();
+    assert!(moved > 100, "the correction moved only {moved} particles");
+    assert!(ta.pos == tb.pos, "positions differ");
+    assert!(ta.density == tb.density, "densities differ");
+    assert!(ta.accel == tb.accel, "constraint terms differ");
+    assert!(ta.lambda == tb.lambda, "lambdas differ");
+    let (ja, jb) = (
+        a.bodies.read_impulses(&gpu).unwrap(),
+        b.bodies.read_impulses(&gpu).unwrap(),
+    );
+    assert!(ja.iter().any(|j| j.iter().any(|&x| x != 0.0)), "no impulse");
+    assert_eq!(ja, jb, "impulse sums differ");
+}

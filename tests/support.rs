@@ -4,7 +4,7 @@
 
 mod common;
 use cascata::coupling::contact::*;
-use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
+use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu, Met};
 use cascata::coupling::support::{
     SupportPass, body_terms, support_acceleration, support_density, support_gradient,
 };
@@ -122,6 +122,9 @@ fn support_terms_and_body_update_match_cpu() {
         })
         .collect();
     gpu_bodies.upload(&mut &gpu, &body_data);
+    // The shares of their pushes the water keeps, as an earlier update would leave them.
+    let shares = common::bodies::random_shares(&mut r, body_data.len());
+    gpu_bodies.upload_shares(&gpu, &shares);
     let dt = 2e-4;
     let layers = Layers {
         spec: &spec,
@@ -241,7 +244,15 @@ fn support_terms_and_body_update_match_cpu() {
             pos: v3(&moved.pos[i]),
             vel: v3(&moved.vel[i]),
         };
-        let (d, v) = contact_cpu(&layers, &Default::default(), &p, &body_data, m, &mut imp);
+        let (d, v) = contact_cpu(
+            &layers,
+            &Default::default(),
+            &p,
+            &body_data,
+            &shares,
+            m,
+            &mut imp,
+        );
         assert_eq!(
             layers.solid_at(v3(&after.pos[i])),
             0,
@@ -267,6 +278,7 @@ fn support_terms_and_body_update_match_cpu() {
     });
     let got = gpu_bodies.read_bodies(&gpu).unwrap();
     let received = gpu_bodies.read_impulses(&gpu).unwrap();
+    let kept = gpu_bodies.read_shares(&gpu).unwrap();
     let mut shared = 0;
     for (k, (b, g)) in body_data.iter().zip(&got).enumerate() {
         let mut want = *b;
@@ -277,11 +289,21 @@ fn support_terms_and_body_update_match_cpu() {
             Solver::Wcsph => 0.0,
         };
         let water = (contacts[k] as f32 + supports[k] as f32 * share) * p.particle_mass();
-        let (j, t) = want.apply(
-            Vec3::new(s[0], s[1], s[2]),
-            Vec3::new(s[3], s[4], s[5]),
+        // Only contacts ran: the support terms' sums are empty.
+        let met = Met {
+            j: Vec3::new(s[0], s[1], s[2]),
+            t: Vec3::new(s[3], s[4], s[5]),
             water,
-            dt,
+            ..Default::default()
+        };
+        let (j, t, now) = want.apply(met, shares[k], dt);
+        // The shares the update left: the same f32 formula on the same water.
+        let scale =
+            Vec3::new(s[0], s[1], s[2]).length() + Vec3::from_array(shares[k].owed).length();
+        assert!(
+            common::bodies::shares_agree(&kept[k], &now, scale),
+            "body {k}: the update left shares {:?}, the CPU {now:?}",
+            kept[k]
         );
         for (w, g) in [
             (want.linvel, g.linvel),
@@ -442,6 +464,7 @@ fn body_support_matches_cpu() {
         gpu_bodies.update_bodies(frame, f, raster)
     });
     let moved = gpu_bodies.read_bodies(&gpu).unwrap();
+    let kept = gpu_bodies.read_shares(&gpu).unwrap();
     let Solver::Pbf(s) = p.solver else {
         unreachable!("a PBF scene")
     };
@@ -449,11 +472,20 @@ fn body_support_matches_cpu() {
         let mut want = *b;
         let j = twice[k].map(|x| x as f32);
         let water = counted[k] as f32 / s.iterations as f32 * mass;
-        want.apply(
-            Vec3::new(j[0], j[1], j[2]),
-            Vec3::new(j[3], j[4], j[5]),
+        // Only support terms ran: the contacts' sums are empty.
+        let met = Met {
+            support_j: Vec3::new(j[0], j[1], j[2]),
+            support_t: Vec3::new(j[3], j[4], j[5]),
             water,
-            dt,
+            ..Default::default()
+        };
+        let (_, _, now) = want.apply(met, scene.shares[k], dt);
+        let scale =
+            Vec3::new(j[0], j[1], j[2]).length() + Vec3::from_array(scene.shares[k].owed).length();
+        assert!(
+            common::bodies::shares_agree(&kept[k], &now, scale),
+            "body {k}: the update left shares {:?}, the CPU {now:?}",
+            kept[k]
         );
         for (w, g) in [(want.linvel, g.linvel), (want.angvel, g.angvel)] {
             let (w, g) = (Vec3::from_slice(&w[..3]), Vec3::from_slice(&g[..3]));
@@ -465,7 +497,11 @@ fn body_support_matches_cpu() {
     }
     // The terms once more (the bodies moved a little in the update), then the frame's
     // closing pass: the new sums rewritten to what each body received, the bodies left as
-    // they are.
+    // they are, from shares drawn afresh (the water met here, one pass's support terms, may
+    // be more or less than the shares were made with: the bodies take part of what the water
+    // lost, or pay off some of what they owe).
+    let kept = common::bodies::random_shares(&mut r, body_data.len());
+    gpu_bodies.upload_shares(&gpu, &kept);
     let after_update = gpu_bodies.read_impulses(&gpu).unwrap();
     let counted_before = gpu_bodies.read_supports(&gpu).unwrap();
     common::once(&mut f, dt, |f, frame| {
@@ -482,15 +518,26 @@ fn body_support_matches_cpu() {
         "share_sums moved the bodies"
     );
     let closed = gpu_bodies.read_impulses(&gpu).unwrap();
+    let left = gpu_bodies.read_shares(&gpu).unwrap();
     let mut shared = 0;
     for (k, b) in moved.iter().enumerate() {
         let j: [f32; 6] = std::array::from_fn(|a| (met[k][a] - after_update[k][a]) as f32);
         let water = (counted_now[k] - counted_before[k]) as f32 / s.iterations as f32 * mass;
-        let (rj, rt) = b.received(
-            Vec3::new(j[0], j[1], j[2]),
-            Vec3::new(j[3], j[4], j[5]),
+        let met = Met {
+            support_j: Vec3::new(j[0], j[1], j[2]),
+            support_t: Vec3::new(j[3], j[4], j[5]),
             water,
-            dt,
+            ..Default::default()
+        };
+        let (rj, rt, want) = b.received(met, kept[k], dt);
+        // The shares unchanged, what stays owed, the water met carried into the next update.
+        let scale = Vec3::new(j[0], j[1], j[2]).length() + Vec3::from_array(kept[k].owed).length();
+        assert!(
+            left[k].linear == kept[k].linear
+                && left[k].spin == kept[k].spin
+                && common::bodies::shares_agree(&left[k], &want, scale),
+            "body {k}: share_sums left shares {:?}, the CPU {want:?}",
+            left[k]
         );
         let want: Vec<f32> = rj.to_array().into_iter().chain(rt.to_array()).collect();
         for a in 0..6 {
@@ -542,52 +589,4 @@ fn lambdas_follow_terms(
     (0..n)
         .filter(|&i| after.lambda[i] != before.lambda[i])
         .count()
-}
-
-/// Inside PBF's iterations the latest positions alternate between the particle array and the
-/// scratch one, and the solids' passes read them where the last correction left them
-/// (`GpuFluid::access_group`): one frame of correction, density and the solids' terms (the
-/// positions then in the scratch array) against twin water, built from the same draws, whose
-/// frame ends after the correction (the positions copied back) before the density and the
-/// solids' terms: the same positions, densities, terms, lambdas and impulses, bit for bit.
-#[test]
-fn the_solids_read_the_positions_where_the_correction_left_them() {
-    let gpu = common::gpu();
-    let mut r = common::rng("the_solids_read_the_positions_where_the_correction_left_them");
-    let mut draws = r.clone();
-    let (a, mut fa) = common::bodies::slab_box_and_ball(&gpu, &mut r, false, &Default::default());
-    let (b, mut fb) =
-        common::bodies::slab_box_and_ball(&gpu, &mut draws, false, &Default::default());
-    let (sa, sb) = (
-        SupportPass::new(&fa, &a.raster, &a.bodies),
-        SupportPass::new(&fb, &b.raster, &b.bodies),
-    );
-    let dt = 2e-4;
-    fa.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
-    fb.debug_stages(dt, &[Stage::Grid, Stage::Density]).unwrap();
-    let before = fa.debug_read().unwrap();
-    common::once(&mut fa, dt, |f, frame| {
-        f.correct_positions(frame);
-        f.compute_density(frame);
-        sa.add_solid_constraints(frame, f, &a.raster, &a.bodies, true, true);
-    });
-    common::once(&mut fb, dt, |f, frame| f.correct_positions(frame));
-    common::once(&mut fb, dt, |f, frame| {
-        f.compute_density(frame);
-        sb.add_solid_constraints(frame, f, &b.raster, &b.bodies, true, true);
-    });
-    let (ta, tb) = (fa.debug_read().unwrap(), fb.debug_read().unwrap());
-    let n = ta.count as usize;
-    let moved = (0..n).filter(|&i| ta.pos[i] != before.pos[i]).count();
-    assert!(moved > 100, "the correction moved only {moved} particles");
-    assert!(ta.pos == tb.pos, "positions differ");
-    assert!(ta.density == tb.density, "densities differ");
-    assert!(ta.accel == tb.accel, "constraint terms differ");
-    assert!(ta.lambda == tb.lambda, "lambdas differ");
-    let (ja, jb) = (
-        a.bodies.read_impulses(&gpu).unwrap(),
-        b.bodies.read_impulses(&gpu).unwrap(),
-    );
-    assert!(ja.iter().any(|j| j.iter().any(|&x| x != 0.0)), "no impulse");
-    assert_eq!(ja, jb, "impulse sums differ");
 }

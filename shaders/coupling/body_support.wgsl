@@ -16,8 +16,9 @@
 // and the part of the correction this body causes, dx_b = omega lambda_i grad_b (along n, off
 // the body), moves the particle's momentum by m dx_b / dt over the substep. The body receives
 // the opposite, J = -m dx_b / dt (N s), at the face point x - d n, summed as the contact pass
-// sums (64-bit fixed point; the particle counted in the body's support count, word 13, which
-// body_update.wgsl weighs as water the body meets): the water's pressure on a body
+// sums but in sums of their own (64-bit fixed point, words SUPPORT_SUMS..; the particle counted
+// in the body's support count, word 13, which body_update.wgsl weighs as water the body meets;
+// the water keeps the whole correction, and the body its share of it): the water's pressure on a body
 // arrives every iteration as it does on a wall, including its part along a tilted face, which
 // the contact pass alone (stopping only the velocity into the face) loses: a ball of
 // 800 kg/m^3 sank to the floor without this. CPU twin: `coupling::support::body_terms`.
@@ -116,7 +117,7 @@ fn add_body_constraint(i: u32) {
             continue;
         }
         let cpt = x - grads[k].w * normals[k];
-        add_impulse(owner, j, cross(cpt - centre_of(bodies[owner - 1u]), j));
+        add_support_impulse(owner, j, cross(cpt - centre_of(bodies[owner - 1u]), j));
         atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + SUPPORT_WORD], 1u);
     }
 }

@@ -1,26 +1,42 @@
-// Before each substep's contact pass, one invocation per body: the impulse the body received
-// in the last substep (the change of its 64-bit sums since the last update) changes the velocity
-// the water sees, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m) with m_w the
-// mass of the water it met: the particles it stopped, and under PBF those its faces pushed as
-// virtual fluid (the support count over the iterations, C.support_share a term). An inelastic
-// collision's shared change: the contact pass and the support terms push each particle as if
-// the body were immovable, and a body lighter than the water it meets in one substep would
-// otherwise take J / m beyond the water's speed and blow up (with the support terms left out,
-// a body over compressed water in tests/support.rs took 3800 m/s in one substep where the
-// shared change gives 4.4), so a body slows as it pushes water within a frame
-// instead of only at the next frame (a body that did not respond for a whole frame of
-// substeps would overshoot, and light bodies would be thrown out). Gravity (the fluid's, times
-// the body's gravity scale) is added too, v += g dt, so a body resting on the water is seen
-// at rest, not rising. The body's displacement since the heightmap was drawn, offset += v dt,
-// moves its layers to where the body is at the end of this substep, which is where the contact
-// pass then keeps the particles out of it (with a contact before the move, particles pushed by
-// a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s and PBF's 1/180 s).
-// The body's sums are then rewritten to the impulse it received, J' = (J - m_w g dt) / (1 +
-// m_w / m), T' = T / (1 + m_w / m_min) (so that m (v' - v) = J' + m g dt): what comes back to
-// rapier is the change the water made here, not the J an immovable body would take. With J,
-// a body lighter than the water it met left the frame J / m fast while the water saw it
-// stop (tests/drops.rs: a 62 g cone entering the water at 1.5 m/s was thrown out at 3.2 m/s).
-// The water keeps the push it was given. CPU twin: `coupling::gpu_bodies::BodyGpu::apply`.
+// Before each substep's contact pass, one invocation per body: the impulses the water gave the
+// body since the last update (the change of its 64-bit sums) change the velocity the water
+// sees. The body and the water it met, of mass m_w (the particles it stopped, and under PBF
+// those its faces pushed as virtual fluid: the support count over the iterations,
+// C.support_share a term), share the change as in an inelastic collision, s = 1 / (1 + m_w / m)
+// per axis and s_w = 1 / (1 + m_w / m_min) for the spin. The contact pass pushes each particle
+// as if the body were immovable and the particle keeps s_lag of that push, the share the last
+// update left (`shares`, WaterShare::FULL at first), so the contacts' sums J hold what the
+// water lost; the body takes J r + pay of it, r = min(1, s / s_lag), pay the impulse owed as far
+// as the room below s / s_lag allows (`taken`), and what it could not take is owed. The support
+// terms (body_support.wgsl) are a position constraint, which the water keeps in full: of their
+// sums J_s the body takes its share s J_s. With J_b the sum,
+//   v += J_b / m + s g dt,   w += I^-1 (T r_w + T_s s_w),   owed += (1 - r) J - pay
+// and the water keeps s of the next contacts' pushes, lowered by what is owed over this push as
+// an immovable body's, down to s / 2 (`kept_by_water`), so that the body has room to be paid.
+// While the water it meets holds steady (s = s_lag) the body takes all the water lost to its
+// contacts, and the two keep their momentum (where that water grows from substep to substep the
+// body is owed the difference: a blob thrown at a free box lost 6.4 % of its momentum under PBF
+// with the water keeping each whole push, 3 % with the share alone, none with the owed
+// impulse); it never takes more than s of what an immovable body would have (a body lighter
+// than the water it meets in one substep would otherwise take J / m beyond the water's speed
+// and blow up: with the support terms left out of m_w, a body over compressed water in
+// tests/support.rs took 3800 m/s in one substep where the shared change gives 4.4), so a body
+// slows as it pushes water within a frame instead of only at the next frame. Gravity (the
+// fluid's, times the body's gravity scale) is shared too, so a body resting on the water is
+// seen at rest while the water under it carries its whole weight (with the support terms'
+// share on the water's side too, the water carried only s of it and a floating ball of
+// tests/buoyancy.rs rode 25 % high; with gravity then not shared, the constraint left unmet
+// sank it 40 % deep). The body's displacement since the heightmap was
+// drawn, offset += v dt, moves its layers to where the body is at the end of this substep,
+// which is where the contact pass then keeps the particles out of it (with a contact before the
+// move, particles pushed by a moving body would be left inside it by v dt_sub: 3 mm at 0.6 m/s
+// and PBF's 1/180 s).
+// The body's sums are then rewritten to the impulse it received, J' = J_b - s m_w g dt and
+// T' = T r_w + T_s s_w (so that m (v' - v) = J' + m g dt), the support terms' sums emptied:
+// what comes back to rapier is the change the water made here (a body lighter than the water it
+// met left the frame J / m fast, with J an immovable body's, while the water saw it stop;
+// tests/drops.rs: a 62 g cone entering the water at 1.5 m/s was thrown out at 3.2 m/s). CPU
+// twin: `coupling::gpu_bodies::BodyGpu::apply`.
 
 // Groups: 0 the fluid (`fluid/access.wgsl`: state.dt), 2 the coupling's bodies (prelude).
 
@@ -53,51 +69,88 @@ fn rewrite(k: u32, x: f32) {
     seen[k + 1u] = atomicLoad(&accum[k + 1u]);
 }
 
-// What body b met since the last update: the change of its sums (N s, N m s) and the mass of
-// the water (kg), its contacts' particles and its support terms times C.support_share; the
-// sums are marked seen.
+// What body b met since the last update: the change of its sums (N s, N m s), the contacts'
+// (and the friction's) and the support terms', and the mass of the water (kg), its contacts'
+// particles and its support terms times C.support_share, and the water the last frame's
+// closing pass met (`carried`); the sums are marked seen.
 struct Met {
     j: vec3<f32>,
     t: vec3<f32>,
+    support_j: vec3<f32>,
+    support_t: vec3<f32>,
     water: f32,
 }
 
 fn take(b: u32) -> Met {
     let base = b * WORDS_PER_BODY;
-    var m = Met(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
+    var m = Met(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
     for (var a = 0u; a < 3u; a++) {
         m.j[a] = delta(base + 2u * a) / C.scale;
         m.t[a] = delta(base + 6u + 2u * a) / C.scale;
+        m.support_j[a] = delta(base + SUPPORT_SUMS + 2u * a) / C.scale;
+        m.support_t[a] = delta(base + SUPPORT_SUMS + 6u + 2u * a) / C.scale;
     }
     let kc = base + CONTACT_WORD;
     let ks = base + SUPPORT_WORD;
     let count = atomicLoad(&accum[kc]);
     let support = atomicLoad(&accum[ks]);
-    m.water = (f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share) * C.mass;
+    m.water = (f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share) * C.mass
+        + shares[b].carried;
     seen[kc] = count;
     seen[ks] = support;
     return m;
 }
 
-// The body's share of the change it and the water it met make together, per axis for the
-// velocity, 1 / (1 + m_w / m), and with the smallest mass for the spin, 1 / (1 + m_w / m_min).
-fn share_of(body: Body, water: f32) -> vec3<f32> {
-    return 1.0 / (1.0 + water * body.inv_mass.xyz);
-}
-
-fn spin_share_of(body: Body, water: f32) -> f32 {
+// The shares of the change body b and the water it met make together, s = 1 / (1 + m_w / m)
+// per axis and, with the smallest mass, s_w = 1 / (1 + m_w / m_min) for the spin
+// (`WaterShare::of`).
+fn share_of(body: Body, water: f32) -> WaterShare {
     let im = body.inv_mass.xyz;
-    return 1.0 / (1.0 + water * max(im.x, max(im.y, im.z)));
+    let spin = 1.0 / (1.0 + water * max(im.x, max(im.y, im.z)));
+    return WaterShare(1.0 / (1.0 + water * im), spin, vec3<f32>(0.0), 0.0);
 }
 
-// Rewrites body b's sums from what it met, m.j and m.t, to what it received (see the top).
-fn write_received(b: u32, body: Body, m: Met) {
+// What the body takes of what the water met (`WaterShare::take`): of the contacts' J, what the
+// water lost, per axis J r + pay (N s), r = min(1, s / s_lag), pay the impulse owed as far as
+// the room below s / s_lag allows, |pay| <= (s / s_lag - 1) |J|; of the support terms' J_s,
+// its share s J_s; what stays owed, owed - pay + (1 - r) J; and the angular impulse,
+// T r_w + T_s s_w with r_w = min(1, s_w / s_w_lag).
+struct Taken {
+    j: vec3<f32>,
+    t: vec3<f32>,
+    owed: vec3<f32>,
+}
+
+fn taken(m: Met, now: WaterShare, lag: WaterShare) -> Taken {
+    let q = now.linear / lag.linear;
+    let r = min(q, vec3<f32>(1.0));
+    let room = max(q - 1.0, vec3<f32>(0.0)) * abs(m.j);
+    let pay = clamp(lag.owed, -room, room);
+    let kept = m.j * r;
+    let t = m.t * min(now.spin / lag.spin, 1.0) + m.support_t * now.spin;
+    return Taken(kept + pay + now.linear * m.support_j, t, (lag.owed - pay) + (m.j - kept));
+}
+
+// The share the water keeps of the next contacts' pushes (`WaterShare::kept_by_water`): s per
+// axis, lowered by what is owed over this substep's contacts' push as an immovable body's,
+// |owed| / |J / s_lag|, down to s / 2 at most, so that the body has room to take it in the
+// next update.
+fn kept_by_water(m: Met, now: WaterShare, lag: WaterShare, k: Taken) -> vec3<f32> {
+    let full = abs(m.j) / lag.linear;
+    let cut = select(vec3<f32>(0.0), abs(k.owed) / full, full > vec3<f32>(0.0));
+    return clamp(now.linear - cut, 0.5 * now.linear, now.linear);
+}
+
+// Rewrites body b's sums from what the water met (the support terms' sums emptied into the
+// contacts') to what the body received, J' = J_b - s m_w g dt, T' = T_b (see the top).
+fn write_received(b: u32, body: Body, m: Met, now: WaterShare, k: Taken) {
     let base = b * WORDS_PER_BODY;
-    let jr = (m.j - m.water * body.gravity.xyz * state.dt) * share_of(body, m.water);
-    let tr = m.t * spin_share_of(body, m.water);
+    let jr = k.j - now.linear * m.water * body.gravity.xyz * state.dt;
     for (var a = 0u; a < 3u; a++) {
         rewrite(base + 2u * a, jr[a] - m.j[a]);
-        rewrite(base + 6u + 2u * a, tr[a] - m.t[a]);
+        rewrite(base + 6u + 2u * a, k.t[a] - m.t[a]);
+        rewrite(base + SUPPORT_SUMS + 2u * a, -m.support_j[a]);
+        rewrite(base + SUPPORT_SUMS + 6u + 2u * a, -m.support_t[a]);
     }
 }
 
@@ -113,24 +166,31 @@ fn body_update(
     }
     let m = take(b);
     var body = bodies[b];
+    let lag = shares[b];
+    let now = share_of(body, m.water);
+    let k = taken(m, now, lag);
     let ia = body.inv_inertia_a;
     let ib = body.inv_inertia_b;
-    let t = m.t;
+    let t = k.t;
     let w = vec3<f32>(
         ia.x * t.x + ia.y * t.y + ia.z * t.z,
         ia.y * t.x + ia.w * t.y + ib.x * t.z,
         ia.z * t.x + ib.x * t.y + ib.y * t.z,
     );
-    let dv = (m.j * body.inv_mass.xyz + body.gravity.xyz * state.dt) * share_of(body, m.water);
+    let dv = k.j * body.inv_mass.xyz + body.gravity.xyz * state.dt * now.linear;
     body.linvel = vec4<f32>(body.linvel.xyz + dv, 0.0);
-    body.angvel = vec4<f32>(body.angvel.xyz + w * spin_share_of(body, m.water), 0.0);
+    body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
     body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
     bodies[b] = body;
-    write_received(b, body, m);
+    write_received(b, body, m, now, k);
+    shares[b] = WaterShare(kept_by_water(m, now, lag, k), now.spin, k.owed, 0.0);
 }
 
 // After the frame's last contacts: their sums rewritten as body_update would, the bodies left
-// where that contact pass saw them.
+// where that contact pass saw them and the shares as the last update left them (the water met
+// here is the last contacts' alone: the next frame's first passes push with the shares of the
+// last whole substep, and its first update counts this water as met, `carried`, as every
+// other update counts the contacts before it).
 @compute @workgroup_size(256)
 fn body_sums(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -141,5 +201,11 @@ fn body_sums(
     if b >= arrayLength(&bodies) {
         return;
     }
-    write_received(b, bodies[b], take(b));
+    let m = take(b);
+    let body = bodies[b];
+    let now = share_of(body, m.water);
+    let k = taken(m, now, shares[b]);
+    write_received(b, body, m, now, k);
+    shares[b].owed = k.owed;
+    shares[b].carried = m.water;
 }

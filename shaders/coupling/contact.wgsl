@@ -231,17 +231,24 @@ fn resolve_contact(i: u32) {
         com = centre_of(body);
         vb = body.linvel.xyz + cross(body.angvel.xyz, cpt - com);
     }
+    // The water keeps its share s of the push an immovable body would give (a moving body's
+    // from the last body update; all of it for the ground and fixed bodies).
+    let s = water_share(owner);
     var vr = v0 - vb;
     let vn = dot(vr, n);
     if vn < 0.0 {
-        vr -= (1.0 + C.restitution) * vn * n;
+        vr -= s * ((1.0 + C.restitution) * vn * n);
     }
+    var kept = vec3<f32>(0.0); // of the water's change, what the body does not take
     if held {
         // Held at the crossing, the particle did not go where it was heading: it keeps no
         // speed into the solid along its path (else that speed, never spent, grows every
-        // substep).
+        // substep), all of it, the body taking its share s (the rest goes to the solid on the
+        // particle's other side).
         let u = normalize(b - a);
-        vr -= max(dot(vr, u), 0.0) * u;
+        let dh = max(dot(vr, u), 0.0) * u;
+        vr -= dh;
+        kept = (1.0 - s) * dh;
     }
     let v1 = vb + vr;
     // Kept inside the closed walls (whose rule ran before this pass): a reflection off a body
@@ -258,7 +265,7 @@ fn resolve_contact(i: u32) {
     pos[i] = vec4<f32>(dw, FLAG_ALIVE);
     vel[i] = vec4<f32>(vw, 0.0);
     if owner != 0u {
-        let j = -C.mass * (v1 - v0); // impulse on the body (N s)
+        let j = -C.mass * (v1 - v0 + kept); // impulse on the body (N s)
         add_impulse(owner, j, cross(cpt - com, j));
         atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + CONTACT_WORD], 1u);
     }

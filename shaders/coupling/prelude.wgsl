@@ -25,15 +25,37 @@ struct Body {
     offset: vec4<f32>,        // displacement since the frame's heightmap (m)
 }
 
+// The share of a push on a body that the water keeps, set by each substep's body update from
+// the water the body met (body_update.wgsl; `coupling::gpu_bodies::WaterShare`).
+struct WaterShare {
+    linear: vec3<f32>,   // per axis, of the change of velocity the water keeps
+    spin: f32,           // of the angular part (the body's side)
+    owed: vec3<f32>,     // impulse (N s) the water lost and the body was not yet given
+    carried: f32,        // water (kg) the frame's closing pass met, counted in the next update
+}
+
 @group(2) @binding(0) var<uniform> C: ContactParams;
 @group(2) @binding(1) var<storage, read_write> bodies: array<Body>;
-// Per body: six 64-bit fixed-point sums (impulse, angular impulse), the contact count (word 12)
-// and the support count (word 13: PBF's virtual-fluid terms that pushed on it).
-const WORDS_PER_BODY: u32 = 14u;
+// Per body: six 64-bit fixed-point sums (impulse, angular impulse) of the contacts and the
+// friction, the contact count (word 12), the support count (word 13: PBF's virtual-fluid terms
+// that pushed on it), and from word SUPPORT_SUMS six more sums, the support terms' impulses.
+const WORDS_PER_BODY: u32 = 26u;
 const CONTACT_WORD: u32 = 12u;
 const SUPPORT_WORD: u32 = 13u;
+const SUPPORT_SUMS: u32 = 14u;
 @group(2) @binding(2) var<storage, read_write> accum: array<atomic<u32>>; // WORDS_PER_BODY a body
 @group(2) @binding(3) var<storage, read_write> seen: array<u32>;          // accum at the last update
+@group(2) @binding(4) var<storage, read_write> shares: array<WaterShare>;  // one a body
+
+// The water's share of a contact's push on body `owner` (owner = id + 1; 0, no body: all of
+// it). The contact pass pushes a particle as if the body were immovable; the particle keeps
+// this share of the change, and the body's sums get what the water lost.
+fn water_share(owner: u32) -> vec3<f32> {
+    if owner == 0u {
+        return vec3<f32>(1.0);
+    }
+    return shares[owner - 1u].linear;
+}
 
 // The moving layers at p as they are now, in the first slot whose body holds p (H.slots
 // slots, one body over another in a column each in its own slot; `heightmap::moving_slots`):
@@ -154,13 +176,25 @@ fn centre_of(b: Body) -> vec3<f32> {
     return b.com.xyz + b.offset.xyz;
 }
 
-// Adds impulse j (N s) and angular impulse tq (N m s) to body `owner`'s sums (owner = id + 1).
-fn add_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
-    let base = (owner - 1u) * WORDS_PER_BODY;
+// Adds impulse j (N s) and angular impulse tq (N m s) to body `owner`'s sums from word `first`
+// of its words (owner = id + 1).
+fn add_impulse_to(owner: u32, first: u32, j: vec3<f32>, tq: vec3<f32>) {
+    let base = (owner - 1u) * WORDS_PER_BODY + first;
     for (var a = 0u; a < 3u; a++) {
         add64(base + 2u * a, j[a]);
         add64(base + 6u + 2u * a, tq[a]);
     }
+}
+
+// A contact's or the friction's impulse on body `owner`.
+fn add_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
+    add_impulse_to(owner, 0u, j, tq);
+}
+
+// A support term's impulse on body `owner` (body_support.wgsl), in sums of its own: the water
+// keeps the whole of a support term's correction (a position constraint), the body its share.
+fn add_support_impulse(owner: u32, j: vec3<f32>, tq: vec3<f32>) {
+    add_impulse_to(owner, SUPPORT_SUMS, j, tq);
 }
 
 // The face of slot k's body (its layers m at x, from `moving_in`) that x sees as a virtual

@@ -1,6 +1,6 @@
 //! The contact pass (`shaders/coupling/contact.wgsl`) and its CPU twin ([`contact_cpu`]).
 
-use super::gpu_bodies::{BodyBuffers, BodyGpu, FIXED_SCALE};
+use super::gpu_bodies::{BodyBuffers, BodyGpu, FIXED_SCALE, WaterShare};
 use crate::error::{CascataError, Result};
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
@@ -228,13 +228,18 @@ fn freed(
     if free(out) { (out, true) } else { (c, true) }
 }
 
-/// CPU twin of `shaders/coupling/contact.wgsl` for one particle: returns the new (position, velocity) and adds
-/// the body's impulse and angular impulse (N s, N m s) to `impulses[owner - 1]`.
+/// CPU twin of `shaders/coupling/contact.wgsl` for one particle: returns the new (position,
+/// velocity) and adds the body's impulse and angular impulse (N s, N m s) to
+/// `impulses[owner - 1]`. The particle keeps `shares[owner - 1]` of the normal push an
+/// immovable body would give ([`WaterShare`]; the ground's and fixed bodies' in full, as where
+/// `shares` is empty) and the body gets what the water lost; the speed a held particle loses
+/// along its path it loses in full, the body taking its share of it.
 pub fn contact_cpu(
     l: &Layers,
     s: &ContactSettings,
     p: &FluidParams,
     bodies: &[BodyGpu],
+    shares: &[WaterShare],
     m: Moved,
     impulses: &mut [[f64; 6]],
 ) -> (Vec3, Vec3) {
@@ -342,19 +347,26 @@ pub fn contact_cpu(
     } else {
         (Vec3::ZERO, cpt)
     };
+    let share = match owner {
+        0 => WaterShare::FULL,
+        o => shares.get(o as usize - 1).copied().unwrap_or_default(),
+    };
     let mut vr = v0 - vb;
     let vn = vr.dot(n);
     if vn < 0.0 {
-        vr -= (1.0 + s.restitution) * vn * n;
+        vr -= share.scale((1.0 + s.restitution) * vn * n);
     }
+    let mut kept = Vec3::ZERO;
     if held {
         // Held at the crossing: no speed into the solid along the path it did not take.
         let u = (b - a).normalize();
-        vr -= vr.dot(u).max(0.0) * u;
+        let dh = vr.dot(u).max(0.0) * u;
+        vr -= dh;
+        kept = (Vec3::ONE - Vec3::from_array(share.linear)) * dh;
     }
     let v1 = vb + vr;
     if owner != 0 {
-        let j = -p.particle_mass() * (v1 - v0);
+        let j = -p.particle_mass() * (v1 - v0 + kept);
         let tq = (cpt - com).cross(j);
         let acc = &mut impulses[owner as usize - 1];
         for (k, x) in [j.x, j.y, j.z, tq.x, tq.y, tq.z].into_iter().enumerate() {

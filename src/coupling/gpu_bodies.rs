@@ -65,14 +65,17 @@ impl ContactParams {
     }
 }
 
-/// u32 words of one body's impulse sums: 6 components (J, then T), 64-bit (lo, hi) each, then
-/// the contact count (particles the contact pass stopped) and the support count (PBF's
-/// virtual-fluid terms that pushed on the body, one a particle an iteration).
-pub const WORDS_PER_BODY: u64 = 14;
+/// u32 words of one body's impulse sums: 6 components (J, then T) of the contacts and the
+/// friction, 64-bit (lo, hi) each, then the contact count (particles the contact pass stopped)
+/// and the support count (PBF's virtual-fluid terms that pushed on the body, one a particle an
+/// iteration), then from [`SUPPORT_SUMS`] 6 more sums, the support terms' J and T.
+pub const WORDS_PER_BODY: u64 = 26;
 /// The word of a body's sums that holds its contact count.
 pub const CONTACT_WORD: u32 = 12;
 /// The word of a body's sums that holds its support count.
 pub const SUPPORT_WORD: u32 = 13;
+/// The first word of a body's support-term sums.
+pub const SUPPORT_SUMS: u32 = 14;
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
 #[repr(C)]
@@ -99,55 +102,79 @@ pub struct BodyGpu {
     pub offset: [f32; 4],
 }
 
+/// What a body met since its last update (`Met` of body_update.wgsl): the impulse (N s) and
+/// angular impulse (N m s) the water lost to it through the contacts and the friction, those of
+/// the support terms (PBF's virtual fluid), and the mass of the water (kg): the particles its
+/// contacts stopped plus, under PBF, its support terms times [`ContactParams::support_share`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Met {
+    pub j: Vec3,
+    pub t: Vec3,
+    pub support_j: Vec3,
+    pub support_t: Vec3,
+    pub water: f32,
+}
+
 impl BodyGpu {
-    /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s), for an impulse
-    /// `j` (N s) and angular impulse `t` (N m s) from water of total mass `water` (kg): the
-    /// particles its contacts stopped plus, under PBF, its support terms times
-    /// [`ContactParams::support_share`]. The body and that water share the change, as in an
-    /// inelastic collision, v += (J / m + g dt) / (1 + m_w / m), w += I^-1 T / (1 + m_w / m_min),
-    /// then offset += v dt. (The contact pass stops each particle as if the body were
-    /// immovable; a body lighter than the water it meets in one substep would otherwise take
-    /// J / m > the water's own speed and throw it back harder each substep.)
+    /// CPU twin of `shaders/coupling/body_update.wgsl` over a substep `dt` (s), for what the
+    /// body met, `m` (the water counted with `lag.carried`, what the last frame's closing pass
+    /// met). The body and that water share the change as in an inelastic collision,
+    /// s = 1 / (1 + m_w / m) per axis (s_w = 1 / (1 + m_w / m_min) for the spin). A contact
+    /// pushed the water as if the body were immovable and the water kept `lag` of that push,
+    /// so of the contacts' J the body takes what the water lost ([`WaterShare::take`]): all of
+    /// it while the water it meets holds steady, never more than s of what an immovable body
+    /// would have taken (a body lighter than the water it meets in one substep would otherwise
+    /// take J / m beyond the water's own speed and throw it back harder each substep). Of the
+    /// support terms' J_s (a position constraint, which the water keeps in full) it takes s J_s.
+    /// With J_b the sum, v += J_b / m + s g dt, w += I^-1 T_b, then offset += v dt.
     ///
     /// Returns what the body received, the impulse and angular impulse the GPU writes back
-    /// into its sums in place of `j` and `t`: J' = (J - m_w g dt) / (1 + m_w / m) per axis
-    /// (so m (v' - v) = J' + m g dt) and T' = T / (1 + m_w / m_min). Equal to `j`, `t` for a
-    /// body that met no water and for fixed and kinematic bodies.
-    pub fn apply(&mut self, j: Vec3, t: Vec3, water: f32, dt: f32) -> (Vec3, Vec3) {
+    /// into its sums, J' = J_b - s m_w g dt per axis (so that m (v' - v) = J' + m g dt) and
+    /// T_b, and the shares the water keeps from now on ([`WaterShare::kept_by_water`]), with
+    /// what stays owed. J' = J + J_s for a body that met no water and for fixed and kinematic
+    /// bodies.
+    pub fn apply(&mut self, m: Met, lag: WaterShare, dt: f32) -> (Vec3, Vec3, WaterShare) {
+        let (jr, tb, left) = self.received(m, lag, dt);
+        let now = WaterShare::of(self, m.water + lag.carried);
+        let (jb, _, _) = now.take(lag, &m);
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
         let w = Vec3::new(
-            a[0] * t.x + a[1] * t.y + a[2] * t.z,
-            a[1] * t.x + a[3] * t.y + b[0] * t.z,
-            a[2] * t.x + b[0] * t.y + b[1] * t.z,
+            a[0] * tb.x + a[1] * tb.y + a[2] * tb.z,
+            a[1] * tb.x + a[3] * tb.y + b[0] * tb.z,
+            a[2] * tb.x + b[0] * tb.y + b[1] * tb.z,
         );
-        let received = self.received(j, t, water, dt);
-        let (share, share_w) = self.shares(water);
         for k in 0..3 {
-            self.linvel[k] += (j[k] * self.inv_mass[k] + self.gravity[k] * dt) * share[k];
-            self.angvel[k] += w[k] * share_w;
+            self.linvel[k] += jb[k] * self.inv_mass[k] + self.gravity[k] * dt * now.linear[k];
+            self.angvel[k] += w[k];
             self.offset[k] += self.linvel[k] * dt;
         }
-        received
+        let kept = WaterShare {
+            linear: now.kept_by_water(lag, m.j, Vec3::from_array(left.owed)),
+            owed: left.owed,
+            ..now
+        };
+        (jr, tb, kept)
     }
 
-    /// What the body receives of impulse `j` and angular impulse `t` met with water of mass
-    /// `water` over a substep `dt` ([`BodyGpu::apply`]; the body itself unchanged): CPU twin of
-    /// `body_update.wgsl`'s `write_received`, and of the `body_sums` pass after a frame's last
-    /// contacts.
-    pub fn received(&self, j: Vec3, t: Vec3, water: f32, dt: f32) -> (Vec3, Vec3) {
-        let (share, share_w) = self.shares(water);
-        let g = Vec3::from_slice(&self.gravity[..3]);
-        ((j - water * g * dt) * share, t * share_w)
+    /// What the body receives of what it met, `m`, over a substep `dt`, the water having kept
+    /// `lag` ([`BodyGpu::apply`]; the body itself unchanged), and the shares it leaves: CPU
+    /// twin of the `body_sums` pass after a frame's last contacts, which keeps `lag`'s shares,
+    /// with what stays owed, and carries the water met into the next update.
+    pub fn received(&self, m: Met, lag: WaterShare, dt: f32) -> (Vec3, Vec3, WaterShare) {
+        let water = m.water + lag.carried;
+        let now = WaterShare::of(self, water);
+        let (jb, tb, owed) = now.take(lag, &m);
+        let s = Vec3::from_array(now.linear);
+        let left = WaterShare {
+            owed: owed.to_array(),
+            carried: water,
+            ..lag
+        };
+        (jb - s * water * self.g() * dt, tb, left)
     }
 
-    /// The body's shares of a change made with water of mass `water` (kg): per axis
-    /// 1 / (1 + m_w / m), and for the spin 1 / (1 + m_w / m_min).
-    fn shares(&self, water: f32) -> (Vec3, f32) {
-        let im = Vec3::from_slice(&self.inv_mass[..3]);
-        (
-            Vec3::ONE / (Vec3::ONE + water * im),
-            1.0 / (1.0 + water * im.max_element()),
-        )
+    fn g(&self) -> Vec3 {
+        Vec3::from_slice(&self.gravity[..3])
     }
 
     /// Where the centre of mass is now (m): `com` moved by `offset`, as the body's layers are
@@ -163,6 +190,96 @@ impl BodyGpu {
     }
 }
 
+/// The share of a contact's push on a body that the water keeps (`WaterShare` of the coupling
+/// prelude, `shares`, one a body, kept from frame to frame): the contact pass pushes each
+/// particle as if the body were immovable, and the particle keeps this share of that change,
+/// the body taking what the water lost ([`WaterShare::take`]; the support terms, a position
+/// constraint, the water keeps in full). Set by each substep's body
+/// update from the water the body met, s = 1 / (1 + m_w / m) per axis and
+/// s_w = 1 / (1 + m_w / m_min) for the spin (an inelastic collision's: both end at the common
+/// velocity, and the water and the body together keep their momentum), the linear share
+/// lowered while the body is owed ([`WaterShare::kept_by_water`]); [`WaterShare::FULL`] for a
+/// body that met no water, fixed and kinematic bodies.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, PartialEq)]
+pub struct WaterShare {
+    /// Per axis, of the change of velocity the water keeps.
+    pub linear: [f32; 3],
+    /// Of the angular part (kept for the body's side: [`BodyGpu::apply`]).
+    pub spin: f32,
+    /// Impulse (N s) the water lost and the body was not yet given ([`WaterShare::take`]).
+    pub owed: [f32; 3],
+    /// Water (kg) the frame's closing pass met ([`BodyBuffers::share_sums`]; its sums are
+    /// cleared with the frame's read-back), counted as met by the next update.
+    pub carried: f32,
+}
+
+impl Default for WaterShare {
+    fn default() -> Self {
+        Self::FULL
+    }
+}
+
+impl WaterShare {
+    /// The water keeps the whole push: the body is immovable to it.
+    pub const FULL: Self = Self {
+        linear: [1.0; 3],
+        spin: 1.0,
+        owed: [0.0; 3],
+        carried: 0.0,
+    };
+
+    /// The shares of a change the body makes with water of mass `water` (kg): per axis
+    /// 1 / (1 + m_w / m), and for the spin 1 / (1 + m_w / m_min).
+    pub fn of(body: &BodyGpu, water: f32) -> Self {
+        let im = Vec3::from_slice(&body.inv_mass[..3]);
+        Self {
+            linear: (Vec3::ONE / (Vec3::ONE + water * im)).to_array(),
+            spin: 1.0 / (1.0 + water * im.max_element()),
+            ..Self::FULL
+        }
+    }
+
+    /// `v` (a change the water would make against an immovable body) times the linear share.
+    pub fn scale(&self, v: Vec3) -> Vec3 {
+        Vec3::from_array(self.linear) * v
+    }
+
+    /// The share the water keeps of the next pushes, after an update with shares `self` that
+    /// met `j` (N s) while the water kept `lag` and left `owed` (`kept_by_water` in
+    /// body_update.wgsl): s per axis lowered by |owed| / |J / s_lag| (what is owed over this
+    /// substep's push as an immovable body's), down to s / 2 at most, so that the body has room
+    /// to take what it is owed in the next update ([`WaterShare::take`]).
+    pub fn kept_by_water(&self, lag: WaterShare, j: Vec3, owed: Vec3) -> [f32; 3] {
+        let s = Vec3::from_array(self.linear);
+        let full = j.abs() / Vec3::from_array(lag.linear);
+        let cut = Vec3::select(full.cmpgt(Vec3::ZERO), owed.abs() / full, Vec3::ZERO);
+        (s - cut).clamp(0.5 * s, s).to_array()
+    }
+
+    /// Of what the body met, `m`, with the water having kept `lag` of the contacts' pushes,
+    /// what the body takes now that the shares are `self` (`taken` in body_update.wgsl): of
+    /// the contacts' J per axis J r + pay, with r = min(1, s / s_lag) and pay the impulse
+    /// `lag.owed` as far as the room below s / s_lag allows, |pay| <= (s / s_lag - 1) |J|, so
+    /// that the body never takes more than s of an immovable body's push in one substep and
+    /// what it could not take reaches it later (the water it meets grows and shrinks from
+    /// substep to substep: without the owed impulse a blob thrown at a free box lost 3 % of its
+    /// momentum); of the support terms' J_s, s J_s. Returns that impulse, the angular one
+    /// (T r_w + T_s s_w, r_w = min(1, s_w / s_w_lag)), and what stays owed,
+    /// owed - pay + (1 - r) J.
+    pub fn take(&self, lag: WaterShare, m: &Met) -> (Vec3, Vec3, Vec3) {
+        let (s, l) = (Vec3::from_array(self.linear), Vec3::from_array(lag.linear));
+        let q = s / l;
+        let r = q.min(Vec3::ONE);
+        let room = (q - Vec3::ONE).max(Vec3::ZERO) * m.j.abs();
+        let owed = Vec3::from_array(lag.owed);
+        let pay = owed.clamp(-room, room);
+        let kept = m.j * r;
+        let t = m.t * (self.spin / lag.spin).min(1.0) + m.support_t * self.spin;
+        (kept + pay + s * m.support_j, t, (owed - pay) + (m.j - kept))
+    }
+}
+
 /// The GPU side of the bodies: the coupling's group (group 2) and the body update pass.
 pub struct BodyBuffers {
     layout: GroupLayout,
@@ -172,6 +289,7 @@ pub struct BodyBuffers {
     bodies: GpuArray<BodyGpu>,
     accum: GpuArray<u32>,
     seen: GpuArray<u32>,
+    shares: GpuArray<WaterShare>,
     update: ComputeKernel,
     sums: ComputeKernel,
 }
@@ -196,6 +314,7 @@ impl BodyBuffers {
                 Slot::read_write::<BodyGpu>(),
                 Slot::read_write::<u32>(),
                 Slot::read_write::<u32>(),
+                Slot::read_write::<WaterShare>(),
             ],
         );
         let none = wgpu::BufferUsages::empty();
@@ -209,8 +328,23 @@ impl BodyBuffers {
         let bodies = GpuArray::new(gpu, "coupling bodies", n, none);
         let accum = GpuArray::new(gpu, "coupling impulse sums", n * WORDS_PER_BODY, none);
         let seen = GpuArray::new(gpu, "coupling impulse sums seen", n * WORDS_PER_BODY, none);
-        let group =
-            layout.bind_buffers(gpu, &[uniform.raw(), bodies.raw(), accum.raw(), seen.raw()]);
+        // Kept from frame to frame (a body's id is kept for its life); a new id's is FULL.
+        let shares = GpuArray::from_slice(
+            gpu,
+            "coupling water shares",
+            &vec![WaterShare::FULL; n as usize],
+            none,
+        );
+        let group = layout.bind_buffers(
+            gpu,
+            &[
+                uniform.raw(),
+                bodies.raw(),
+                accum.raw(),
+                seen.raw(),
+                shares.raw(),
+            ],
+        );
         let m = super::shader(
             gpu,
             "body_update",
@@ -234,6 +368,7 @@ impl BodyBuffers {
             bodies,
             accum,
             seen,
+            shares,
             update,
             sums,
         })
@@ -263,6 +398,17 @@ impl BodyBuffers {
     /// frame, or the queue now).
     pub fn upload(&self, up: &mut impl Upload, bodies: &[BodyGpu]) {
         self.bodies.upload(up, 0, bodies);
+    }
+
+    /// Writes the water's shares of bodies 0..n now (tests and tools; the body update keeps
+    /// them, [`WaterShare`]).
+    pub fn upload_shares(&self, gpu: &Gpu, shares: &[WaterShare]) {
+        self.shares.upload(&mut &*gpu, 0, shares);
+    }
+
+    /// Reads the water's shares back (blocking; tests and debugging).
+    pub fn read_shares(&self, gpu: &Gpu) -> Result<Vec<WaterShare>> {
+        self.shares.read(gpu, self.shares.len())
     }
 
     /// The impulse sums buffer (12 u32 per body), for the read-back copy.
@@ -340,19 +486,18 @@ impl BodyBuffers {
     }
 }
 
-/// Decodes the GPU impulse sums ([`WORDS_PER_BODY`] u32 per body: six 64-bit sums, then the
-/// contact and support counts) into (impulse, angular impulse) per body.
+/// Decodes the GPU impulse sums ([`WORDS_PER_BODY`] u32 per body: six 64-bit sums, the contact
+/// and support counts, six more 64-bit sums from [`SUPPORT_SUMS`]) into (impulse, angular
+/// impulse) per body, both sets of sums added (after a body update the support terms' sums are
+/// empty, what the body received in the first set).
 pub fn decode_impulses(words: &[u32]) -> Vec<[f64; 6]> {
+    let sum = |w: &[u32], k: usize| {
+        let v = ((w[2 * k + 1] as u64) << 32 | w[2 * k] as u64) as i64;
+        v as f64 / FIXED_SCALE as f64
+    };
     words
         .chunks_exact(WORDS_PER_BODY as usize)
-        .map(|w| {
-            let mut out = [0.0; 6];
-            for (k, o) in out.iter_mut().enumerate() {
-                let v = ((w[2 * k + 1] as u64) << 32 | w[2 * k] as u64) as i64;
-                *o = v as f64 / FIXED_SCALE as f64;
-            }
-            out
-        })
+        .map(|w| std::array::from_fn(|k| sum(w, k) + sum(&w[SUPPORT_SUMS as usize..], k)))
         .collect()
 }
 

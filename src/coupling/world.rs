@@ -67,8 +67,8 @@ impl Default for CouplingParams {
 }
 
 /// Storage buffers the coupling's passes bind in one stage: the fluid's read-write group (8)
-/// and the bodies' group (3).
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
+/// and the bodies' group (4).
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 12;
 
 /// SPH water coupled to a rapier world.
 pub struct WaterWorld {

@@ -3,7 +3,7 @@
 //! (`body_support.wgsl`, `body_friction.wgsl`) with their CPU twins.
 
 use cascata::coupling::contact::ContactSettings;
-use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu};
+use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu, WaterShare};
 use cascata::gpu::Gpu;
 use cascata::heightmap::{HeightmapRaster, HeightmapSpec, Layers, Texel};
 use cascata::{Domain, FluidParams, GpuFluid, Solver};
@@ -19,6 +19,8 @@ pub struct BodyScene {
     pub params: FluidParams,
     pub bodies: BodyBuffers,
     pub body_data: Vec<BodyGpu>,
+    /// The water's shares of the bodies' pushes, as uploaded ([`random_shares`]).
+    pub shares: Vec<WaterShare>,
     /// Ground, moving top and moving bottom layers.
     pub texels: [Vec<Texel>; 3],
 }
@@ -125,6 +127,8 @@ pub fn slab_box_and_ball(
         })
         .collect();
     gpu_bodies.upload(&mut &*gpu, &body_data);
+    let shares = random_shares(r, body_data.len());
+    gpu_bodies.upload_shares(gpu, &shares);
     let texels = super::heightmap::read(&raster);
     let scene = BodyScene {
         raster,
@@ -132,6 +136,7 @@ pub fn slab_box_and_ball(
         params,
         bodies: gpu_bodies,
         body_data,
+        shares,
         texels,
     };
     // Water over the slab and around the bodies, outside them.
@@ -153,4 +158,29 @@ pub fn slab_box_and_ball(
     };
     fluid.spawn(&pos, &vel).unwrap();
     (scene, fluid)
+}
+
+/// Water shares for `n` bodies as a body update (or a frame's closing pass) leaves them: each
+/// a random 0.3..1 per axis and for the spin (a body that met water of up to about twice its
+/// mass), owing up to 5 mN s per axis, carrying up to 50 g of water into the next update.
+pub fn random_shares(r: &mut StdRng, n: usize) -> Vec<WaterShare> {
+    (0..n)
+        .map(|_| WaterShare {
+            linear: std::array::from_fn(|_| r.random_range(0.3..1.0)),
+            spin: r.random_range(0.3..1.0),
+            owed: std::array::from_fn(|_| r.random_range(-0.005..0.005)),
+            carried: r.random_range(0.0..0.05),
+        })
+        .collect()
+}
+
+/// Whether shares the GPU left agree with the CPU twin's: the shares to 1e-6 (the same f32
+/// formula), the owed impulse to 2e-6 N s plus 1e-5 of `scale` (N s: the impulses it comes
+/// from, read back from 64-bit sums as f32), the carried water to 1e-6 of itself.
+pub fn shares_agree(got: &WaterShare, want: &WaterShare, scale: f32) -> bool {
+    let v = |a: [f32; 3]| Vec3::from_array(a);
+    (v(got.linear) - v(want.linear)).abs().max_element() <= 1e-6
+        && (got.spin - want.spin).abs() <= 1e-6
+        && (v(got.owed) - v(want.owed)).abs().max_element() <= 2e-6 + 1e-5 * scale
+        && (got.carried - want.carried).abs() <= 1e-6 * (1.0 + want.carried)
 }
