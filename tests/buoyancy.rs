@@ -233,11 +233,13 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     // the same box read largest |v_y| 0.061, 0.127 and 0.236 m/s, spin 0.63-1.31 rad/s (PBF,
     // max_move 0.5; one substep more in 150 frames is enough to change it). So three trials,
     // released at the centre and 1 and 3 mm aside, and their median figures against bounds
-    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.119 m/s, mean |v_y|
-    // 0.032, spin 1.14 rad/s; 0.5: 0.127, 0.027, 1.11). Under PBF the bodies' friction
+    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.082 m/s, mean |v_y|
+    // 0.024, spin 0.60 rad/s; before the water kept only its share of a contact's push,
+    // body_update.wgsl: 0.119, 0.032, 1.14). Under PBF the bodies' friction
     // (coupling::friction) keeps the box from drifting into the basin's wall: without it the
     // box hit the wall, whose squeezed water threw it up (0.30 m/s). WCSPH, with no friction by
-    // default: 0.155 m/s largest, mean |v_y| 0.044, for the centre release.
+    // default: 0.103 m/s largest, mean |v_y| 0.031, for the centre release (before: 0.155,
+    // 0.044).
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     let shifts: &[f32] = match solver {
         Solver::Pbf(_) => &[0.0, 0.001, 0.003],
@@ -269,11 +271,11 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
         let typical = median(&mut typicals);
         let spin = median(&mut spins);
         assert!(
-            worst < 0.18,
+            worst < 0.13,
             "single frames read up to {worst:.4} m/s (median trial)"
         );
-        assert!(typical < 0.05, "mean |v_y| {typical:.4} m/s (median trial)");
-        assert!(spin < 1.7, "spins at {spin:.3} rad/s (median trial)");
+        assert!(typical < 0.04, "mean |v_y| {typical:.4} m/s (median trial)");
+        assert!(spin < 0.9, "spins at {spin:.3} rad/s (median trial)");
     }
 }
 

@@ -411,7 +411,7 @@ impl BodyBuffers {
         self.shares.read(gpu, self.shares.len())
     }
 
-    /// The impulse sums buffer (12 u32 per body), for the read-back copy.
+    /// The impulse sums buffer ([`WORDS_PER_BODY`] u32 per body), for the read-back copy.
     pub fn sums(&self) -> &wgpu::Buffer {
         self.accum.raw()
     }
