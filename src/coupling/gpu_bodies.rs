@@ -134,23 +134,22 @@ impl BodyGpu {
     /// what stays owed. J' = J + J_s for a body that met no water and for fixed and kinematic
     /// bodies.
     pub fn apply(&mut self, m: Met, lag: WaterShare, dt: f32) -> (Vec3, Vec3, WaterShare) {
-        let (jr, tb, left) = self.received(m, lag, dt);
-        let now = WaterShare::of(self, m.water + lag.carried);
-        let (jb, _, _) = now.take(lag, &m);
+        let (now, water, (jb, tb, owed)) = self.take(m, lag);
         let (a, b) = (self.inv_inertia_a, self.inv_inertia_b);
         let w = Vec3::new(
             a[0] * tb.x + a[1] * tb.y + a[2] * tb.z,
             a[1] * tb.x + a[3] * tb.y + b[0] * tb.z,
             a[2] * tb.x + b[0] * tb.y + b[1] * tb.z,
         );
+        let jr = self.sums_of(now, water, jb, dt);
         for k in 0..3 {
             self.linvel[k] += jb[k] * self.inv_mass[k] + self.gravity[k] * dt * now.linear[k];
             self.angvel[k] += w[k];
             self.offset[k] += self.linvel[k] * dt;
         }
         let kept = WaterShare {
-            linear: now.kept_by_water(lag, m.j, Vec3::from_array(left.owed)),
-            owed: left.owed,
+            linear: now.kept_by_water(lag, m.j, owed),
+            owed: owed.to_array(),
             ..now
         };
         (jr, tb, kept)
@@ -161,16 +160,26 @@ impl BodyGpu {
     /// twin of the `body_sums` pass after a frame's last contacts, which keeps `lag`'s shares,
     /// with what stays owed, and carries the water met into the next update.
     pub fn received(&self, m: Met, lag: WaterShare, dt: f32) -> (Vec3, Vec3, WaterShare) {
-        let water = m.water + lag.carried;
-        let now = WaterShare::of(self, water);
-        let (jb, tb, owed) = now.take(lag, &m);
-        let s = Vec3::from_array(now.linear);
+        let (now, water, (jb, tb, owed)) = self.take(m, lag);
         let left = WaterShare {
             owed: owed.to_array(),
             carried: water,
             ..lag
         };
-        (jb - s * water * self.g() * dt, tb, left)
+        (self.sums_of(now, water, jb, dt), tb, left)
+    }
+
+    /// The shares `m` gives with `lag.carried` counted, that water (kg), and what the body
+    /// takes ([`WaterShare::take`]).
+    fn take(&self, m: Met, lag: WaterShare) -> (WaterShare, f32, (Vec3, Vec3, Vec3)) {
+        let water = m.water + lag.carried;
+        let now = WaterShare::of(self, water);
+        (now, water, now.take(lag, &m))
+    }
+
+    /// The impulse written back into the sums for a taken impulse `jb`: J' = J_b - s m_w g dt.
+    fn sums_of(&self, now: WaterShare, water: f32, jb: Vec3, dt: f32) -> Vec3 {
+        jb - Vec3::from_array(now.linear) * water * self.g() * dt
     }
 
     fn g(&self) -> Vec3 {
