@@ -29,7 +29,7 @@
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
 //! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics (`2`: and where the fastest particle and body are), `CASCATA_READBACK=sync` makes the coupled rows wait for each frame's impulses. Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_GRID_SPLIT=k` sets the grid's cells a cell size in x (`FluidParams::grid_split_x`), `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics (`2`: and where the fastest particle and body are), `CASCATA_READBACK=sync` makes the coupled rows wait for each frame's impulses. Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;

@@ -75,6 +75,8 @@ fn mirrors() -> Vec<Mirror> {
                 list_len,
                 list_stride,
                 pbf_max_speed,
+                split_x,
+                inv_cell_x,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),

@@ -120,6 +120,15 @@ pub struct FluidParams {
     /// three frames at 60 Hz; 0 drops every uncovered remainder. `clear_time_debt` drops it
     /// all at once.
     pub max_time_debt: f32,
+    /// Neighbour-grid cells per cell size along x, k in 1..=8 (`None`: automatic). The grid's
+    /// cells are h (1 + 1e-4) in y and z and that over k in x, and a neighbour sweep visits
+    /// the 3 x 3 rows of 2k + 1 cells about a particle: (2 + 1/k) h by 3h by 3h, against 27 h^3
+    /// at k = 1, so k = 4 visits 25 % fewer candidates for k times the cells (4 bytes each,
+    /// and the grid's prefix scan over them every substep). `None` takes the largest of 4, 2
+    /// and 1 that keeps the cells within 8 per particle of `capacity` (at least 2^20), so a
+    /// large sparse domain keeps k = 1. Every k gives the same neighbours; sums differ in
+    /// rounding only (another visiting order).
+    pub grid_split_x: Option<u32>,
 }
 
 impl Default for FluidParams {
@@ -141,6 +150,7 @@ impl Default for FluidParams {
             courant: 0.2,
             max_substeps: 256,
             max_time_debt: 0.05,
+            grid_split_x: None,
         }
     }
 }
@@ -204,11 +214,37 @@ impl FluidParams {
         self.h * (1.0 + 1e-4)
     }
 
-    /// Neighbour-grid dimensions (cells per axis).
+    /// Cells of [`FluidParams::cell_size`] over the domain, before the split in x (u64: the
+    /// count is checked against [`MAX_GRID_CELLS`] before it is used).
+    fn coarse_cells(&self) -> u64 {
+        let e = (self.domain.extent() / self.cell_size())
+            .ceil()
+            .max(Vec3::ONE);
+        e.x as u64 * e.y as u64 * e.z as u64
+    }
+
+    /// Neighbour-grid cells per cell size along x: [`FluidParams::grid_split_x`], or when
+    /// `None` the largest of 4, 2, 1 with k x cells <= max(8 capacity, 2^20) (and within
+    /// [`MAX_GRID_CELLS`]).
+    pub fn grid_split(&self) -> u32 {
+        if let Some(k) = self.grid_split_x {
+            return k;
+        }
+        let budget = (8 * self.capacity as u64).clamp(1 << 20, MAX_GRID_CELLS);
+        let cells = self.coarse_cells();
+        [4, 2]
+            .into_iter()
+            .find(|&k| k * cells <= budget)
+            .unwrap_or(1) as u32
+    }
+
+    /// Neighbour-grid dimensions (cells per axis): cell size / [`FluidParams::grid_split`]
+    /// in x, cell size in y and z.
     pub fn grid_dims(&self) -> [u32; 3] {
         let e = self.domain.extent() / self.cell_size();
+        let k = self.grid_split() as f32;
         [
-            (e.x.ceil() as u32).max(1),
+            ((e.x * k).ceil() as u32).max(1),
             (e.y.ceil() as u32).max(1),
             (e.z.ceil() as u32).max(1),
         ]
@@ -286,6 +322,16 @@ impl FluidParams {
                 cells: cells as u64,
                 limit: MAX_GRID_CELLS,
             });
+        }
+        if let Some(k) = self.grid_split_x {
+            in_range("grid_split_x", k as f32, 1.0, 8.0)?;
+            let split = cells * k as f64;
+            if split > MAX_GRID_CELLS as f64 {
+                return Err(CascataError::GridTooLarge {
+                    cells: split as u64,
+                    limit: MAX_GRID_CELLS,
+                });
+            }
         }
         if self.capacity == 0 || self.capacity as u64 > MAX_CAPACITY {
             return Err(CascataError::Capacity {

@@ -5,6 +5,7 @@ use cascata::sph::grid::{GridSpec, NeighbourGrid};
 use cascata::sph::muller2003;
 use cascata::{Domain, FluidParams};
 use glam::Vec3;
+use rand::Rng;
 
 #[test]
 fn lattice_density_equals_direct_summation() {
@@ -46,6 +47,52 @@ fn lattice_density_equals_direct_summation() {
         .unwrap();
     let rel = (rho[i] as f64 - direct).abs() / direct;
     assert!(rel < 1e-4, "solver {} vs direct {direct}", rho[i]);
+}
+
+#[test]
+fn the_grid_visits_every_neighbour_whatever_its_split() {
+    // Random points in a random box, some on the walls and outside it (clamped into the
+    // border cells), some pairs at r just under h: for every split k in x the sweep visits
+    // exactly the pairs a direct search over all pairs finds, each once.
+    let mut r = common::rng("the_grid_visits_every_neighbour_whatever_its_split");
+    let ext = Vec3::new(
+        r.random_range(0.1..0.5),
+        r.random_range(0.1..0.5),
+        r.random_range(0.1..0.5),
+    );
+    let mut p = FluidParams {
+        domain: Domain::new(Vec3::ZERO, ext),
+        capacity: 1000,
+        ..Default::default()
+    };
+    let h2 = p.h * p.h;
+    let mut pos = common::random_points(&mut r, 400, -0.05 * ext, 1.05 * ext);
+    for k in 0..100 {
+        let dir = common::random_points(&mut r, 1, Vec3::splat(-1.0), Vec3::ONE)[0]
+            .try_normalize()
+            .unwrap_or(Vec3::X);
+        pos.push(pos[k] + dir * p.h * r.random_range(0.999..0.99999));
+    }
+    let mut want: Vec<Vec<usize>> = pos
+        .iter()
+        .map(|&a| {
+            (0..pos.len())
+                .filter(|&j| (a - pos[j]).length_squared() < h2)
+                .collect()
+        })
+        .collect();
+    want.iter_mut().for_each(|v| v.sort());
+    for split in [None, Some(1), Some(2), Some(3), Some(4), Some(8)] {
+        p.grid_split_x = split;
+        let grid = NeighbourGrid::build(GridSpec::new(&p), &pos);
+        let sorted: Vec<Vec3> = grid.order.iter().map(|&i| pos[i as usize]).collect();
+        for (i, &a) in pos.iter().enumerate() {
+            let mut got = Vec::new();
+            grid.for_each_neighbour(&sorted, a, h2, |j, _, _| got.push(grid.order[j] as usize));
+            got.sort();
+            assert_eq!(got, want[i], "particle {i} at {a}, split {split:?}");
+        }
+    }
 }
 
 #[test]

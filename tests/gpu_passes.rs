@@ -29,6 +29,26 @@ fn prefix_scan_matches_cpu() {
         let mut want = data.clone();
         exclusive_scan(&mut want);
         assert_eq!(got, want, "n = {n} ({} levels)", scan.levels());
+        // The consuming scan: the same offsets in another buffer, the source left zeroed
+        // (both one element longer than scanned, as the grid's are: that element untouched).
+        let mut src = data.clone();
+        src.push(r.random_range(1..64));
+        let from = GpuArray::from_slice(&gpu, "scan src", &src, wgpu::BufferUsages::empty());
+        let junk: Vec<u32> = (0..=n).map(|_| r.random()).collect();
+        let to = GpuArray::from_slice(&gpu, "scan dst", &junk, wgpu::BufferUsages::empty());
+        let scan = PrefixScan::consuming(&gpu, from.raw(), to.raw(), n);
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        scan.encode(&mut compute_pass(&mut enc, None, "scan"));
+        gpu.submit([enc.finish()]);
+        let got = to.read(&gpu, n as u64 + 1).unwrap();
+        assert_eq!(got[..n as usize], want[..], "consuming, n = {n}");
+        assert_eq!(got[n as usize], junk[n as usize], "past n, n = {n}");
+        let left = from.read(&gpu, n as u64 + 1).unwrap();
+        assert!(
+            left[..n as usize].iter().all(|&x| x == 0),
+            "source not zeroed, n = {n}"
+        );
+        assert_eq!(left[n as usize], src[n as usize], "past n, n = {n}");
     }
 }
 
@@ -79,7 +99,9 @@ fn grid_matches_cpu_counting_sort() {
         OpenSides::default(),
         Solver::Wcsph,
     );
-    f.debug_stages(1e-4, &[Stage::Grid]).unwrap();
+    // Built twice: the second build counts from the zeros the first one's scan left, and
+    // re-sorting sorted particles gives the same order.
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Grid]).unwrap();
     let d = f.debug_read().unwrap();
     let cpu = NeighbourGrid::build(GridSpec::new(&p), &pos);
     assert_eq!(d.count as usize, pos.len());

@@ -89,6 +89,11 @@ impl Column {
             stiffness: 1600.0,
             domain: Domain::new(Vec3::ZERO, Vec3::new(w, height, w)),
             capacity: counts.iter().product(),
+            // `CASCATA_GRID_SPLIT=k`: the neighbour grid's cells a cell size in x (default:
+            // the automatic choice, `FluidParams::grid_split`).
+            grid_split_x: std::env::var("CASCATA_GRID_SPLIT")
+                .ok()
+                .and_then(|v| v.parse().ok()),
             ..Default::default()
         };
         Self {

@@ -1,5 +1,6 @@
 // Neighbour grid by counting sort: grid_count (cell of each particle, quarantine of
-// non-finite ones, per-cell counts with atomics), then a prefix scan of the counts (scan.wgsl),
+// non-finite ones, per-cell counts with atomics), then a prefix scan of the counts into the
+// cell starts that leaves the counts zeroed for the next build (scan.wgsl, `scan_consume`),
 // then grid_scatter (reorder particle data by cell); grid_rank stores the new count.
 // CPU twin: `sph::grid::NeighbourGrid::build`.
 

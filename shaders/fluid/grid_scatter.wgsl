@@ -1,5 +1,6 @@
-// Reorders particle data into cell order: dst = cell_start[cell] + rank. Skipped entries
-// (removed, or past the count) are dropped. Then grid_rank stores the new count.
+// Reorders particle data into cell order: dst = cell_start[cell] + rank, and origin[dst] = i,
+// the particle's index before (grid_rank_carry follows it). Skipped entries (removed, or past
+// the count) are dropped. Then grid_rank orders each cell by id and stores the new count.
 
 @group(0) @binding(0) var<storage, read> cellrank: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
@@ -9,6 +10,7 @@
 @group(0) @binding(5) var<storage, read_write> pos_out: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> vel_out: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> id_out: array<u32>;
+@group(0) @binding(8) var<storage, read_write> origin: array<u32>;
 
 @compute @workgroup_size(256)
 fn grid_scatter(
@@ -28,4 +30,5 @@ fn grid_scatter(
     pos_out[dst] = pos_in[i];
     vel_out[dst] = vel_in[i];
     id_out[dst] = id_in[i];
+    origin[dst] = i;
 }

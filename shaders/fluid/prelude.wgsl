@@ -59,7 +59,7 @@ struct SimParams {
     rest_density: f32,      // kg/m^3
     dims: vec3<u32>,        // grid cells per axis
     num_cells: u32,
-    inv_cell: f32,          // 1 / cell size (1/m)
+    inv_cell: f32,          // 1 / cell size (1/m), y and z
     stiffness: f32,         // k of p = k (rho - rho0) (m^2/s^2)
     viscosity: f32,         // mu (Pa s)
     restitution: f32,       // wall restitution e
@@ -88,6 +88,8 @@ struct SimParams {
     list_len: u32,          // PBF: entries of each particle's neighbour list
     list_stride: u32,       // PBF: the lists' stride (capacity): entry k of i at k stride + i
     pbf_max_speed: f32,     // PBF: speed limit of the final velocities (m/s; f32 max: none)
+    split_x: u32,           // grid cells per cell size in x, k
+    inv_cell_x: f32,        // k / cell size (1/m), x
 }
 
 // Per-step request (uniform, written by each step call).
@@ -175,7 +177,7 @@ fn finite3(v: vec3<f32>) -> bool {
 }
 
 fn cell_coords(p: vec3<f32>, sp: SimParams) -> vec3<u32> {
-    let g = floor((p - sp.domain_min) * sp.inv_cell);
+    let g = floor((p - sp.domain_min) * vec3<f32>(sp.inv_cell_x, sp.inv_cell, sp.inv_cell));
     return vec3<u32>(clamp(g, vec3<f32>(0.0), vec3<f32>(sp.dims - vec3<u32>(1u))));
 }
 
@@ -183,8 +185,9 @@ fn cell_index(c: vec3<u32>, sp: SimParams) -> u32 {
     return c.x + sp.dims.x * (c.y + sp.dims.y * c.z);
 }
 
-// Cells [first, end) of the x-row through cell c offset by (dy, dz); the three cells
-// x-1..x+1 of a row are contiguous in x-fastest order. Empty when the row is off the grid.
+// Cells [first, end) of the x-row through cell c offset by (dy, dz): the 2k + 1 cells
+// x-k..x+k (k = split_x cells a cell size in x: (2 + 1/k) h of the row), contiguous in
+// x-fastest order. Empty when the row is off the grid.
 fn row_cells(c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
     let y = i32(c.y) + dy;
     let z = i32(c.z) + dz;
@@ -192,8 +195,8 @@ fn row_cells(c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
         return vec2<u32>(0u, 0u);
     }
     let row = sp.dims.x * (u32(y) + sp.dims.y * u32(z));
-    let x0 = max(c.x, 1u) - 1u;
-    let x1 = min(c.x + 1u, sp.dims.x - 1u);
+    let x0 = max(c.x, sp.split_x) - sp.split_x;
+    let x1 = min(c.x + sp.split_x, sp.dims.x - 1u);
     return vec2<u32>(row + x0, row + x1 + 1u);
 }
 

@@ -56,7 +56,11 @@ pub struct SimParamsGpu {
     pub list_stride: u32,
     /// PBF: [`PbfParams::max_speed`] (m/s; f32::MAX without one).
     pub pbf_max_speed: f32,
-    pub _pad: [u32; 3],
+    /// Grid cells per cell size in x, k ([`FluidParams::grid_split`]).
+    pub split_x: u32,
+    /// k / cell size (1/m): the x coordinate's scale.
+    pub inv_cell_x: f32,
+    pub _pad: u32,
 }
 
 impl SimParamsGpu {
@@ -107,7 +111,9 @@ impl SimParamsGpu {
             list_len: pbf2013::list_len(p),
             list_stride: p.capacity,
             pbf_max_speed: s.max_speed.unwrap_or(f32::MAX),
-            _pad: [0; 3],
+            split_x: p.grid_split(),
+            inv_cell_x: p.grid_split() as f32 / p.cell_size(),
+            _pad: 0,
         }
     }
 }
@@ -229,9 +235,13 @@ pub(crate) struct FluidBuffers {
     pub(crate) prev: GpuArray<[f32; 4]>,
     /// (cell, rank in cell) of each unsorted particle.
     pub(crate) cellrank: GpuArray<[u32; 2]>,
-    /// Stable slot of each scattered particle (`grid_rank.wgsl`).
-    pub(crate) slots: GpuArray<u32>,
-    /// Cell counts, scanned in place into cell starts (num_cells + 1 entries).
+    /// Index before the scatter of each scattered particle (`grid_scatter.wgsl`).
+    pub(crate) origin: GpuArray<u32>,
+    /// Cell counts of the grid being built (num_cells + 1 entries), zero between builds: the
+    /// scan into `cells` zeroes them.
+    pub(crate) counts: GpuArray<u32>,
+    /// Cell starts (num_cells + 1 entries): cell c holds sorted particles
+    /// `cells[c]..cells[c + 1]`.
     pub(crate) cells: GpuArray<u32>,
 }
 
@@ -277,7 +287,8 @@ impl FluidBuffers {
             list: GpuArray::new(gpu, "neighbour lists", list_entries(p).max(1), none),
             list_count: GpuArray::new(gpu, "neighbour counts", pbf_len, none),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
-            slots: GpuArray::new(gpu, "slots", cap, none),
+            origin: GpuArray::new(gpu, "origin", cap, none),
+            counts: GpuArray::new(gpu, "cell counts", sp.num_cells as u64 + 1, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
         }
     }

@@ -22,16 +22,20 @@ pub(crate) const SCAN_BLOCK: u64 = BLOCK;
 
 struct Level {
     n: u32,
+    /// The consuming scan's first level (`scan_consume`).
+    first: bool,
     scan: wgpu::BindGroup,
     add: Option<wgpu::BindGroup>,
     _params: wgpu::Buffer,
 }
 
-/// In-place exclusive scan of the first `n` elements of a buffer: `out[i] = sum_{j<i} in[j]`.
-/// Sums wrap modulo 2^32 (callers keep totals below that).
+/// Exclusive scan of the first `n` elements of a buffer, in place or into another
+/// ([`PrefixScan::consuming`]): `out[i] = sum_{j<i} in[j]`. Sums wrap modulo 2^32 (callers
+/// keep totals below that).
 pub struct PrefixScan {
     scan_blocks: ComputeKernel,
     add_offsets: ComputeKernel,
+    consume: Option<ComputeKernel>,
     levels: Vec<Level>,
     _sums: Vec<GpuArray<u32>>,
 }
@@ -39,6 +43,17 @@ pub struct PrefixScan {
 impl PrefixScan {
     /// Prepares the levels for `n` elements of `data` (a STORAGE buffer of at least n u32).
     pub fn new(gpu: &Gpu, data: &wgpu::Buffer, n: u32) -> Self {
+        Self::build(gpu, data, None, n)
+    }
+
+    /// A scan of the first `n` elements of `src` into `dst` (both STORAGE buffers of at least
+    /// n u32) that leaves `src` zeroed: counts scanned into offsets, ready for the next
+    /// counting pass with no clear.
+    pub fn consuming(gpu: &Gpu, src: &wgpu::Buffer, dst: &wgpu::Buffer, n: u32) -> Self {
+        Self::build(gpu, src, Some(dst), n)
+    }
+
+    fn build(gpu: &Gpu, data: &wgpu::Buffer, out: Option<&wgpu::Buffer>, n: u32) -> Self {
         let module = shader_module(gpu, "scan", &[SOURCE]);
         let b = [
             Slot::uniform::<ScanParams>(),
@@ -47,6 +62,10 @@ impl PrefixScan {
         ];
         let scan_blocks = ComputeKernel::new(gpu, &module, "scan_blocks", &b);
         let add_offsets = ComputeKernel::new(gpu, &module, "add_offsets", &b);
+        let consume = out.map(|_| {
+            let slots = [b[0], b[1], b[2], Slot::read_write::<u32>()];
+            ComputeKernel::new(gpu, &module, "scan_consume", &slots)
+        });
         let mut sizes = vec![n.max(1) as u64];
         while *sizes.last().unwrap() > BLOCK {
             sizes.push(sizes.last().unwrap().div_ceil(BLOCK));
@@ -74,12 +93,20 @@ impl PrefixScan {
                 }],
                 wgpu::BufferUsages::UNIFORM,
             );
-            let d = if i == 0 { data } else { &sums[i - 1].buffer };
-            let scan = scan_blocks.bind(gpu, &[&params.buffer, d, &sums[i].buffer]);
-            let add = (i + 1 < sizes.len())
-                .then(|| add_offsets.bind(gpu, &[&params.buffer, d, &sums[i].buffer]));
+            let sum = &sums[i].buffer;
+            // Level 0 of a consuming scan reads `data` and leaves its offsets in `out`.
+            let (scan, d) = match (i, out, &consume) {
+                (0, Some(o), Some(k)) => (k.bind(gpu, &[&params.buffer, data, sum, o]), o),
+                _ => {
+                    let d = if i == 0 { data } else { &sums[i - 1].buffer };
+                    (scan_blocks.bind(gpu, &[&params.buffer, d, sum]), d)
+                }
+            };
+            let add =
+                (i + 1 < sizes.len()).then(|| add_offsets.bind(gpu, &[&params.buffer, d, sum]));
             levels.push(Level {
                 n: s as u32,
+                first: i == 0 && out.is_some(),
                 scan,
                 add,
                 _params: params.buffer,
@@ -88,6 +115,7 @@ impl PrefixScan {
         Self {
             scan_blocks,
             add_offsets,
+            consume,
             levels,
             _sums: sums,
         }
@@ -97,7 +125,11 @@ impl PrefixScan {
     pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
         let threads = |n: u32| (n as u64).div_ceil(BLOCK) as u32 * WORKGROUP;
         for l in &self.levels {
-            self.scan_blocks.dispatch(pass, &l.scan, threads(l.n));
+            let k = match (&self.consume, l.first) {
+                (Some(c), true) => c,
+                _ => &self.scan_blocks,
+            };
+            k.dispatch(pass, &l.scan, threads(l.n));
         }
         for l in self.levels.iter().rev() {
             if let Some(add) = &l.add {

@@ -1,7 +1,9 @@
 //! Uniform neighbour grid built by counting sort: CPU twin of the GPU `grid_*` passes.
 //!
-//! Cells are cubes of [`FluidParams::cell_size`] (just over h) over the domain box, indexed
-//! x-fastest: c = x + nx (y + ny z). Positions outside the box are clamped to the border cells.
+//! Cells are [`FluidParams::cell_size`] (just over h) in y and z and that over k =
+//! [`FluidParams::grid_split`] in x, over the domain box, indexed x-fastest:
+//! c = x + nx (y + ny z). Positions outside the box are clamped to the border cells. A
+//! neighbour sweep visits the 3 x 3 rows of 2k + 1 cells about a particle's cell.
 
 use crate::params::FluidParams;
 use glam::Vec3;
@@ -11,8 +13,12 @@ use glam::Vec3;
 pub struct GridSpec {
     /// Domain lower corner (m).
     pub min: Vec3,
-    /// 1 / cell size (1/m).
+    /// 1 / cell size (1/m), in y and z.
     pub inv_cell: f32,
+    /// k / cell size (1/m), in x.
+    pub inv_cell_x: f32,
+    /// Cells per cell size in x, k.
+    pub split_x: u32,
     /// Cells per axis.
     pub dims: [u32; 3],
 }
@@ -23,6 +29,8 @@ impl GridSpec {
         Self {
             min: p.domain.min,
             inv_cell: 1.0 / p.cell_size(),
+            inv_cell_x: p.grid_split() as f32 / p.cell_size(),
+            split_x: p.grid_split(),
             dims: p.grid_dims(),
         }
     }
@@ -34,7 +42,7 @@ impl GridSpec {
 
     /// Integer cell coordinates of `p`, clamped into the grid.
     pub fn coords(&self, p: Vec3) -> [u32; 3] {
-        let g = (p - self.min) * self.inv_cell;
+        let g = (p - self.min) * Vec3::new(self.inv_cell_x, self.inv_cell, self.inv_cell);
         let c = |v: f32, n: u32| (v.floor().max(0.0) as u32).min(n - 1);
         [
             c(g.x, self.dims[0]),
@@ -97,7 +105,7 @@ impl NeighbourGrid {
 
     /// Calls `f(j, r_ij, r^2)` for every sorted index j with |p - x_j|^2 < h^2, where
     /// r_ij = p - x_j and `sorted` are the positions in sorted order. Includes p itself if it
-    /// is one of the particles. Visits the same 3 x 3 rows of 3 cells as the GPU passes.
+    /// is one of the particles. Visits the same 3 x 3 rows of 2k + 1 cells as the GPU passes.
     pub fn for_each_neighbour(
         &self,
         sorted: &[Vec3],
@@ -107,8 +115,9 @@ impl NeighbourGrid {
     ) {
         let [nx, ny, nz] = self.spec.dims;
         let c = self.spec.coords(p);
-        let x0 = c[0].saturating_sub(1);
-        let x1 = (c[0] + 1).min(nx - 1);
+        let k = self.spec.split_x;
+        let x0 = c[0].saturating_sub(k);
+        let x1 = (c[0] + k).min(nx - 1);
         for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
             for y in c[1].saturating_sub(1)..=(c[1] + 1).min(ny - 1) {
                 let row = nx * (y + ny * z);

@@ -177,6 +177,11 @@ pub fn random_fluid(
         *x = x.clamp(p.domain.min, p.domain.max);
     }
     let vel = random_velocities(&mut r, n, 2.0);
+    // The grid's split in x: automatic or any k (every k must give the same neighbours).
+    p.grid_split_x = match r.random_range(0..=8) {
+        0 => None,
+        k => Some(k),
+    };
     let mut f = GpuFluid::new(&gpu, p).unwrap();
     f.spawn(&pos, &vel).unwrap();
     (f, p, pos, vel)

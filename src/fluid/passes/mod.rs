@@ -43,7 +43,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 19] = [
+pub(crate) const SOURCES: [(&str, &str); 17] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -53,10 +53,6 @@ pub(crate) const SOURCES: [(&str, &str); 19] = [
     ("drain", include_str!("../../../shaders/fluid/drain.wgsl")),
     ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
     ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
-    (
-        "grid_clear",
-        include_str!("../../../shaders/fluid/grid_clear.wgsl"),
-    ),
     (
         "grid_scatter",
         include_str!("../../../shaders/fluid/grid_scatter.wgsl"),
@@ -78,10 +74,6 @@ pub(crate) const SOURCES: [(&str, &str); 19] = [
     (
         "grid_rank",
         include_str!("../../../shaders/fluid/grid_rank.wgsl"),
-    ),
-    (
-        "grid_permute",
-        include_str!("../../../shaders/fluid/grid_permute.wgsl"),
     ),
     (
         "pbf_density",
