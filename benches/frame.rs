@@ -10,6 +10,10 @@
 //!   adapter), rapier stepped each frame;
 //! - `surface`: the fluid plus `GpuSurface::update` each frame (N <= 1M).
 //!
+//! `GPU ms/frame, timed whole`: PROFILED more frames with their stages in one compute pass
+//! timed as a whole, as unprofiled frames record them (`GPU ms/frame` is the sum of the
+//! per-stage passes, each with its pass boundary; the coupling's render passes are timed apart
+//! in both).
 //! Columns: substeps x iterations per frame (mean over the 5 profiled frames; PBF iterations per
 //! substep, WCSPH none); GPU ms per frame, the sum of the per-pass timestamps of those 5 frames
 //! (the surface's passes included) where the device has timestamps, else wall time; wall ms
@@ -58,6 +62,7 @@ struct Row {
     substeps: f64,
     iterations: u32,
     gpu_ms: f64,
+    frame_ms: f64,
     wall_ms: f64,
     timed_substeps: f64,
     cpu_us: f64,
@@ -114,6 +119,9 @@ struct Measured {
     wait_us: f64,
     rapier_us: f64,
     gpu_ms: f64,
+    /// GPU ms of PROFILED more frames timed whole: their stages in one compute pass, as
+    /// unprofiled frames record them (0 without timestamps).
+    frame_ms: f64,
     /// Fastest particle seen after a profiled frame (m/s), what the speed rule follows.
     v_max: f32,
     /// PBF: the most neighbours within h a particle had in those frames
@@ -161,7 +169,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     let (s1, debt) = (st.substeps, st.time_debt);
     let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
     let timed = (s1 - s0) as f64 / frames as f64;
-    let (mut gpu, mut sub) = (wall, timed);
+    let (mut gpu, mut sub, mut frame) = (wall, timed, 0.0);
     if s.set_profiling(true) {
         s.reset_timings();
         for _ in 0..PROFILED {
@@ -176,6 +184,20 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         let (text, total) = s.timings();
         gpu = total / PROFILED as f64;
         println!("passes of {PROFILED} profiled frames:\n{text}");
+        // As many frames more timed whole, their stages in one pass as a game records them:
+        // the per-stage sum above holds each stage's pass boundary too.
+        if s.fluid().set_profile_whole_frames(true) {
+            s.reset_timings();
+            for _ in 0..PROFILED {
+                s.frame()?;
+                s.fluid().stats_sync()?;
+            }
+            s.fluid().wait()?;
+            let (text, total) = s.timings();
+            frame = total / PROFILED as f64;
+            println!("{PROFILED} frames timed whole:\n{text}");
+            s.fluid().set_profile_whole_frames(false);
+        }
         s.set_profiling(false);
     }
     let us = 1e6 / frames as f64;
@@ -187,6 +209,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         wait_us: wait * us,
         rapier_us: rapier * us,
         gpu_ms: gpu,
+        frame_ms: frame,
         v_max,
         most_neighbours,
         debt,
@@ -301,6 +324,7 @@ fn run(
         substeps: 0.0,
         iterations: iterations(solver),
         gpu_ms: 0.0,
+        frame_ms: 0.0,
         wall_ms: 0.0,
         timed_substeps: 0.0,
         cpu_us: 0.0,
@@ -365,6 +389,7 @@ fn run(
     (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
     (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
         (m.cpu_us, m.wait_us, m.rapier_us, m.gpu_ms);
+    row.frame_ms = m.frame_ms;
     (row.v_max, row.debt, row.most_neighbours) = (m.v_max, m.debt, m.most_neighbours);
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
@@ -380,7 +405,7 @@ fn run(
 /// The row's line as it is measured.
 fn print_row(r: &Row) {
     println!(
-        "{} {} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms, wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
+        "{} {} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms (timed whole {:.3}), wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
         r.solver,
         r.scene,
         r.setup,
@@ -389,6 +414,7 @@ fn print_row(r: &Row) {
         r.substeps,
         r.iterations,
         r.gpu_ms,
+        r.frame_ms,
         r.wall_ms,
         r.timed_substeps,
         r.cpu_us,
@@ -436,12 +462,12 @@ fn main() {
     }
     println!("\nadapter: {}", gpu.adapter_name());
     println!(
-        "| solver | scene | setup | N | bodies | substeps x iterations | GPU ms/frame | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
+        "| solver | scene | setup | N | bodies | substeps x iterations | GPU ms/frame | GPU ms/frame, timed whole | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
     );
-    println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
             r.solver,
             r.scene,
             r.setup,
@@ -450,6 +476,7 @@ fn main() {
             r.substeps,
             r.iterations,
             r.gpu_ms,
+            r.frame_ms,
             r.wall_ms,
             r.timed_substeps,
             r.cpu_us,
@@ -461,7 +488,7 @@ fn main() {
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"scene\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"scene\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"frame_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
             gpu.adapter_name(),
             r.solver,
             r.scene,
@@ -471,6 +498,7 @@ fn main() {
             r.substeps,
             r.iterations,
             r.gpu_ms,
+            r.frame_ms,
             r.wall_ms,
             r.timed_substeps,
             r.cpu_us,

@@ -123,10 +123,12 @@ pub struct FluidParams {
     /// Neighbour-grid cells per cell size along x, k in 1..=8 (`None`: automatic). The grid's
     /// cells are h (1 + 1e-4) in y and z and that over k in x, and a neighbour sweep visits
     /// the 3 x 3 rows of 2k + 1 cells about a particle: (2 + 1/k) h by 3h by 3h, against 27 h^3
-    /// at k = 1, so k = 4 visits 25 % fewer candidates for k times the cells (4 bytes each,
-    /// and the grid's prefix scan over them every substep). `None` takes the largest of 4, 2
-    /// and 1 that keeps the cells within 8 per particle of `capacity` (at least 2^20), so a
-    /// large sparse domain keeps k = 1. Every k gives the same neighbours; sums differ in
+    /// at k = 1, so k = 4 visits 25 % fewer candidates for k times the cells (8 bytes each:
+    /// counts and starts, and the grid's prefix scan over them every substep). `None` takes
+    /// the largest of 4, 2 and 1 that keeps the cells within `capacity` + 2^18, about one a
+    /// particle (on the H100, `BENCHMARKS.md` run 33: k = 4 paid at 62k and 262k particles
+    /// in a pool, k = 2 at 1M, where k = 4's larger scan cost more than its sweeps saved), so
+    /// a large sparse domain keeps k = 1. Every k gives the same neighbours; sums differ in
     /// rounding only (another visiting order).
     pub grid_split_x: Option<u32>,
 }
@@ -224,13 +226,13 @@ impl FluidParams {
     }
 
     /// Neighbour-grid cells per cell size along x: [`FluidParams::grid_split_x`], or when
-    /// `None` the largest of 4, 2, 1 with k x cells <= max(8 capacity, 2^20) (and within
+    /// `None` the largest of 4, 2, 1 with k x cells <= capacity + 2^18 (and within
     /// [`MAX_GRID_CELLS`]).
     pub fn grid_split(&self) -> u32 {
         if let Some(k) = self.grid_split_x {
             return k;
         }
-        let budget = (8 * self.capacity as u64).clamp(1 << 20, MAX_GRID_CELLS);
+        let budget = (self.capacity as u64 + (1 << 18)).min(MAX_GRID_CELLS);
         let cells = self.coarse_cells();
         [4, 2]
             .into_iter()

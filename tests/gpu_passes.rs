@@ -17,8 +17,13 @@ fn v3(a: &[f32; 4]) -> Vec3 {
 fn prefix_scan_matches_cpu() {
     let gpu = common::gpu();
     let mut r = common::rng("prefix_scan_matches_cpu");
-    // One, two and three hierarchy levels, sizes off the block size.
-    for n in [1u32, 777, 1024, 1025, 70_001, 1_100_000] {
+    // One block; two dispatches (the offsets from the preceding block totals) up to 4096
+    // blocks; past that a hierarchy of levels (4 098 block totals, then 5). Sizes off the
+    // block size.
+    let levels = |n: u32| if n <= 4096 * 1024 { 1 } else { 3 };
+    for n in [
+        1u32, 777, 1024, 1025, 70_001, 1_100_000, 4_194_304, 4_195_329,
+    ] {
         let data: Vec<u32> = (0..n).map(|_| r.random_range(0..64)).collect();
         let buf = GpuArray::from_slice(&gpu, "scan test", &data, wgpu::BufferUsages::empty());
         let scan = PrefixScan::new(&gpu, buf.raw(), n);
@@ -29,6 +34,7 @@ fn prefix_scan_matches_cpu() {
         let mut want = data.clone();
         exclusive_scan(&mut want);
         assert_eq!(got, want, "n = {n} ({} levels)", scan.levels());
+        assert_eq!(scan.levels(), levels(n), "n = {n}");
         // The consuming scan: the same offsets in another buffer, the source left zeroed
         // (both one element longer than scanned, as the grid's are: that element untouched).
         let mut src = data.clone();

@@ -21,21 +21,23 @@ fn grid_count(
     if i >= arrayLength(&cellrank) {
         return;
     }
-    if i >= atomicLoad(&state.count) {
-        cellrank[i] = vec2<u32>(SKIP, 0u);
-        return;
+    var c = SKIP;
+    if i < atomicLoad(&state.count) {
+        c = grid_cell_of(pos[i], vel[i].xyz, P);
     }
-    let x = pos[i];
-    if x.w != FLAG_ALIVE {
-        cellrank[i] = vec2<u32>(SKIP, 0u);
-        return;
-    }
-    if !(finite3(x.xyz) && finite3(vel[i].xyz)) {
+    count_in_cell(i, c);
+}
+
+// Particle i into cell c's count (rank = its order among the cell's atomics), or out of the
+// sort (SKIP, NON_FINITE_CELL: the latter counted as removed). pbf_predict.wgsl has the same
+// over its own bindings.
+fn count_in_cell(i: u32, c: u32) {
+    if c == NON_FINITE_CELL {
         atomicAdd(&state.removed_non_finite, 1u);
-        cellrank[i] = vec2<u32>(SKIP, 0u);
-        return;
     }
-    let c = cell_index(cell_coords(x.xyz, P), P);
-    let rank = atomicAdd(&cell_count[c], 1u);
-    cellrank[i] = vec2<u32>(c, rank);
+    if c >= NON_FINITE_CELL {
+        cellrank[i] = vec2<u32>(SKIP, 0u);
+    } else {
+        cellrank[i] = vec2<u32>(c, atomicAdd(&cell_count[c], 1u));
+    }
 }

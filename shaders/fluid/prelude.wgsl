@@ -185,6 +185,20 @@ fn cell_index(c: vec3<u32>, sp: SimParams) -> u32 {
     return c.x + sp.dims.x * (c.y + sp.dims.y * c.z);
 }
 
+// A particle's cell in the grid's count (grid_count, and pbf_predict which counts at x*): SKIP
+// for one that is not alive, NON_FINITE_CELL for one whose x or v is not finite (the caller
+// quarantines it: counted in state.removed_non_finite, left out of the sorted arrays).
+const NON_FINITE_CELL: u32 = 0xfffffffeu;
+fn grid_cell_of(x: vec4<f32>, v: vec3<f32>, sp: SimParams) -> u32 {
+    if x.w != FLAG_ALIVE {
+        return SKIP;
+    }
+    if !(finite3(x.xyz) && finite3(v)) {
+        return NON_FINITE_CELL;
+    }
+    return cell_index(cell_coords(x.xyz, sp), sp);
+}
+
 // Cells [first, end) of the x-row through cell c offset by (dy, dz): the 2k + 1 cells
 // x-k..x+k (k = split_x cells a cell size in x: (2 + 1/k) h of the row), contiguous in
 // x-fastest order. Empty when the row is off the grid.

@@ -138,3 +138,39 @@ fn add_offsets(
         }
     }
 }
+
+// Level 0's offsets where its blocks are few (at most SCAN_TOP, `gpu::scan`): each workgroup
+// sums the totals of the blocks before its own itself (sums[0..block), at most 16 loads an
+// invocation, then a tree in workgroup memory), instead of a scan of the totals between: one
+// dispatch fewer. The sums are integers, so the order of the additions does not matter.
+@compute @workgroup_size(256)
+fn add_offsets_reduced(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    let block = block_of(wid, nwg);
+    if block == SKIP_BLOCK {
+        return;
+    }
+    var s = 0u;
+    for (var b = lid; b < block; b += 256u) {
+        s += sums[b];
+    }
+    tmp[lid] = s;
+    workgroupBarrier();
+    for (var off = 128u; off > 0u; off >>= 1u) {
+        if lid < off {
+            tmp[lid] += tmp[lid + off];
+        }
+        workgroupBarrier();
+    }
+    let add = tmp[0];
+    let base = block * SCAN_BLOCK + lid * SCAN_PER_THREAD;
+    for (var k = 0u; k < SCAN_PER_THREAD; k++) {
+        let i = base + k;
+        if i < sp.n {
+            data[i] += add;
+        }
+    }
+}

@@ -11,7 +11,7 @@
 //!     integrate                    symplectic Euler, walls
 //! per substep, Solver::Pbf (Macklin and Müller 2013):
 //!     plan_substep                 dt_sub = the frame's dt / substeps
-//!     predict_positions            x* = x + dt (v + dt g)
+//!     predict_positions            x* = x + dt (v + dt g), and the grid's count at x*
 //!     build_grid                   counting sort of x* (the start x carried along)
 //!     per iteration:
 //!         compute_density          density, constraint gradients and lambda at x*
@@ -183,6 +183,8 @@ impl GpuFluid {
         // A frame dropped unsubmitted left its corrections unrun: the particle array holds
         // the latest positions.
         self.in_scratch = false;
+        // Nor did it count into the cells.
+        self.counted = false;
         let scope = self.gpu.scope();
         let frame = FrameGpu {
             dt,
@@ -223,12 +225,18 @@ impl GpuFluid {
     /// cell, then id: the same input gives the same order, run after run). Under PBF the next
     /// density sweep writes the substep's neighbour lists, which the later sweeps, the
     /// correction and the velocity update read.
+    ///
+    /// Under PBF [`GpuFluid::predict_positions`] has counted the particles into the cells
+    /// already, and the grid starts from the scan: stages recorded between the two must not
+    /// move the particles.
     pub fn build_grid(&mut self, frame: &mut Frame) {
         self.settle_positions(frame);
         let (cur, upper) = (self.cur, self.upper);
-        frame
-            .rec
-            .stage("grid_count", |p| self.grid.encode_count(p, cur, upper));
+        if !std::mem::take(&mut self.counted) {
+            frame
+                .rec
+                .stage("grid_count", |p| self.grid.encode_count(p, cur, upper));
+        }
         frame.rec.stage("grid_scan", |p| self.grid.encode_scan(p));
         frame
             .rec
@@ -269,13 +277,20 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): x* = x + dt (v + dt g); the start x is carried through the next grid.
+    /// The same pass counts the particles into the grid's cells at x*, so
+    /// [`GpuFluid::build_grid`] must come next (a second predict, or the frame's end, builds
+    /// the grid of the first first).
     pub fn predict_positions(&mut self, frame: &mut Frame) {
+        if self.counted {
+            self.build_grid(frame);
+        }
         self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);
             frame
                 .rec
                 .stage("pbf_predict", |p| pbf.encode_predict(p, cur, upper));
+            self.counted = true;
         }
     }
 
@@ -348,6 +363,9 @@ impl GpuFluid {
     /// the submit thread ([`Gpu::submit_later`]; submitted here while profiling). An error the
     /// submit thread meets comes back from the next frame's start.
     pub fn end_frame(&mut self, mut frame: Frame) -> Result<()> {
+        if self.counted {
+            self.build_grid(&mut frame);
+        }
         self.settle_positions(&mut frame);
         let serial = self.serial;
         self.ring

@@ -68,6 +68,9 @@ pub struct GpuFluid {
     /// (a correction wrote them there), not in the particle array; the next correction writes
     /// them back ([`GpuFluid::correct_positions`]).
     in_scratch: bool,
+    /// PBF: the predict recorded since the last grid counted the particles into the cells
+    /// (the cell counts are not zero: the grid must follow, and starts from its scan).
+    counted: bool,
     /// PBF: corrections recorded since the grid (the substep's last one writes the raw
     /// velocities).
     corrections: u32,
@@ -134,6 +137,7 @@ impl GpuFluid {
             },
             lists_stale: true,
             in_scratch: false,
+            counted: false,
             corrections: 0,
             raw_ready: false,
             spawner: SpawnPass::new(gpu),
@@ -362,6 +366,20 @@ impl GpuFluid {
         }
         self.profiling = on && self.profiler.is_some();
         self.profiling
+    }
+
+    /// While profiling ([`GpuFluid::set_profiling`]), time whole frames instead of stages:
+    /// the frame's stages in one compute pass, as an unprofiled frame records them, timed as
+    /// a whole (`frame` in [`GpuFluid::timings`]; the coupling's render passes keep their own
+    /// rows). Returns false when there is no profiler.
+    pub fn set_profile_whole_frames(&mut self, on: bool) -> bool {
+        match &mut self.profiler {
+            Some(p) => {
+                p.set_whole_frames(on);
+                true
+            }
+            None => false,
+        }
     }
 
     /// Per-pass GPU times accumulated while profiling.

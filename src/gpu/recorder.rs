@@ -1,6 +1,7 @@
 //! Records a frame's stages into one command encoder: every stage into one compute pass (pass
 //! boundaries cost about 15 us each on an H100; wgpu still puts a barrier between dependent
-//! dispatches), or, while profiling, each stage into a timed pass of its own. The frame's
+//! dispatches), or, while profiling, each stage into a timed pass of its own (or, profiling
+//! whole frames, the one pass timed). The frame's
 //! read-back copies go into a second encoder, the tail, submitted after the first: so the
 //! compute pass stays open to the end of the frame and is ended, with the commands it holds
 //! encoded for the driver (wgpu does that work when a pass ends), on the submit thread
@@ -49,15 +50,20 @@ impl Recorder {
     /// Records stage `name`: `f` dispatches into the open compute pass, or, while profiling,
     /// into a timed pass of its own.
     pub fn stage(&mut self, name: &'static str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) {
-        if let Some(p) = self.profiler.as_mut() {
-            self.pass = None;
-            let mut pass = compute_pass(&mut self.enc, Some(p), name);
-            f(&mut pass);
-        } else {
-            let pass = self.pass.get_or_insert_with(|| {
-                compute_pass(&mut self.enc, None, "cascata").forget_lifetime()
-            });
-            f(pass);
+        match self.profiler.as_mut() {
+            Some(p) if !p.whole_frames() => {
+                self.pass = None;
+                let mut pass = compute_pass(&mut self.enc, Some(p), name);
+                f(&mut pass);
+            }
+            // One pass for the frame's stages, timed as a whole while profiling whole frames.
+            prof => {
+                let enc = &mut self.enc;
+                let pass = self
+                    .pass
+                    .get_or_insert_with(|| compute_pass(enc, prof, "frame").forget_lifetime());
+                f(pass);
+            }
         }
     }
 

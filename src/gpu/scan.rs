@@ -4,6 +4,10 @@
 use super::{ComputeKernel, Gpu, GpuArray, Slot, WORKGROUP, kernel::shader_module};
 
 const BLOCK: u64 = 1024;
+/// Most blocks of a scan done in two dispatches: scan the blocks, then add to each the sum of
+/// the block totals before it (`add_offsets_reduced`). Past this, the totals are scanned by
+/// further levels.
+const TOP: u64 = 4096;
 
 /// `ScanParams` of `shaders/gpu/scan.wgsl` (uniform).
 #[repr(C)]
@@ -62,12 +66,15 @@ impl PrefixScan {
         ];
         let scan_blocks = ComputeKernel::new(gpu, &module, "scan_blocks", &b);
         let add_offsets = ComputeKernel::new(gpu, &module, "add_offsets", &b);
+        let add_reduced = ComputeKernel::new(gpu, &module, "add_offsets_reduced", &b);
         let consume = out.map(|_| {
             let slots = [b[0], b[1], b[2], Slot::read_write::<u32>()];
             ComputeKernel::new(gpu, &module, "scan_consume", &slots)
         });
         let mut sizes = vec![n.max(1) as u64];
-        while *sizes.last().unwrap() > BLOCK {
+        // Two dispatches up to TOP blocks; else a hierarchy of levels.
+        let reduced = (2..=TOP).contains(&sizes[0].div_ceil(BLOCK));
+        while !reduced && *sizes.last().unwrap() > BLOCK {
             sizes.push(sizes.last().unwrap().div_ceil(BLOCK));
         }
         // sums[i] holds the block totals of level i; the top level's go to a 1-element sink.
@@ -102,8 +109,11 @@ impl PrefixScan {
                     (scan_blocks.bind(gpu, &[&params.buffer, d, sum]), d)
                 }
             };
-            let add =
-                (i + 1 < sizes.len()).then(|| add_offsets.bind(gpu, &[&params.buffer, d, sum]));
+            let add = if reduced {
+                Some(add_reduced.bind(gpu, &[&params.buffer, d, sum]))
+            } else {
+                (i + 1 < sizes.len()).then(|| add_offsets.bind(gpu, &[&params.buffer, d, sum]))
+            };
             levels.push(Level {
                 n: s as u32,
                 first: i == 0 && out.is_some(),
@@ -114,7 +124,7 @@ impl PrefixScan {
         }
         Self {
             scan_blocks,
-            add_offsets,
+            add_offsets: if reduced { add_reduced } else { add_offsets },
             consume,
             levels,
             _sums: sums,
@@ -138,7 +148,8 @@ impl PrefixScan {
         }
     }
 
-    /// Number of hierarchy levels (1 up to 1024 elements, 2 up to 2^20, ...).
+    /// Number of hierarchy levels: 1 up to 4096 blocks of 1024 (one dispatch up to one block,
+    /// two above), else one more for each factor of 1024.
     pub fn levels(&self) -> usize {
         self.levels.len()
     }

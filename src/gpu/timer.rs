@@ -14,6 +14,9 @@ pub struct Profiler {
     period_ns: f64,
     totals: Vec<PassTiming>,
     dropped: u64,
+    /// Whole frames instead of stages: a frame's stages share one timed compute pass, as
+    /// untimed frames record them ([`Profiler::set_whole_frames`]).
+    whole_frames: bool,
 }
 
 /// Accumulated time of one pass label.
@@ -107,7 +110,21 @@ impl Profiler {
             period_ns: gpu.queue.get_timestamp_period() as f64,
             totals: Vec::new(),
             dropped: 0,
+            whole_frames: false,
         })
+    }
+
+    /// With `on`, a frame's stages go into one compute pass timed as a whole (labelled
+    /// `frame`; the render passes keep their own timestamps): the GPU time of a frame recorded
+    /// as without a profiler, with no pass boundary between its stages. Off, each stage is a
+    /// timed pass of its own (a per-stage table, whose sum also holds the boundaries' cost).
+    pub fn set_whole_frames(&mut self, on: bool) {
+        self.whole_frames = on;
+    }
+
+    /// True when frames are timed as a whole ([`Profiler::set_whole_frames`]).
+    pub fn whole_frames(&self) -> bool {
+        self.whole_frames
     }
 
     fn reserve(&mut self, label: &'static str) -> Option<u32> {

@@ -208,15 +208,30 @@ impl PbfPasses {
             )
         };
         Self {
-            predict: ParticlePass::new(gpu, "pbf_predict", &[uniform, state, w4, w4, w4], |c| {
-                vec![
-                    b.params.raw(),
-                    b.state.raw(),
-                    b.pos[c].raw(),
-                    b.vel[c].raw(),
-                    b.scratch.raw(),
-                ]
-            }),
+            predict: ParticlePass::new(
+                gpu,
+                "pbf_predict",
+                &[
+                    uniform,
+                    state,
+                    w4,
+                    w4,
+                    w4,
+                    wu,
+                    Slot::read_write::<[u32; 2]>(),
+                ],
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.state.raw(),
+                        b.pos[c].raw(),
+                        b.vel[c].raw(),
+                        b.scratch.raw(),
+                        b.counts.raw(),
+                        b.cellrank.raw(),
+                    ]
+                },
+            ),
             listing: density(("pbf_density_listing", None)),
             density: later,
             correct,
@@ -237,7 +252,8 @@ impl PbfPasses {
         }
     }
 
-    /// x* = x + dt (v + dt g) of particles `[cur]`, the start kept aside.
+    /// x* = x + dt (v + dt g) of particles `[cur]`, the start kept aside, and the grid's count
+    /// at x* (the grid then starts from its scan: [`super::grid::GridPass::encode_scan`]).
     pub(crate) fn encode_predict(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.predict.encode(pass, cur, upper);
     }
