@@ -454,6 +454,10 @@ fn shared_constants_agree() {
             "SUPPORT_SUMS",
             vec![crate::coupling::gpu_bodies::SUPPORT_SUMS as f64],
         ),
+        (
+            "BODY_LANES",
+            vec![crate::coupling::gpu_bodies::BODY_LANES as f64],
+        ),
     ];
     let parsed: Vec<naga::Module> = modules().iter().map(|(l, s)| parse(l, s)).collect();
     for (name, value) in want {

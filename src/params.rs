@@ -3,7 +3,7 @@
 use crate::error::{CascataError, Result};
 use glam::Vec3;
 
-/// Upper bound on the number of neighbour-grid cells (2^26, 256 MiB of cell offsets).
+/// Upper bound on the number of neighbour-grid cells (2^26, 512 MiB of cell counts and starts).
 pub const MAX_GRID_CELLS: u64 = 1 << 26;
 /// Upper bound on the particle capacity (2^26 particles, about 2.5 GiB of GPU memory).
 pub const MAX_CAPACITY: u64 = 1 << 26;

@@ -1,4 +1,4 @@
-// Before each substep's contact pass, one invocation per body: the impulses the water gave the
+// Before each substep's contact pass, BODY_LANES invocations a body (below): the impulses the water gave the
 // body since the last update (the change of its 64-bit sums) change the velocity the water
 // sees. The body and the water it met, of mass m_w (the particles it stopped, and under PBF
 // those its faces pushed as virtual fluid: the support count over the iterations,
@@ -60,13 +60,21 @@ fn delta(k: u32) -> f32 {
     return f32(bitcast<i32>(dhi)) * 4294967296.0 + f32(dlo);
 }
 
-// Adds x (N s) to the 64-bit sum at accum[k], accum[k + 1] (prelude `add64`) and to its copy
-// in `seen` (equal to it after `delta`), so the change is not seen again. One invocation a
-// body, in a pass of its own: no other access races these words.
+// Adds x (N s) to the 64-bit sum at accum[k], accum[k + 1] (as prelude `add64` adds it) and to
+// its copy in `seen`, so the change is not seen again. One invocation a body, in a pass of its
+// own: no other access races these words, and after `delta` the sum is its copy, so the new
+// sum is worked out from the copy and stored, with no atomic read-modify-write to wait for
+// (the update's 26 words a body one after another were most of its time).
 fn rewrite(k: u32, x: f32) {
-    add64(k, x);
-    seen[k] = atomicLoad(&accum[k]);
-    seen[k + 1u] = atomicLoad(&accum[k + 1u]);
+    let v = fixed_of(x);
+    let u = bitcast<u32>(v);
+    let lo = seen[k] + u;
+    let carry = select(0u, 1u, lo < u);
+    let hi = seen[k + 1u] + select(0u, 0xffffffffu, v < 0) + carry;
+    atomicStore(&accum[k], lo);
+    atomicStore(&accum[k + 1u], hi);
+    seen[k] = lo;
+    seen[k + 1u] = hi;
 }
 
 // What body b met since the last update: the change of its sums (N s, N m s), the contacts'
@@ -81,23 +89,57 @@ struct Met {
     water: f32,
 }
 
-fn take(b: u32) -> Met {
-    let base = b * WORDS_PER_BODY;
-    var m = Met(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
-    for (var a = 0u; a < 3u; a++) {
-        m.j[a] = delta(base + 2u * a) / C.scale;
-        m.t[a] = delta(base + 6u + 2u * a) / C.scale;
-        m.support_j[a] = delta(base + SUPPORT_SUMS + 2u * a) / C.scale;
-        m.support_t[a] = delta(base + SUPPORT_SUMS + 6u + 2u * a) / C.scale;
+// BODY_LANES invocations a body (`coupling::gpu_bodies::BODY_LANES`), 256 / BODY_LANES bodies a
+// workgroup: lane l < 12 reads and rewrites one of the body's twelve 64-bit sums, lanes 12 and
+// 13 its two counts, so the body's words are loaded at once instead of one after another by
+// one invocation (30 us a dispatch on the H100 for any number of bodies: each load waited for);
+// lane 0 does the body's arithmetic between, on the changes the lanes left in workgroup
+// memory. The same operations as one invocation a body would do, so the same bits.
+const BODY_LANES: u32 = 16u;
+var<workgroup> lane_words: array<array<f32, BODY_LANES>, 16>;
+
+// Invocation `lid` of workgroup `wid`: its body b, the body's place in the workgroup and the
+// lane.
+struct BodyLane {
+    b: u32,
+    slot: u32,
+    lane: u32,
+}
+
+fn body_lane(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> BodyLane {
+    let slot = lid / BODY_LANES;
+    return BodyLane((wid.y * nwg.x + wid.x) * (256u / BODY_LANES) + slot, slot, lid % BODY_LANES);
+}
+
+// The first word of the sum lane l (< 12) takes: J, T, the support terms' J, T, per axis.
+fn sum_word(l: u32) -> u32 {
+    return select(0u, SUPPORT_SUMS, l >= 6u) + 2u * (l % 6u);
+}
+
+// Lane l's change since the last update, into workgroup memory: its sum's (over C.scale) or,
+// lanes 12 and 13, its count's; the words marked seen.
+fn gather(at: BodyLane) {
+    let base = at.b * WORDS_PER_BODY;
+    if at.lane < 12u {
+        lane_words[at.slot][at.lane] = delta(base + sum_word(at.lane)) / C.scale;
+    } else if at.lane < 14u {
+        let k = base + select(SUPPORT_WORD, CONTACT_WORD, at.lane == 12u);
+        let c = atomicLoad(&accum[k]);
+        lane_words[at.slot][at.lane] = f32(c - seen[k]);
+        seen[k] = c;
     }
-    let kc = base + CONTACT_WORD;
-    let ks = base + SUPPORT_WORD;
-    let count = atomicLoad(&accum[kc]);
-    let support = atomicLoad(&accum[ks]);
-    m.water = (f32(count - seen[kc]) + f32(support - seen[ks]) * C.support_share) * C.mass
-        + shares[b].carried;
-    seen[kc] = count;
-    seen[ks] = support;
+}
+
+// What the body of `slot` met, from its lanes' changes (lane 0, after `gather`).
+fn met_of(slot: u32, carried: f32) -> Met {
+    let w = lane_words[slot];
+    let m = Met(
+        vec3<f32>(w[0], w[1], w[2]),
+        vec3<f32>(w[3], w[4], w[5]),
+        vec3<f32>(w[6], w[7], w[8]),
+        vec3<f32>(w[9], w[10], w[11]),
+        (w[12] + w[13] * C.support_share) * C.mass + carried,
+    );
     return m;
 }
 
@@ -141,16 +183,23 @@ fn kept_by_water(m: Met, now: WaterShare, lag: WaterShare, k: Taken) -> vec3<f32
     return clamp(now.linear - cut, 0.5 * now.linear, now.linear);
 }
 
-// Rewrites body b's sums from what the water met (the support terms' sums emptied into the
-// contacts') to what the body received, J' = J_b - s m_w g dt, T' = T_b (see the top).
-fn write_received(b: u32, body: Body, m: Met, now: WaterShare, k: Taken) {
-    let base = b * WORDS_PER_BODY;
+// What to add to the body's sums to make them what it received instead of what the water met
+// (the support terms' sums emptied into the contacts'), J' = J_b - s m_w g dt, T' = T_b (see the
+// top), into its lanes' workgroup words (lane 0); `scatter` then adds them.
+fn write_received(slot: u32, body: Body, m: Met, now: WaterShare, k: Taken) {
     let jr = k.j - now.linear * m.water * body.gravity.xyz * state.dt;
     for (var a = 0u; a < 3u; a++) {
-        rewrite(base + 2u * a, jr[a] - m.j[a]);
-        rewrite(base + 6u + 2u * a, k.t[a] - m.t[a]);
-        rewrite(base + SUPPORT_SUMS + 2u * a, -m.support_j[a]);
-        rewrite(base + SUPPORT_SUMS + 6u + 2u * a, -m.support_t[a]);
+        lane_words[slot][a] = jr[a] - m.j[a];
+        lane_words[slot][3u + a] = k.t[a] - m.t[a];
+        lane_words[slot][6u + a] = -m.support_j[a];
+        lane_words[slot][9u + a] = -m.support_t[a];
+    }
+}
+
+// Lane l < 12 adds its word to its sum.
+fn scatter(at: BodyLane) {
+    if at.lane < 12u {
+        rewrite(at.b * WORDS_PER_BODY + sum_word(at.lane), lane_words[at.slot][at.lane]);
     }
 }
 
@@ -160,30 +209,39 @@ fn body_update(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let b = linear_id(wid, nwg, lid);
-    if b >= arrayLength(&bodies) {
-        return;
+    let at = body_lane(wid, nwg, lid);
+    let b = at.b;
+    let valid = b < arrayLength(&bodies);
+    if valid {
+        gather(at);
     }
-    let m = take(b);
-    var body = bodies[b];
-    let lag = shares[b];
-    let now = share_of(body, m.water);
-    let k = taken(m, now, lag);
-    let ia = body.inv_inertia_a;
-    let ib = body.inv_inertia_b;
-    let t = k.t;
-    let w = vec3<f32>(
-        ia.x * t.x + ia.y * t.y + ia.z * t.z,
-        ia.y * t.x + ia.w * t.y + ib.x * t.z,
-        ia.z * t.x + ib.x * t.y + ib.y * t.z,
-    );
-    let dv = k.j * body.inv_mass.xyz + body.gravity.xyz * state.dt * now.linear;
-    body.linvel = vec4<f32>(body.linvel.xyz + dv, 0.0);
-    body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
-    body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
-    bodies[b] = body;
-    write_received(b, body, m, now, k);
-    shares[b] = WaterShare(kept_by_water(m, now, lag, k), now.spin, k.owed, 0.0);
+    workgroupBarrier();
+    if valid && at.lane == 0u {
+        let lag = shares[b];
+        let m = met_of(at.slot, lag.carried);
+        var body = bodies[b];
+        let now = share_of(body, m.water);
+        let k = taken(m, now, lag);
+        let ia = body.inv_inertia_a;
+        let ib = body.inv_inertia_b;
+        let t = k.t;
+        let w = vec3<f32>(
+            ia.x * t.x + ia.y * t.y + ia.z * t.z,
+            ia.y * t.x + ia.w * t.y + ib.x * t.z,
+            ia.z * t.x + ib.x * t.y + ib.y * t.z,
+        );
+        let dv = k.j * body.inv_mass.xyz + body.gravity.xyz * state.dt * now.linear;
+        body.linvel = vec4<f32>(body.linvel.xyz + dv, 0.0);
+        body.angvel = vec4<f32>(body.angvel.xyz + w, 0.0);
+        body.offset = vec4<f32>(body.offset.xyz + body.linvel.xyz * state.dt, 0.0);
+        bodies[b] = body;
+        write_received(at.slot, body, m, now, k);
+        shares[b] = WaterShare(kept_by_water(m, now, lag, k), now.spin, k.owed, 0.0);
+    }
+    workgroupBarrier();
+    if valid {
+        scatter(at);
+    }
 }
 
 // After the frame's last contacts: their sums rewritten as body_update would, the bodies left
@@ -197,15 +255,24 @@ fn body_sums(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let b = linear_id(wid, nwg, lid);
-    if b >= arrayLength(&bodies) {
-        return;
+    let at = body_lane(wid, nwg, lid);
+    let b = at.b;
+    let valid = b < arrayLength(&bodies);
+    if valid {
+        gather(at);
     }
-    let m = take(b);
-    let body = bodies[b];
-    let now = share_of(body, m.water);
-    let k = taken(m, now, shares[b]);
-    write_received(b, body, m, now, k);
-    shares[b].owed = k.owed;
-    shares[b].carried = m.water;
+    workgroupBarrier();
+    if valid && at.lane == 0u {
+        let m = met_of(at.slot, shares[b].carried);
+        let body = bodies[b];
+        let now = share_of(body, m.water);
+        let k = taken(m, now, shares[b]);
+        write_received(at.slot, body, m, now, k);
+        shares[b].owed = k.owed;
+        shares[b].carried = m.water;
+    }
+    workgroupBarrier();
+    if valid {
+        scatter(at);
+    }
 }

@@ -156,9 +156,14 @@ fn alive(i: u32) -> bool {
 // Array layers of the moving layers (`heightmap::MOVING_SLOTS`); H.slots of them are in use.
 const MOVING_SLOTS: u32 = 4u;
 
+// x (N s) in the sums' fixed point, C.scale units (clamped to an i32).
+fn fixed_of(x: f32) -> i32 {
+    return i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+}
+
 // Adds x (N s) to the 64-bit fixed-point sum at accum[slot], accum[slot + 1] (lo, hi).
 fn add64(slot: u32, x: f32) {
-    let v = i32(clamp(round(x * C.scale), -2147483520.0, 2147483520.0));
+    let v = fixed_of(x);
     let u = bitcast<u32>(v);
     let old = atomicAdd(&accum[slot], u);
     let carry = select(0u, 1u, old + u < old);

@@ -76,6 +76,9 @@ pub const CONTACT_WORD: u32 = 12;
 pub const SUPPORT_WORD: u32 = 13;
 /// The first word of a body's support-term sums.
 pub const SUPPORT_SUMS: u32 = 14;
+/// Invocations a body of the body update and the closing sums pass (`body_update.wgsl`): one
+/// for each of its twelve sums and two counts, so that its words are loaded at once.
+pub const BODY_LANES: u32 = 16;
 
 /// Per body (id = owner - 1): velocities and centre of mass, world frame.
 #[repr(C)]
@@ -466,7 +469,7 @@ impl BodyBuffers {
                     Some(raster.group()),
                     Some(&self.group),
                 ],
-                self.capacity(),
+                self.capacity() * BODY_LANES,
             )
         });
     }
