@@ -341,7 +341,7 @@ impl FluidParams {
                 max: MAX_CAPACITY,
             });
         }
-        // PBF's neighbour lists are indexed by u32 words (k capacity + i).
+        // PBF's neighbour lists are indexed by u32 words (`pbf2013::list_word`).
         if let Solver::Pbf(_) = self.solver {
             let per = crate::sph::pbf2013::list_len(self) as u64;
             let max = u32::MAX as u64 / per;

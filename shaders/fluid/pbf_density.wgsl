@@ -9,7 +9,7 @@
 // body_support.wgsl) writes that particle's lambda again from them.
 // Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
 // cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
-// with r < h, entry k of particle i at list[k list_stride + i]; the first P.list_len kept,
+// with r < h, entry k of particle i at list[list_word(i, k)]; the first P.list_len kept,
 // the full count stored, the frame's largest in state.max_neighbours); `pbf_density`, every
 // later sweep, sums over those lists (pairs that left h since drop out by the r < h test), as
 // pbf_correct and pbf_velocity do. CPU twins: `sph::pbf2013::constraint_terms`,

@@ -86,7 +86,7 @@ struct SimParams {
     boundary_shift: f32,    // virtual fluid begins this far in front of every boundary face (m)
     pbf_cap_reach: f32,     // PBF: most a substep's corrections may move a particle (m)
     list_len: u32,          // PBF: entries of each particle's neighbour list
-    list_stride: u32,       // PBF: the lists' stride (capacity): entry k of i at k stride + i
+    list_stride: u32,       // PBF: the lists' stride (capacity), in chunks (`list_word`)
     pbf_max_speed: f32,     // PBF: speed limit of the final velocities (m/s; f32 max: none)
     split_x: u32,           // grid cells per cell size in x, k
     inv_cell_x: f32,        // k / cell size (1/m), x
@@ -325,10 +325,18 @@ fn pbf_lambda_of(rho: f32, t: vec4<f32>, sp: SimParams) -> f32 {
     return -c / (dot(t.xyz, t.xyz) + t.w + sp.pbf_eps);
 }
 
-// PBF neighbour lists: the word of entry k of particle i (lists interleaved, consecutive
-// particles in consecutive words), and how many of a particle's `count` neighbours its list kept.
+// PBF neighbour lists: the word of entry k of particle i, and how many of a particle's `count`
+// neighbours its list kept. The lists are interleaved by chunks of c = 2^LIST_SHIFT entries
+// (`sph::pbf2013::list_shift`, a pipeline constant of the passes that read or write the
+// lists, so the index is a constant shift): chunk k / c of particle i is the c words at
+// ((k / c) stride + i) c, so the readers of entry k for consecutive particles read
+// consecutive chunks, and the listing, whose invocations are each at an entry of their own,
+// writes c entries into one piece of a line instead of c lines. c = 4 from 400k particles
+// (1M: 6 % off the frame, BENCHMARKS.md run 36), 1 below (where the spread lines cost more).
+override LIST_SHIFT: u32 = 0u;
 fn list_word(i: u32, k: u32, sp: SimParams) -> u32 {
-    return k * sp.list_stride + i;
+    return (((k >> LIST_SHIFT) * sp.list_stride + i) << LIST_SHIFT)
+        + (k & ((1u << LIST_SHIFT) - 1u));
 }
 
 fn list_kept(count: u32, sp: SimParams) -> u32 {

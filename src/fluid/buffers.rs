@@ -52,7 +52,7 @@ pub struct SimParamsGpu {
     pub pbf_cap_reach: f32,
     /// PBF: entries of each particle's neighbour list ([`pbf2013::list_len`]).
     pub list_len: u32,
-    /// PBF: the lists' stride, the capacity (list entry k of particle i at k stride + i).
+    /// PBF: the lists' stride, the capacity, in chunks ([`pbf2013::list_word`]).
     pub list_stride: u32,
     /// PBF: [`PbfParams::max_speed`] (m/s; f32::MAX without one).
     pub pbf_max_speed: f32,
@@ -226,7 +226,8 @@ pub(crate) struct FluidBuffers {
     /// the substep's last correction left them, for the velocity update's neighbour loads.
     pub(crate) raw: GpuArray<[f32; 4]>,
     /// PBF: each particle's neighbours within h at the substep's predicted positions (sorted
-    /// indices, entry k of particle i at k capacity + i; [`pbf2013::list_len`] entries each).
+    /// indices, entry k of particle i at [`pbf2013::list_word`]; [`pbf2013::list_len`] entries
+    /// each).
     pub(crate) list: GpuArray<u32>,
     /// PBF: the number of those neighbours (uncapped).
     pub(crate) list_count: GpuArray<u32>,
@@ -300,7 +301,7 @@ impl FluidBuffers {
     }
 }
 
-/// Entries of the PBF neighbour lists, capacity x [`pbf2013::list_len`] (0 under WCSPH).
+/// Words of the PBF neighbour lists, capacity x [`pbf2013::list_len`] (0 under WCSPH).
 fn list_entries(p: &FluidParams) -> u64 {
     match p.solver {
         Solver::Pbf(_) => p.capacity as u64 * pbf2013::list_len(p) as u64,

@@ -132,7 +132,12 @@ impl GpuFluid {
             forces: forces_pass(gpu, &bufs),
             integrate: IntegratePass::new(gpu, &bufs),
             pbf: match &params.solver {
-                crate::params::Solver::Pbf(s) => Some(PbfPasses::new(gpu, &bufs, s)),
+                crate::params::Solver::Pbf(s) => Some(PbfPasses::new(
+                    gpu,
+                    &bufs,
+                    s,
+                    crate::sph::pbf2013::list_shift(&params),
+                )),
                 crate::params::Solver::Wcsph => None,
             },
             lists_stale: true,
@@ -458,12 +463,15 @@ impl GpuFluid {
                 crate::sph::pbf2013::list_len(&self.params) as usize,
                 self.params.capacity as usize,
             );
+            let shift = crate::sph::pbf2013::list_shift(&self.params);
             let all = self.bufs.list.read(g, self.bufs.list.len())?;
             list_counts = self.bufs.list_count.read(g, n)?;
             lists = (0..n as usize)
                 .map(|i| {
                     let kept = (list_counts[i] as usize).min(len);
-                    (0..kept).map(|k| all[k * stride + i]).collect()
+                    (0..kept)
+                        .map(|k| all[crate::sph::pbf2013::list_word(i, k, stride, shift)])
+                        .collect()
                 })
                 .collect();
         }

@@ -148,8 +148,28 @@ pub fn correction_reach(p: &FluidParams, s: &PbfParams) -> f32 {
 /// [`correction_reach`]'s bound, a fraction of h.
 pub const CORRECTION_REACH: f32 = 0.5;
 
+/// The neighbour lists' chunks are 2^list_shift entries: 4 (shift 2) from
+/// [`crate::fluid::SPLIT_BELOW`] particles of capacity, where the listing's scattered writes
+/// cost the most (1M: 6 % off the frame, `BENCHMARKS.md` run 36), 1 below (62k: 2 % more with
+/// chunks of 4, the readers' lines spread).
+pub fn list_shift(p: &FluidParams) -> u32 {
+    if p.capacity >= crate::fluid::SPLIT_BELOW {
+        2
+    } else {
+        0
+    }
+}
+
+/// The word of entry k of particle i in the neighbour lists of `stride` (the capacity)
+/// particles in chunks of c = 2^shift entries: chunk k / c of particle i at
+/// ((k / c) stride + i) c, entry k within it (WGSL `list_word`).
+pub fn list_word(i: usize, k: usize, stride: usize, shift: u32) -> usize {
+    let c = 1usize << shift;
+    ((k / c) * stride + i) * c + k % c
+}
+
 /// Entries of each particle's neighbour list: twice the neighbours a particle has within h
-/// at rest, rounded up to a multiple of 4 (68 at h = 2 s: 272 bytes a particle). At rest
+/// at rest, rounded up to a multiple of 4, whole chunks ([`list_shift`]) (68 at h = 2 s: 272 bytes a particle). At rest
 /// means the larger of a cubic lattice's count and (4/3) pi h^3 / a^3 (about 34 at h = 2 s),
 /// at the pitch a = min(s, (m / rho0)^(1/3)) (the spawn spacing, or the one at which the
 /// particles' mass gives rho0). A particle with more neighbours than this (water squeezed to

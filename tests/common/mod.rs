@@ -164,7 +164,13 @@ pub fn random_fluid(
 ) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
     let gpu = gpu();
     let mut r = rng(test);
-    let mut p = box_params(Vec3::new(0.3, 0.25, 0.2), n as u32 + 16);
+    // A capacity just over the particles, or past `fluid::SPLIT_BELOW`, where the PBF
+    // neighbour lists are kept in chunks of 4 entries (`pbf2013::list_shift`).
+    let capacity = match r.random_bool(0.5) {
+        true => n as u32 + 16,
+        false => cascata::fluid::SPLIT_BELOW + r.random_range(0..1000),
+    };
+    let mut p = box_params(Vec3::new(0.3, 0.25, 0.2), capacity);
     p.open = open;
     p.solver = solver;
     // Densities above and below rho0: a jittered lattice at 0.85-1.1 x spacing, plus strays.

@@ -110,7 +110,8 @@ pub(crate) struct PbfPasses {
 
 impl PbfPasses {
     /// The passes for the settings `s` (the exponent of s_corr is compiled in).
-    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, s: &PbfParams) -> Self {
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, s: &PbfParams, shift: u32) -> Self {
+        let shift = shift as f64;
         let uniform = Slot::uniform::<SimParamsGpu>();
         let state = Slot::read_write::<StateGpu>();
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
@@ -142,7 +143,7 @@ impl PbfPasses {
                 "pbf_density",
                 entries,
                 &[uniform, ru, r4, wf, wu, w4, wu, wu, state, wf],
-                &[],
+                &[("LIST_SHIFT", shift)],
                 |c| density_over(c, false),
             )
         };
@@ -174,7 +175,11 @@ impl PbfPasses {
                 "pbf_correct",
                 ("pbf_correct", Some(("pbf_correct_lanes", PER_LANE_GROUP))),
                 &[uniform, ru, r4, rf, r4, w4, ru, ru, state, r4, rf, w4],
-                &[("SCORR_N", s.scorr_n as f64), ("RAW", raw as u8 as f64)],
+                &[
+                    ("SCORR_N", s.scorr_n as f64),
+                    ("RAW", raw as u8 as f64),
+                    ("LIST_SHIFT", shift),
+                ],
                 |c| correct_over(c, false),
             )
         };
@@ -190,7 +195,7 @@ impl PbfPasses {
                 "pbf_velocity",
                 ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
                 &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4],
-                &[("RAW", raw as u8 as f64)],
+                &[("RAW", raw as u8 as f64), ("LIST_SHIFT", shift)],
                 |c| {
                     vec![
                         b.params.raw(),
