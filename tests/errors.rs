@@ -26,6 +26,31 @@ fn every_parameter_is_validated() {
         "spacing",
     );
     rejects(FluidParams { spacing: 0.0, ..d }, "spacing");
+    // The grid's split in x: 1..=8, and the split grid within MAX_GRID_CELLS (a 10 m cube at
+    // h = 0.04 m has 250^3 cells, 8 x that is past 2^26).
+    for k in [0, 9] {
+        rejects(
+            FluidParams {
+                grid_split_x: Some(k),
+                ..d
+            },
+            "grid_split_x",
+        );
+    }
+    rejects(
+        FluidParams {
+            grid_split_x: Some(8),
+            domain: cascata::Domain::new(glam::Vec3::ZERO, glam::Vec3::splat(10.0)),
+            ..d
+        },
+        "cells",
+    );
+    let k1 = FluidParams {
+        grid_split_x: Some(1),
+        domain: cascata::Domain::new(glam::Vec3::ZERO, glam::Vec3::splat(10.0)),
+        ..d
+    };
+    assert!(k1.validate().is_ok(), "{:?}", k1.validate());
     rejects(FluidParams { h: -1.0, ..d }, "`h`");
     rejects(FluidParams { h: 0.01, ..d }, "h = 0.01");
     rejects(
