@@ -4,6 +4,7 @@
 
 use crate::gpu::{Gpu, GpuArray, GroupLayout, Slot};
 use crate::params::{FluidParams, PbfParams, Solver};
+use crate::sph::grid::GridSpec;
 use crate::sph::kernels::SmoothingKernels;
 use crate::sph::muller2003::COINCIDENT;
 use crate::sph::pbf2013;
@@ -67,7 +68,9 @@ impl SimParamsGpu {
     /// Packs validated parameters.
     pub fn new(p: &FluidParams) -> Self {
         let k = SmoothingKernels::new(p.h);
-        let dims = p.grid_dims();
+        // The grid's geometry as its CPU twin has it (the same cell for the same position).
+        let grid = GridSpec::new(p);
+        let dims = grid.dims;
         let (solver, s) = match p.solver {
             Solver::Wcsph => (0, PbfParams::default()),
             Solver::Pbf(s) => (1, s),
@@ -82,7 +85,7 @@ impl SimParamsGpu {
             rest_density: p.rest_density,
             dims,
             num_cells: dims[0] * dims[1] * dims[2],
-            inv_cell: 1.0 / p.cell_size(),
+            inv_cell: grid.inv_cell,
             stiffness: p.stiffness,
             viscosity: p.viscosity,
             restitution: p.wall_restitution,
@@ -111,8 +114,8 @@ impl SimParamsGpu {
             list_len: pbf2013::list_len(p),
             list_stride: p.capacity,
             pbf_max_speed: s.max_speed.unwrap_or(f32::MAX),
-            split_x: p.grid_split(),
-            inv_cell_x: p.grid_split() as f32 / p.cell_size(),
+            split_x: grid.split_x,
+            inv_cell_x: grid.inv_cell_x,
             _pad: 0,
         }
     }

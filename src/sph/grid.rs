@@ -26,11 +26,12 @@ pub struct GridSpec {
 impl GridSpec {
     /// Geometry for `p`.
     pub fn new(p: &FluidParams) -> Self {
+        let k = p.grid_split();
         Self {
             min: p.domain.min,
             inv_cell: 1.0 / p.cell_size(),
-            inv_cell_x: p.grid_split() as f32 / p.cell_size(),
-            split_x: p.grid_split(),
+            inv_cell_x: k as f32 / p.cell_size(),
+            split_x: k,
             dims: p.grid_dims(),
         }
     }

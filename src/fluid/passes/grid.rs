@@ -3,9 +3,9 @@ use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
 /// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl` and `fluid/grid_rank.wgsl`:
-/// the neighbour grid by counting sort, stable within cells (by id), in four stages of one
-/// dispatch each (the scan one a level and one back): count, scan (which leaves the counts
-/// zeroed for the next build), scatter, rank. Reads particles `[cur]`, scatters them into
+/// the neighbour grid by counting sort, stable within cells (by id), in four stages: count
+/// (under PBF done by the predict instead), scan (two dispatches up to 4096 blocks of cells;
+/// it leaves the counts zeroed for the next build), scatter, rank. Reads particles `[cur]`, scatters them into
 /// `[1 - cur]` and moves them back into `[cur]` sorted by (cell, id); under PBF the rank
 /// carries the substep's start positions (the scratch array, in the order before the sort)
 /// into `prev` as well.
