@@ -96,7 +96,7 @@ pub fn visible_colliders(
     table: &mut BodyTable,
     quarantined: &mut Vec<RigidBodyHandle>,
 ) -> Vec<Visible> {
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(colliders.len());
     for (h, c) in colliders.iter() {
         if c.is_sensor() || !c.is_enabled() || !c.collision_groups().test(groups) {
             continue;

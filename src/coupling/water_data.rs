@@ -84,8 +84,11 @@ impl WaterData {
         h: f32,
         probe: bool,
     ) -> Vec<WaterQuery> {
-        let mut list = self.user.clone();
-        let mut probed = Vec::new();
+        // Sized once: the list is rebuilt every frame.
+        let most = (self.user.len() + PROBES * bodies.len()).min(crate::queries::MAX_QUERIES);
+        let mut list = Vec::with_capacity(most.max(self.user.len()));
+        list.extend_from_slice(&self.user);
+        let mut probed = Vec::with_capacity(bodies.len());
         for (bh, rb) in bodies.iter() {
             if !probe || rb.is_fixed() || list.len() + PROBES > crate::queries::MAX_QUERIES {
                 continue;

@@ -78,7 +78,7 @@ pub const MOVING_SLOTS: u32 = 4;
 pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
     let pad = 2.0 * spec.texel().max_element();
     let n = MOVING_SLOTS as usize;
-    let mut placed: Vec<Vec<(glam::Vec2, glam::Vec2)>> = vec![Vec::new(); n];
+    let mut placed: Vec<Vec<(glam::Vec2, glam::Vec2)>> = vec![Vec::with_capacity(solids.len()); n];
     let mut slots = Vec::with_capacity(solids.len());
     let mut used = 1;
     for s in solids {
@@ -93,10 +93,8 @@ pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
             let d = (hi.min(*h) - lo.max(*l)).max(glam::Vec2::ZERO);
             d.x * d.y
         };
-        let cost: Vec<f32> = placed
-            .iter()
-            .map(|p| p.iter().map(overlap).sum::<f32>())
-            .collect();
+        let cost: [f32; MOVING_SLOTS as usize] =
+            std::array::from_fn(|k| placed[k].iter().map(overlap).sum::<f32>());
         let k = cost.iter().position(|&c| c == 0.0).unwrap_or_else(|| {
             (0..n)
                 .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))

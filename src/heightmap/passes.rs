@@ -37,7 +37,8 @@ pub fn bucket(count: u32) -> u32 {
 /// [`bucket`], the given order kept among equals (the same input gives the same calls), one
 /// call for each run of equal (pass, bucket). Solids with an empty mesh get no instance.
 pub fn plan_draws(solids: &[(PassOf, u32)]) -> (Vec<usize>, Vec<Draw>) {
-    let mut order: Vec<usize> = (0..solids.len()).filter(|&k| solids[k].1 > 0).collect();
+    let mut order = Vec::with_capacity(solids.len());
+    order.extend((0..solids.len()).filter(|&k| solids[k].1 > 0));
     let class = |k: usize| (solids[k].0, bucket(solids[k].1));
     order.sort_by_key(|&k| class(k));
     let mut draws: Vec<Draw> = Vec::new();
