@@ -13,6 +13,8 @@ use crate::error::Result;
 /// One frame's command encoder and the compute pass open in it.
 pub struct Recorder {
     device: wgpu::Device,
+    /// Where the encoders come from (made ahead on the submit thread when it has some).
+    submitter: std::sync::Arc<super::submit::Submitter>,
     enc: wgpu::CommandEncoder,
     pass: Option<wgpu::ComputePass<'static>>,
     /// Copies that run after every command of `enc` (the frame's read-backs).
@@ -26,13 +28,13 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A new encoder; with a profiler, every stage is timed.
+    /// A new encoder (one the submit thread made ahead, when it has one: `label` names only
+    /// those made here); with a profiler, every stage is timed.
     pub fn new(gpu: &Gpu, label: &'static str, profiler: Option<Profiler>) -> Self {
-        let enc = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        let enc = gpu.submitter.encoder(&gpu.device, label);
         Self {
             device: gpu.device.clone(),
+            submitter: gpu.submitter.clone(),
             enc,
             pass: None,
             tail: None,
@@ -93,12 +95,9 @@ impl Recorder {
     /// The tail encoder, for copies that run after everything the frame records (its
     /// read-backs): unlike [`Recorder::encoder`], it leaves the compute pass open.
     pub fn tail(&mut self) -> &mut wgpu::CommandEncoder {
-        let device = &self.device;
-        self.tail.get_or_insert_with(|| {
-            device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cascata read-backs"),
-            })
-        })
+        let (device, submitter) = (&self.device, &self.submitter);
+        self.tail
+            .get_or_insert_with(|| submitter.encoder(device, "cascata read-backs"))
     }
 
     /// The encoder and, while profiling, the profiler, for render passes that are timed too

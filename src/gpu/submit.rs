@@ -76,7 +76,14 @@ struct Progress {
     error: Option<CascataError>,
     /// The submit thread's time on the last frame.
     last_cpu: Duration,
+    /// Encoders the submit thread made for the next frames ([`Submitter::encoder`]).
+    spare: Vec<wgpu::CommandEncoder>,
 }
+
+/// Encoders the submit thread keeps made ahead: a frame takes two (its own and the tail of
+/// its read-backs), each about 10 us of the caller's thread to create (a lavapipe profile of
+/// the coupled frame call, `BENCHMARKS.md` run 37).
+const SPARE_ENCODERS: usize = 2;
 
 /// The submit thread of one device context (shared by its clones), started on first use and
 /// ended when the last clone drops.
@@ -170,6 +177,18 @@ impl Submitter {
     pub(crate) fn last_cpu(&self) -> Duration {
         lock(&self.progress.0).last_cpu
     }
+
+    /// A command encoder: one the submit thread made ahead, or a new one labelled `label`.
+    pub(crate) fn encoder(
+        &self,
+        device: &wgpu::Device,
+        label: &'static str,
+    ) -> wgpu::CommandEncoder {
+        let spare = lock(&self.progress.0).spare.pop();
+        spare.unwrap_or_else(|| {
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        })
+    }
 }
 
 fn spawn(
@@ -184,6 +203,7 @@ fn spawn(
         .spawn(move || {
             for job in rx {
                 run(&device, &queue, &last, &progress, job);
+                refill(&device, &progress);
             }
         })
         .expect("spawning the cascata submit thread");
@@ -239,6 +259,19 @@ fn run(
     p.last_cpu = t.elapsed();
     drop(p);
     drop(done);
+}
+
+/// Tops the spare encoders up to [`SPARE_ENCODERS`], made outside the lock.
+fn refill(device: &wgpu::Device, progress: &(Mutex<Progress>, Condvar)) {
+    let have = lock(&progress.0).spare.len();
+    let made: Vec<_> = (have..SPARE_ENCODERS)
+        .map(|_| {
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cascata frame"),
+            })
+        })
+        .collect();
+    lock(&progress.0).spare.extend(made);
 }
 
 /// Counts a frame done when dropped, also when its submit panicked (then as an error), so
