@@ -1,6 +1,7 @@
 //! Two-way coupling with a rapier world: momentum exchange, floating and sinking, removal.
 
 mod common;
+use cascata::coupling::gpu_bodies::WaterShare;
 use cascata::coupling::{CouplingParams, Readback, WaterWorld};
 use cascata::heightmap::Layer;
 use cascata::{Domain, FluidParams, Solver};
@@ -438,7 +439,58 @@ fn body_buffers_grow_past_their_first_capacity(solver: Solver) {
     }
 }
 
+fn growing_body_buffers_keep_the_shares_the_water_owes(solver: Solver) {
+    // A body keeps its id through a growth of the body buffers, so it keeps its water share
+    // (what the water still owes it, `WaterShare`); the new ids start at FULL. Random shares
+    // for the first two bodies, then three bodies more than the buffers hold.
+    let gpu = common::gpu();
+    let mut r = common::rng("growing_body_buffers_keep_the_shares_the_water_owes");
+    let mut w = World::new(Vector::ZERO);
+    let add_box = |w: &mut World, k: usize| {
+        let b = w
+            .bodies
+            .insert(RigidBodyBuilder::dynamic().translation(Vector::new(
+                0.1 + 0.12 * k as f32,
+                0.2,
+                0.2,
+            )));
+        w.colliders
+            .insert_with_parent(ColliderBuilder::cuboid(0.04, 0.04, 0.04), b, &mut w.bodies);
+    };
+    let p = FluidParams {
+        solver,
+        domain: Domain::new(Vec3::ZERO, Vec3::new(0.8, 0.5, 0.4)),
+        capacity: 500,
+        ..Default::default()
+    };
+    let cp = CouplingParams {
+        resolution: [64, 32],
+        readback: Readback::Sync,
+        max_bodies: 2,
+        ..Default::default()
+    };
+    let mut water = WaterWorld::new(&gpu, p, cp).unwrap();
+    for k in 0..2 {
+        add_box(&mut w, k);
+    }
+    water.rasterize(&w.bodies, &w.colliders).unwrap();
+    assert_eq!(water.gpu_bodies().capacity(), 2);
+    let owed = common::bodies::random_shares(&mut r, 2);
+    water.gpu_bodies().upload_shares(&gpu, &owed);
+    for k in 2..5 {
+        add_box(&mut w, k);
+    }
+    water.rasterize(&w.bodies, &w.colliders).unwrap();
+    let kept = water.gpu_bodies().read_shares(&gpu).unwrap();
+    assert!(kept.len() >= 5, "the buffers hold {} bodies", kept.len());
+    assert_eq!(&kept[..2], &owed[..], "the first two bodies' shares");
+    for (id, s) in kept.iter().enumerate().skip(2) {
+        assert_eq!(*s, WaterShare::FULL, "body {id} starts at FULL");
+    }
+}
+
 common::both_solvers!(
+    growing_body_buffers_keep_the_shares_the_water_owes,
     momentum_is_conserved_through_a_collision_with_a_free_body,
     momentum_is_kept_by_a_free_body_met_from_above,
     a_removed_body_leaves_the_heightmap_next_frame,

@@ -386,6 +386,26 @@ impl BodyBuffers {
         })
     }
 
+    /// Buffers for `max_bodies` bodies that carry these buffers' water shares over: a body
+    /// keeps its id through a growth, so it keeps what the water owes it; the new ids start
+    /// at [`WaterShare::FULL`]. The copy is submitted now, after the new buffers' fill.
+    pub fn grown(
+        &self,
+        fluid: &GpuFluid,
+        raster: &HeightmapRaster,
+        s: &ContactSettings,
+        max_bodies: u32,
+    ) -> Result<Self> {
+        let new = Self::new(fluid, raster, s, max_bodies)?;
+        let gpu = fluid.gpu();
+        let n = self.shares.len().min(new.shares.len());
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        let bytes = GpuArray::<WaterShare>::bytes_for(n);
+        enc.copy_buffer_to_buffer(self.shares.raw(), 0, new.shares.raw(), 0, bytes);
+        gpu.submit([enc.finish()]);
+        Ok(new)
+    }
+
     /// The group's layout (group 2 of the coupling's passes).
     pub fn layout(&self) -> &GroupLayout {
         &self.layout

@@ -462,7 +462,8 @@ impl WaterWorld {
     fn grow(&mut self) -> Result<()> {
         let want = (self.table.len() as u32).next_power_of_two();
         log::info!("cascata: coupling grows to {want} bodies");
-        self.bodies = BodyBuffers::new(&self.fluid, &self.raster, &self.params.contact, want)?;
+        let (f, r, s) = (&self.fluid, &self.raster, &self.params.contact);
+        self.bodies = self.bodies.grown(f, r, s, want)?;
         self.contact = ContactPass::new(&self.fluid, &self.raster, &self.bodies);
         self.ring.resize(want as u64 * WORDS_PER_BODY * 4);
         Ok(())
