@@ -78,7 +78,7 @@ pub const MOVING_SLOTS: u32 = 4;
 pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
     let pad = 2.0 * spec.texel().max_element();
     let n = MOVING_SLOTS as usize;
-    let mut placed: Vec<Vec<(glam::Vec2, glam::Vec2)>> = vec![Vec::with_capacity(solids.len()); n];
+    let mut placed: Vec<Footprints> = (0..n).map(|_| Footprints::new(solids.len())).collect();
     let mut slots = Vec::with_capacity(solids.len());
     let mut used = 1;
     for s in solids {
@@ -89,22 +89,76 @@ pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
         let b = s.shape.compute_aabb(&s.pose);
         let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
         let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
-        let overlap = |(l, h): &(glam::Vec2, glam::Vec2)| {
-            let d = (hi.min(*h) - lo.max(*l)).max(glam::Vec2::ZERO);
-            d.x * d.y
-        };
-        let cost: [f32; MOVING_SLOTS as usize] =
-            std::array::from_fn(|k| placed[k].iter().map(overlap).sum::<f32>());
-        let k = cost.iter().position(|&c| c == 0.0).unwrap_or_else(|| {
-            (0..n)
-                .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
-                .unwrap_or(0)
-        });
-        placed[k].push((lo, hi));
+        let k = placed
+            .iter()
+            .position(|p| !p.meets(lo, hi))
+            .unwrap_or_else(|| {
+                // Every slot is taken there: the least covered, the areas summed in the order
+                // the footprints were placed.
+                let cost: [f32; MOVING_SLOTS as usize] =
+                    std::array::from_fn(|k| placed[k].covered(lo, hi));
+                (0..n)
+                    .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
+                    .unwrap_or(0)
+            });
+        placed[k].place(lo, hi);
         used = used.max(k as u32 + 1);
         slots.push(k as u32);
     }
     (slots, used)
+}
+
+/// The footprints placed in one moving slot: in the order placed, and their indices sorted by
+/// low x with the widest one's width, so a footprint finds the ones it can meet by two
+/// binary searches (a frame of n bodies costs n log n, not n^2).
+struct Footprints {
+    boxes: Vec<(glam::Vec2, glam::Vec2)>,
+    by_x: Vec<u32>,
+    widest: f32,
+}
+
+impl Footprints {
+    fn new(capacity: usize) -> Self {
+        Self {
+            boxes: Vec::with_capacity(capacity),
+            by_x: Vec::with_capacity(capacity),
+            widest: 0.0,
+        }
+    }
+
+    /// The area of `lo..hi` that the box `l..h` covers (m^2).
+    fn overlap(lo: glam::Vec2, hi: glam::Vec2, (l, h): (glam::Vec2, glam::Vec2)) -> f32 {
+        let d = (hi.min(h) - lo.max(l)).max(glam::Vec2::ZERO);
+        d.x * d.y
+    }
+
+    /// Whether a footprint placed here overlaps `lo..hi` (by an area above zero). Only those
+    /// whose low x lies in (lo.x - widest, hi.x) can: any other ends before lo.x or starts
+    /// at or after hi.x. The lower end is widened past rounding (a wider search only looks at
+    /// more footprints), so the answer is the full scan's.
+    fn meets(&self, lo: glam::Vec2, hi: glam::Vec2) -> bool {
+        let x = |i: &u32| self.boxes[*i as usize].0.x;
+        let reach = self.widest * 1.001 + 1e-4 * (1.0 + lo.x.abs());
+        let from = self.by_x.partition_point(|i| x(i) < lo.x - reach);
+        let to = self.by_x.partition_point(|i| x(i) < hi.x);
+        self.by_x[from..to.max(from)]
+            .iter()
+            .any(|&i| Self::overlap(lo, hi, self.boxes[i as usize]) > 0.0)
+    }
+
+    /// The summed area of `lo..hi` the footprints here cover, in the order they were placed.
+    fn covered(&self, lo: glam::Vec2, hi: glam::Vec2) -> f32 {
+        self.boxes.iter().map(|&b| Self::overlap(lo, hi, b)).sum()
+    }
+
+    fn place(&mut self, lo: glam::Vec2, hi: glam::Vec2) {
+        let at = self
+            .by_x
+            .partition_point(|&i| self.boxes[i as usize].0.x <= lo.x);
+        self.by_x.insert(at, self.boxes.len() as u32);
+        self.boxes.push((lo, hi));
+        self.widest = self.widest.max(hi.x - lo.x);
+    }
 }
 
 /// Which layer a collider is drawn into.
@@ -181,5 +235,91 @@ impl HeightmapSpec {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    use rapier3d::parry::shape::{Ball, Cuboid};
+
+    /// The slots by a scan of every footprint placed before (`moving_slots` as it read before
+    /// its footprints were sorted): first slot with no overlap, else the least covered.
+    fn slots_by_full_scan(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
+        let pad = 2.0 * spec.texel().max_element();
+        let n = MOVING_SLOTS as usize;
+        let mut placed: Vec<Vec<(glam::Vec2, glam::Vec2)>> = vec![Vec::new(); n];
+        let (mut slots, mut used) = (Vec::new(), 1);
+        for s in solids {
+            if !s.moving {
+                slots.push(0);
+                continue;
+            }
+            let b = s.shape.compute_aabb(&s.pose);
+            let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
+            let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
+            let cost: Vec<f32> = (placed.iter())
+                .map(|p| p.iter().map(|&f| Footprints::overlap(lo, hi, f)).sum())
+                .collect();
+            let k = cost
+                .iter()
+                .position(|&c| c == 0.0)
+                .unwrap_or_else(|| (0..n).min_by(|&a, &b| cost[a].total_cmp(&cost[b])).unwrap());
+            placed[k].push((lo, hi));
+            used = used.max(k as u32 + 1);
+            slots.push(k as u32);
+        }
+        (slots, used)
+    }
+
+    /// Random boxes and balls, fixed and moving, turned, from sparse to piled in a spot of
+    /// a few body sizes (where every slot is taken and the least covered one decides): the
+    /// sorted search gives the full scan's slots exactly.
+    #[test]
+    fn moving_slots_are_the_full_scans() {
+        let mut r = rand::rng();
+        let spec = HeightmapSpec {
+            domain: Domain::new(Vec3::ZERO, Vec3::new(4.0, 2.0, 3.0)),
+            resolution: [256, 192],
+            y_margin: 1.0,
+        };
+        for _ in 0..200 {
+            let count = r.random_range(1..300);
+            let spread = r.random_range(0.05..4.0f32);
+            let shapes: Vec<Box<dyn Shape>> = (0..count)
+                .map(|_| -> Box<dyn Shape> {
+                    let a = r.random_range(0.01..0.3f32);
+                    if r.random_bool(0.5) {
+                        Box::new(Ball::new(a))
+                    } else {
+                        let b = Vec3::new(a, r.random_range(0.01..0.3), r.random_range(0.01..0.6));
+                        Box::new(Cuboid::new(b))
+                    }
+                })
+                .collect();
+            let solids: Vec<Solid> = (shapes.iter().enumerate())
+                .map(|(k, shape)| {
+                    let axis = Vec3::new(r.random(), r.random(), r.random()) - 0.5;
+                    let turn = glam::Quat::from_axis_angle(
+                        axis.normalize_or(Vec3::Y),
+                        r.random_range(0.0..6.3),
+                    );
+                    let at = Vec3::new(r.random(), r.random(), r.random()) * spread;
+                    Solid {
+                        key: k as u64,
+                        shape: shape.as_ref(),
+                        pose: Pose::from_parts(at, turn),
+                        owner: k as u32 + 1,
+                        moving: r.random_bool(0.9),
+                    }
+                })
+                .collect();
+            assert_eq!(
+                moving_slots(&spec, &solids),
+                slots_by_full_scan(&spec, &solids),
+                "{count} solids spread over {spread} m"
+            );
+        }
     }
 }
