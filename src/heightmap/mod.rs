@@ -86,9 +86,7 @@ pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
             slots.push(0);
             continue;
         }
-        let b = s.shape.compute_aabb(&s.pose);
-        let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
-        let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
+        let (lo, hi) = footprint(s, pad);
         let k = placed
             .iter()
             .position(|p| !p.meets(lo, hi))
@@ -106,6 +104,14 @@ pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
         slots.push(k as u32);
     }
     (slots, used)
+}
+
+/// A solid's footprint: its bounding box in x and z, widened by `pad` (m).
+fn footprint(s: &Solid, pad: f32) -> (glam::Vec2, glam::Vec2) {
+    let b = s.shape.compute_aabb(&s.pose);
+    let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
+    let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
+    (lo, hi)
 }
 
 /// The footprints placed in one moving slot: in the order placed, and their indices sorted by
@@ -256,9 +262,7 @@ mod tests {
                 slots.push(0);
                 continue;
             }
-            let b = s.shape.compute_aabb(&s.pose);
-            let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
-            let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
+            let (lo, hi) = footprint(s, pad);
             let cost: Vec<f32> = (placed.iter())
                 .map(|p| p.iter().map(|&f| Footprints::overlap(lo, hi, f)).sum())
                 .collect();
