@@ -266,8 +266,9 @@ fn refill(device: &wgpu::Device, progress: &(Mutex<Progress>, Condvar)) {
     let have = lock(&progress.0).spare.len();
     let made: Vec<_> = (have..SPARE_ENCODERS)
         .map(|_| {
+            // Taken for a frame or its read-backs, whichever asks first.
             device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cascata frame"),
+                label: Some("cascata encoder made ahead"),
             })
         })
         .collect();
