@@ -32,8 +32,8 @@
 //!
 //! `cargo bench --bench frame -- [N ...]` (default 8192 on a CPU adapter, else 65536 262144
 //! 1048576 4194304); `CASCATA_SOLVERS=pbf|wcsph`, `CASCATA_SCENES=tower,pool`, `CASCATA_SETUPS=fluid,coupled,surface` and
-//! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS` and
-//! `CASCATA_SUBSTEPS` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_GRID_SPLIT=k` sets the grid's cells a cell size in x (`FluidParams::grid_split_x`), `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics (`2`: and where the fastest particle and body are), `CASCATA_READBACK=sync` makes the coupled rows wait for each frame's impulses. Prints each row's per-pass GPU table as it goes, the table last,
+//! `CASCATA_BODIES=n` narrow it, `CASCATA_RESOLUTION=n` sets the coupled rows' heightmap to n^2; `CASCATA_MAX_MOVE`, `CASCATA_ITERATIONS`,
+//! `CASCATA_SUBSTEPS` and `CASCATA_OVER_RELAXATION` override the PBF defaults, `CASCATA_SPLIT=0|1` forces one invocation a particle or several in the neighbour sweeps, `CASCATA_GRID_SPLIT=k` sets the grid's cells a cell size in x (`FluidParams::grid_split_x`), `CASCATA_MAX_SPEED` sets a speed limit other than the default guard (`none`: no limit; the solver column then names them), `CASCATA_FRAMES=n` times n frames instead of 30 (for a CPU profile), `CASCATA_TRACE=1` prints every frame's statistics (`2`: and where the fastest particle and body are), `CASCATA_READBACK=sync` makes the coupled rows wait for each frame's impulses. Prints each row's per-pass GPU table as it goes, the table last,
 //! then one JSON line per row.
 
 mod common;
@@ -236,8 +236,9 @@ fn print_cpu(per_frame: &mut [f64], submit_thread: &mut [f64], stages: &[StepTim
             stages.iter().map(|t| f(t).as_secs_f64()).sum::<f64>() * 1e6 / stages.len() as f64
         };
         line += &format!(
-            "; stages (mean): impulses in {:.0}, bodies to GPU {:.0}, begin {:.0}, raster {:.0}, stages {:.0}, submit {:.0}, polls {:.1}",
+            "; stages (mean): impulses in {:.0}, answers in {:.0}, bodies to GPU {:.0}, begin {:.0}, raster {:.0}, stages {:.0}, submit {:.0}, polls {:.1}",
             mean(|t| t.impulses_in),
+            mean(|t| t.answers_in),
             mean(|t| t.bodies_to_gpu),
             mean(|t| t.begin),
             mean(|t| t.raster),
@@ -266,6 +267,7 @@ fn solver_of(name: &str) -> (Solver, String) {
                 max_move: env_or("CASCATA_MAX_MOVE", d.max_move),
                 iterations: env_or("CASCATA_ITERATIONS", d.iterations),
                 substeps: env_or("CASCATA_SUBSTEPS", d.substeps),
+                over_relaxation: env_or("CASCATA_OVER_RELAXATION", d.over_relaxation),
                 // `CASCATA_MAX_SPEED=none` takes the default guard away.
                 max_speed: match std::env::var("CASCATA_MAX_SPEED") {
                     Ok(v) if v == "none" => None,
@@ -280,8 +282,13 @@ fn solver_of(name: &str) -> (Solver, String) {
                 let limit = p
                     .max_speed
                     .map_or(String::new(), |v| format!(", {v} m/s at most"));
+                let omega = if p.over_relaxation == d.over_relaxation {
+                    String::new()
+                } else {
+                    format!(", omega {}", p.over_relaxation)
+                };
                 format!(
-                    "{name} (max_move {}, {} x {} at least{limit})",
+                    "{name} (max_move {}, {} x {} at least{limit}{omega})",
                     p.max_move, p.substeps, p.iterations
                 )
             };

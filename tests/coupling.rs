@@ -545,6 +545,7 @@ fn a_frame_reports_where_its_cpu_time_went() {
         );
         for (name, d) in [
             ("impulses in", s.impulses_in),
+            ("answers in", s.answers_in),
             ("bodies to GPU", s.bodies_to_gpu),
             ("begin", s.begin),
             ("raster", s.raster),

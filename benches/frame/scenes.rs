@@ -11,7 +11,7 @@ use std::time::Instant;
 /// far, v_max, most neighbours, particles removed as non-finite, time debt): where a row's
 /// water runs away, and when (BENCHMARKS run 27's blow-up). `CASCATA_TRACE=2` adds where: the
 /// fastest particle (position, velocity, density, its distance to the nearest body's centre)
-/// and the fastest body. The read-backs it takes do not change the frames, which wait for each
+/// and the fastest body, and how many particles are faster than 5, 7, 10 and 15 m/s. The read-backs it takes do not change the frames, which wait for each
 /// other anyway.
 pub fn trace(s: &mut dyn Scene, frame: u32) -> cascata::Result<()> {
     let level = std::env::var("CASCATA_TRACE").map_or(0, |v| v.parse().unwrap_or(0));
@@ -30,6 +30,14 @@ pub fn trace(s: &mut dyn Scene, frame: u32) -> cascata::Result<()> {
                 .length()
                 .total_cmp(&p.velocities[b].length())
         });
+        let above = |v: f32| p.velocities.iter().filter(|u| u.length() > v).count();
+        println!(
+            "  particles faster than 5 / 7 / 10 / 15 m/s: {} / {} / {} / {}",
+            above(5.0),
+            above(7.0),
+            above(10.0),
+            above(15.0)
+        );
         if let Some(k) = fastest {
             let (x, v) = (p.positions[k], p.velocities[k]);
             let near = s

@@ -8,10 +8,11 @@ use std::time::{Duration, Instant};
 /// call runs them (wall-clock time on the calling thread).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepTimings {
-    /// The impulse sums that came back decoded and applied to the bodies, and the bodies'
-    /// water data read from the answers that came back (any wait for them included: see
-    /// [`crate::coupling::WaterWorld::last_wait`]).
+    /// The impulse sums that came back decoded and applied to the bodies (any wait for them
+    /// included: see [`crate::coupling::WaterWorld::last_wait`]).
     pub impulses_in: Duration,
+    /// The bodies' water data read from the query answers that came back.
+    pub answers_in: Duration,
     /// The visible colliders packed into the GPU's body table and uploaded, and the frame's
     /// read-back batch.
     pub bodies_to_gpu: Duration,
@@ -33,7 +34,13 @@ pub struct StepTimings {
 impl StepTimings {
     /// The whole call.
     pub fn total(&self) -> Duration {
-        self.impulses_in + self.bodies_to_gpu + self.begin + self.raster + self.stages + self.submit
+        self.impulses_in
+            + self.answers_in
+            + self.bodies_to_gpu
+            + self.begin
+            + self.raster
+            + self.stages
+            + self.submit
     }
 }
 

@@ -185,8 +185,9 @@ impl WaterWorld {
         // Impulses in: the sums that came back, applied to the bodies; the answers that came
         // back, read into the bodies' water data.
         self.impulses_in(bodies, ip.dt)?;
-        self.answers_in(bodies, colliders)?;
         lap.lap(&mut t.impulses_in);
+        self.answers_in(bodies, colliders)?;
+        lap.lap(&mut t.answers_in);
         // The bodies the water sees this frame, as plain data.
         let (visible, packed) = self.visible_bodies(bodies, colliders)?;
         let batch = self.batch(bodies, ip.dt);
