@@ -371,17 +371,10 @@ fn run(
             let mut f = GpuFluid::new(gpu, params)?;
             f.set_rows(forced_rows());
             f.spawn_block(corner, counts)?;
+            // Sized as the crate's own users size it (the examples, the scene runner and the
+            // bevy plugin): the field grid over the whole domain.
             let surface = if setup == "surface" {
-                let k = row.n.max(1 << 16);
-                Some(GpuSurface::new(
-                    &f,
-                    SurfaceParams {
-                        max_nodes: 4 * k,
-                        max_vertices: 2 * k,
-                        max_triangles: 4 * k,
-                        ..Default::default()
-                    },
-                )?)
+                Some(GpuSurface::new(&f, SurfaceParams::for_fluid(&params))?)
             } else {
                 None
             };
