@@ -146,12 +146,16 @@ impl WaterData {
             let Some(rb) = bodies.get(*bh) else {
                 continue;
             };
-            let mut wet: Vec<f32> = probes
-                .get(i * PROBES..(i + 1) * PROBES)
-                .unwrap_or(&[])
-                .iter()
-                .filter_map(WaterAnswer::surface)
-                .collect();
+            // The wet probes' surface heights, in a fixed array (this runs for every body,
+            // every frame).
+            let mut heights = [0.0f32; PROBES];
+            let mut n = 0;
+            let mine = probes.get(i * PROBES..(i + 1) * PROBES).unwrap_or(&[]);
+            for s in mine.iter().filter_map(WaterAnswer::surface) {
+                heights[n] = s;
+                n += 1;
+            }
+            let wet = &mut heights[..n];
             wet.sort_by(f32::total_cmp);
             let level = (!wet.is_empty()).then(|| {
                 let n = wet.len();
