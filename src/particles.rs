@@ -60,7 +60,8 @@ pub struct FluidStats {
     pub removed_non_finite: u32,
     /// Particles removed since creation because they left through an open side.
     pub removed_escaped: u32,
-    /// Largest |v| of the last substep (m/s).
+    /// Largest |v| of the last substep (m/s); under PBF of the particles with a neighbour
+    /// within h, what the speed rule follows (a lone drop in flight is left out).
     pub v_max: f32,
     /// Largest |a| of the last substep (m/s^2).
     pub a_max: f32,

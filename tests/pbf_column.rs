@@ -213,6 +213,75 @@ fn a_frames_substeps_and_iterations_follow_the_parameters_and_the_speed_rule() {
     assert!(raised, "the speed rule never raised the substeps");
 }
 
+/// The speed rule follows the fastest particle with a neighbour within h: a lone fast drop in
+/// flight leaves the next frame at the minimum substeps while it flies on at its speed, and the
+/// same drop with a companion within h raises them. Speeds 1.5-2.5x what raises the count,
+/// random heights, headings and companion offsets (0.3-0.6 h: the pair is not compressed, so
+/// it flies as one); a settled-from-lattice block rests far from the flight path.
+#[test]
+fn a_lone_fast_drop_does_not_raise_the_substeps() {
+    let gpu = common::gpu();
+    let mut r = common::rng("a_lone_fast_drop_does_not_raise_the_substeps");
+    let s = PbfParams {
+        substeps: r.random_range(1..4),
+        ..Default::default()
+    };
+    let p = FluidParams {
+        solver: Solver::Pbf(s),
+        domain: Domain::new(Vec3::ZERO, Vec3::splat(1.0)),
+        capacity: 200,
+        ..Default::default()
+    };
+    let dt = 1.0 / 60.0;
+    let threshold = s.substeps as f32 * s.max_move * p.h / dt;
+    let speed = threshold * r.random_range(1.5..2.5);
+    // Along +x within 0.2 rad: at most 0.3 m in the frame, from x = 0.15 (the block lies at
+    // x >= 0.6 below y = 0.1, the drop flies at y >= 0.6).
+    let turn = r.random_range(-0.2f32..0.2);
+    let v = Vec3::new(turn.cos(), 0.0, turn.sin()) * speed;
+    let x = Vec3::new(0.15, r.random_range(0.6..0.8), r.random_range(0.4..0.6));
+    let dir = (Vec3::new(r.random(), r.random(), r.random()) - 0.5).normalize_or(Vec3::Y);
+    let companion = x + dir * p.h * r.random_range(0.3..0.6);
+    for pair in [false, true] {
+        let mut f = GpuFluid::new(&gpu, p).unwrap();
+        f.spawn_block(Vec3::new(0.6, 0.0, 0.4), [5, 3, 5]).unwrap();
+        let (xs, vs) = if pair {
+            (vec![x, companion], vec![v, v])
+        } else {
+            (vec![x], vec![v])
+        };
+        f.spawn(&xs, &vs).unwrap();
+        f.step(dt).unwrap();
+        let st = f.stats_sync().unwrap();
+        let fastest = f
+            .particles()
+            .unwrap()
+            .velocities
+            .iter()
+            .map(|u| u.length())
+            .fold(0.0f32, f32::max);
+        let planned = f.planned_substeps(dt);
+        eprintln!(
+            "pair {pair}: drop at {speed:.2} m/s (raises past {threshold:.2}), fastest read \
+             back {fastest:.2}, the rule's v_max {:.3}, next frame {planned} substeps (minimum \
+             {})",
+            st.v_max, s.substeps
+        );
+        assert!(fastest > threshold, "the drop slowed to {fastest} m/s");
+        if pair {
+            assert!(st.v_max > threshold, "the pair's v_max {}", st.v_max);
+            assert!(planned > s.substeps, "the pair left {planned} substeps");
+        } else {
+            assert!(
+                st.v_max < 0.5 * threshold,
+                "a lone drop's v_max {}",
+                st.v_max
+            );
+            assert_eq!(planned, s.substeps, "a lone drop raised the substeps");
+        }
+    }
+}
+
 #[test]
 fn a_speed_limit_bounds_the_water_speed_and_the_frames_substeps() {
     // The scene of the test above, with fast particles, under a speed limit the free water

@@ -6,7 +6,8 @@
 // correction that does not shrink with the substep (a contact pushing water into water) moves
 // the particle but does not turn into speed 1/dt times larger, which would shorten the next
 // substep and run away (split-impulse stabilisation). Flags particles past an open face (escaped)
-// and non-finite ones; reduces the substep's max |v|. Last, the closed walls' friction
+// and non-finite ones; reduces the substep's max |v| over the particles with a neighbour
+// within h (`rule_speed`: what the speed rule follows). Last, the closed walls' friction
 // (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
 // (pbf_neighbours.wgsl). After the substep's last correction (RAW) the raw velocities and
 // densities come from `raw`, which that correction wrote (pbf_correct.wgsl), one load a
@@ -110,6 +111,14 @@ fn finish_velocity(i: u32, xi: vec3<f32>, vi: vec3<f32>, dv: vec3<f32>) -> f32 {
     return vmax;
 }
 
+// The speed the speed rule sees of particle i moving at `speed`: 0 for a particle with no
+// neighbour within h in this substep's list (a lone drop in flight has no constraint a long
+// move could break, and the contact search follows its whole segment), so that one fast
+// drop does not raise every particle's substeps for the frames of its flight.
+fn rule_speed(i: u32, speed: f32) -> f32 {
+    return select(0.0, speed, list_count[i] > 0u);
+}
+
 // The workgroup's largest |v| into the substep's.
 fn reduce_vmax(lid: u32, vmax: f32) {
     atomicMax(&wg_vmax, bitcast<u32>(vmax));
@@ -131,7 +140,8 @@ fn pbf_velocity(
         let inv_dt = 1.0 / state.dt;
         let xi = pos[i].xyz;
         let vi = raw_velocity(i, inv_dt);
-        vmax = finish_velocity(i, xi, vi, xsph_sum(i, xi, vi, inv_dt, 0u, 1u));
+        let v = finish_velocity(i, xi, vi, xsph_sum(i, xi, vi, inv_dt, 0u, 1u));
+        vmax = rule_speed(i, v);
     }
     reduce_vmax(lid, vmax);
 }
@@ -165,7 +175,7 @@ fn pbf_velocity_lanes(
         for (var q = 1u; q < LANES; q++) {
             dv += part_dv[id.lp + q * PER_LANE_GROUP];
         }
-        vmax = finish_velocity(id.i, xi, vi, dv);
+        vmax = rule_speed(id.i, finish_velocity(id.i, xi, vi, dv));
     }
     reduce_vmax(lid, vmax);
 }

@@ -37,8 +37,11 @@ pub struct PbfParams {
     pub substeps: u32,
     /// Constraint iterations per substep.
     pub iterations: u32,
-    /// Speed rule: the fastest particle moves at most this fraction of h in one substep
-    /// (0.01..=2). Neighbours are found at the predicted positions and the contact search
+    /// Speed rule: the fastest particle with a neighbour within h moves at most this fraction
+    /// of h in one substep (0.01..=2; a lone drop in flight has no constraint a long move
+    /// could break, and is left out: in the 1M benchmark pool one lone drop at 11 m/s,
+    /// thrown off a wall, held every frame of its traced flight at 5 substeps, `BENCHMARKS.md`
+    /// run 39). Neighbours are found at the predicted positions and the contact search
     /// follows each particle's whole segment, so a move of h loses neither; what a longer
     /// move costs is compression in fast water (the frame benchmark's density error). The
     /// speed the corrections may add is capped apart ([`correction_reach`]).
@@ -215,7 +218,8 @@ pub fn neighbour_lists(grid: &NeighbourGrid, sorted: &[Vec3], p: &FluidParams) -
         .collect()
 }
 
-/// Substeps of a frame of `dt` seconds (s) when the fastest particle moves at `v_max` (m/s):
+/// Substeps of a frame of `dt` seconds (s) when the fastest particle with a neighbour within
+/// h moves at `v_max` (m/s; `FluidStats::v_max` under PBF):
 /// at least `s.substeps`, and enough that (v_max + |g| dt) dt_sub <= max_move h; at most
 /// `max_substeps`.
 pub fn substeps_for(v_max: f32, dt: f32, p: &FluidParams, s: &PbfParams) -> u32 {
