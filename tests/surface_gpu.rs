@@ -332,3 +332,38 @@ fn buffers_sized_from_the_domain_do_not_overflow() {
     assert_eq!(s.overflows(), 0, "{st:?}");
     assert!(st.triangles > 0);
 }
+
+/// Capacities past what one storage binding of the device holds are held to it (a frame that
+/// needs more overflows and keeps its last mesh): a surface asked for 2^28 vertices and
+/// triangles, 8 GiB and 3 GiB of buffers, is created within the device's limits, and meshes.
+#[test]
+fn capacities_past_the_device_limits_are_held_to_them() {
+    let gpu = common::gpu();
+    let p = FluidParams {
+        capacity: 2000,
+        ..common::box_params(Vec3::new(0.3, 0.3, 0.3), 0)
+    };
+    let mut f = GpuFluid::new(&gpu, p).unwrap();
+    f.spawn_block(Vec3::ZERO, [10, 5, 10]).unwrap();
+    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+        .unwrap();
+    let huge = SurfaceParams {
+        max_vertices: 1 << 28,
+        max_triangles: 1 << 28,
+        ..SurfaceParams::for_fluid(&p)
+    };
+    let mut s = GpuSurface::new(&f, huge).unwrap();
+    let l = gpu.device.limits();
+    let bytes = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
+    let [nodes, vertices, triangles] = s.capacities();
+    eprintln!(
+        "binding limit {bytes} B: capacities {nodes} nodes, {vertices} vertices, {triangles} triangles"
+    );
+    assert!(vertices as u64 * cascata::surface::VERTEX_STRIDE <= bytes);
+    assert!(triangles as u64 * 12 <= bytes);
+    assert!(vertices < 1 << 28 && triangles < 1 << 28);
+    s.update(&f).unwrap();
+    let st = s.state_sync().unwrap();
+    assert_eq!(st.overflow, 0, "{st:?}");
+    assert!(st.triangles > 0, "{st:?}");
+}

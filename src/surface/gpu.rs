@@ -13,6 +13,22 @@ use glam::Vec3;
 
 pub use super::stages::{SurfaceState, VERTEX_STRIDE};
 
+/// `caps` (nodes, vertices, triangles) within what one storage binding of the device holds
+/// (`max_storage_buffer_binding_size`, and `max_buffer_size`): 4 bytes a node, a vertex
+/// [`VERTEX_STRIDE`], 12 bytes a triangle. A frame that needs more overflows and keeps the last
+/// mesh, rather than failing to create the buffers (bevy's default limits hold 128 MiB a
+/// binding: about 4.2M vertices).
+fn most_caps(gpu: &Gpu, caps: [u32; 3]) -> [u32; 3] {
+    let l = gpu.device.limits();
+    let bytes = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
+    let each = [4, VERTEX_STRIDE, 12];
+    std::array::from_fn(|k| {
+        caps[k]
+            .min((bytes / each[k]).saturating_sub(1).min(u32::MAX as u64) as u32)
+            .max(1)
+    })
+}
+
 /// Most synchronous redos of one update before a mesh has ever been drawn.
 const FIRST_MESH_TRIES: u32 = 6;
 
@@ -49,7 +65,10 @@ impl GpuSurface {
             cell: params.cell_factor * fluid.params().spacing,
             iso: params.iso,
             clip: (d.min, d.max),
-            caps: [params.max_nodes, params.max_vertices, params.max_triangles],
+            caps: most_caps(
+                &gpu,
+                [params.max_nodes, params.max_vertices, params.max_triangles],
+            ),
         };
         let sized = SizedBuffers::new(&gpu, &pipelines, &fixed, sizing);
         scope.finish("creating the surface")?;
@@ -177,20 +196,24 @@ impl GpuSurface {
     }
 
     fn needed_caps(&self) -> [u32; 3] {
+        // Twice what the frame needed: a splash that keeps growing overflows once or twice
+        // instead of at every half again (each growth costs the caller milliseconds of buffer
+        // creation; BENCHMARKS run 38: five growths of 1.5x in a 1M splash's 30 timed frames).
         let grow = |cap: u32, need: u32| {
             if need > cap {
-                need.saturating_add(need / 2)
+                need.saturating_mul(2)
             } else {
                 cap
             }
         };
         let l = &self.last;
         let c = self.sized.caps;
-        [
+        let want = [
             grow(c[0], l.needed_nodes),
             grow(c[1], l.vertices),
             grow(c[2], l.triangles),
-        ]
+        ];
+        most_caps(&self.gpu, want)
     }
 
     /// Blocks until the GPU is done and returns the latest frame's counts.

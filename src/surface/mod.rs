@@ -51,11 +51,17 @@ impl Default for SurfaceParams {
     }
 }
 
+/// Triangles a particle that [`SurfaceParams::for_fluid`] makes room for: a collapsing 1 m
+/// column of 1M particles splashing into a pool meshed 6.2 a particle at the default cell
+/// (`BENCHMARKS.md` run 38, where the domain's box area alone made room for a quarter of that).
+pub const SPLASH_TRIANGLES: u32 = 8;
+
 impl SurfaceParams {
     /// Capacities sized for water filling `p`'s domain: the field grid over the whole domain
-    /// (cells of `cell_factor` s, plus the plan's padding of h + a cell on each side) and a surface of twice the
-    /// domain's box area in triangles, so that a scene's first frames do not overflow. Capped
-    /// at 2^24 nodes; they still grow if a frame needs more.
+    /// (cells of `cell_factor` s, plus the plan's padding of h + a cell on each side) and a
+    /// surface of twice the domain's box area in triangles or [`SPLASH_TRIANGLES`] a particle
+    /// of capacity, the larger, so that a scene's first frames and its splashes do not
+    /// overflow. Capped at 2^24 nodes and triangles; they still grow if a frame needs more.
     pub fn for_fluid(p: &crate::FluidParams) -> Self {
         let d = Self::default();
         let cell = d.cell_factor * p.spacing;
@@ -63,7 +69,8 @@ impl SurfaceParams {
         let n = ((p.domain.extent() + 2.0 * (p.h + cell)) / cell).ceil() + 2.0;
         let nodes = (n.x as f64 * n.y as f64 * n.z as f64).min((1u64 << 24) as f64) as u32;
         let faces = 2.0 * (n.x * n.y + n.y * n.z + n.x * n.z) as f64;
-        let triangles = (4.0 * faces).min((1u64 << 24) as f64) as u32;
+        let splash = SPLASH_TRIANGLES as f64 * p.capacity as f64;
+        let triangles = (4.0 * faces).max(splash).min((1u64 << 24) as f64) as u32;
         Self {
             max_nodes: nodes.max(d.max_nodes),
             max_triangles: triangles.max(d.max_triangles),
