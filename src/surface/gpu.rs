@@ -48,6 +48,9 @@ pub struct GpuSurface {
     counted_frame: u64,
     /// True once a frame drew a mesh (until then an overflowing frame is redone at once).
     drawn: bool,
+    /// True once an overflow at the device's binding limit (where nothing can grow) was
+    /// reported; until a frame fits again, such overflows are only counted.
+    limit_reported: bool,
     profiler: Option<Profiler>,
     profiled: u64,
 }
@@ -89,6 +92,7 @@ impl GpuSurface {
             frame: 0,
             counted_frame: 0,
             drawn: false,
+            limit_reported: false,
             profiler: None,
             profiled: 0,
         })
@@ -185,13 +189,27 @@ impl GpuSurface {
         if self.last.overflow != 0 && frame > self.counted_frame {
             self.counted_frame = frame;
             self.overflows += 1;
-            log::warn!(
-                "cascata: surface frame {frame} overflowed its buffers (the last mesh stays): \
-                 {:?}",
-                self.last
-            );
-        } else if self.last.overflow == 0 && self.last.triangles > 0 {
-            self.drawn = true;
+            let stuck = self.needed_caps() == self.sized.caps;
+            if !stuck {
+                log::warn!(
+                    "cascata: surface frame {frame} overflowed its buffers (the last mesh \
+                     stays): {:?}",
+                    self.last
+                );
+            } else if !self.limit_reported {
+                // Reported once: a frame past the limit would otherwise warn every frame.
+                self.limit_reported = true;
+                log::warn!(
+                    "cascata: surface frame {frame} needs more than one storage binding of the \
+                     device holds ({:?} nodes, vertices, triangles at most); frames that need \
+                     more keep the last mesh: {:?}",
+                    self.sized.caps,
+                    self.last
+                );
+            }
+        } else if self.last.overflow == 0 {
+            self.limit_reported = false;
+            self.drawn |= self.last.triangles > 0;
         }
     }
 
