@@ -69,13 +69,17 @@ fn pbf_passes_match_cpu() {
             other => other,
         };
         let dt = r.random_range(5e-4..2e-3);
-        // Both spreads of the list sweeps: one invocation a particle, and LANES of them.
+        // Both spreads of the list sweeps: one invocation a particle, and LANES of them; the
+        // correction and the velocity update in frames of their own, and in one frame, where
+        // the update reads the corrected positions in the scratch array and writes them home.
         for rows in [Rows::Whole, Rows::Split] {
-            let (mut f, p, pos, vel) =
-                common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
-            f.set_rows(Some(rows));
-            let s = pbf_of(&p);
-            check_chain(&mut f, &p, &s, dt, &pos, &vel);
+            for together in [false, true] {
+                let (mut f, p, pos, vel) =
+                    common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
+                f.set_rows(Some(rows));
+                let s = pbf_of(&p);
+                check_chain(&mut f, &p, &s, dt, &pos, &vel, together);
+            }
         }
     }
 }
@@ -161,6 +165,9 @@ fn a_crowded_particle_keeps_its_first_neighbours() {
     assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
 }
 
+/// The chain predict, grid, density, correction, velocity against the CPU twins; with
+/// `together` the correction and the velocity update in one frame (the positions the
+/// correction leaves in the scratch array go home through the update, not a copy stage).
 fn check_chain(
     f: &mut cascata::GpuFluid,
     p: &FluidParams,
@@ -168,6 +175,7 @@ fn check_chain(
     dt: f32,
     pos: &[Vec3],
     vel: &[Vec3],
+    together: bool,
 ) {
     // Predict and the grid: x* and v* per particle, the start carried into sorted order.
     f.debug_stages(dt, &[Stage::Predict, Stage::Grid]).unwrap();
@@ -244,9 +252,16 @@ fn check_chain(
         );
     }
 
+    // The predicted velocities (no stage since the prediction changed them).
+    let predicted: Vec<Vec3> = d.vel.iter().map(v3).collect();
     // Correction: Jacobi dx from the CPU's terms, walls clamped.
-    f.debug_stages(dt, &[Stage::Correct]).unwrap();
-    let d = f.debug_read().unwrap();
+    let stages: &[Stage] = if together {
+        &[Stage::Correct, Stage::Velocity]
+    } else {
+        &[Stage::Correct]
+    };
+    f.debug_stages(dt, stages).unwrap();
+    let mut d = f.debug_read().unwrap();
     let dx = pbf2013::corrections(&lists, &x, &terms, p, s, 1.0);
     let largest = dx.iter().map(|v| v.length()).fold(0.0f32, f32::max);
     assert!(largest > 1e-5, "no correction at all ({largest} m)");
@@ -263,9 +278,10 @@ fn check_chain(
 
     // Velocities and XSPH from the corrected positions and the start, the corrections' part
     // capped at reach / dt (a fixed substep: dt is the nominal one).
-    let predicted: Vec<Vec3> = d.vel.iter().map(v3).collect();
-    f.debug_stages(dt, &[Stage::Velocity]).unwrap();
-    let d = f.debug_read().unwrap();
+    if !together {
+        f.debug_stages(dt, &[Stage::Velocity]).unwrap();
+        d = f.debug_read().unwrap();
+    }
     let v = pbf2013::velocities(&corrected, &start, dt);
     let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
     let smooth = pbf2013::xsph(&lists, &corrected, &v, &rho, p, s.xsph);

@@ -1,7 +1,8 @@
 // PBF: x*_i = corrected_i for every particle i, the positions an odd count of Jacobi
 // iterations left in the scratch array (pbf_correct.wgsl writes to the other of the particle
-// and scratch arrays, so the iterations alternate) back into the particle array, once a
-// substep. A dispatch inside the frame's compute pass rather than a buffer copy, which would
+// and scratch arrays, so the iterations alternate) back into the particle array, where a stage
+// other than the velocity update follows the iterations (pbf_velocity.wgsl writes them home
+// itself). A dispatch inside the frame's compute pass rather than a buffer copy, which would
 // end the pass (about 50 us of CPU a copy on an H200). CPU twin: the corrected positions of
 // `sph::pbf2013::corrections` (`tests/pbf_gpu.rs` reads them back after the whole stage).
 

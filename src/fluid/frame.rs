@@ -297,10 +297,10 @@ impl GpuFluid {
     /// Stage (PBF): one Jacobi correction of the density constraints from each particle's
     /// lambda, the walls applied. The corrected positions go to the other of the particle
     /// array and the scratch array, so the iterations alternate between the two (the later
-    /// density sweeps, the correction and [`GpuFluid::access_group`] follow them); the stages
-    /// after the iterations copy them back when the last one left them in the scratch array
-    /// (one copy a substep at an odd iteration count, none at an even one, instead of one an
-    /// iteration).
+    /// density sweeps, the correction and [`GpuFluid::access_group`] follow them). Where the last
+    /// one left them in the scratch array (an odd iteration count), the velocity update reads
+    /// them there and writes them home; any other stage recorded after the iterations copies
+    /// them back first (no copy at an even count, instead of one an iteration).
     ///
     /// The substep's last correction (its `frame.iterations()`-th since the grid) also writes
     /// each particle's raw velocity and density for [`GpuFluid::update_velocities`], which then
@@ -333,14 +333,17 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): v = (x* - x) / dt with XSPH, escapes and non-finite particles flagged.
+    /// Where the last correction left the positions in the scratch array, the update reads
+    /// them there and writes them home (no copy stage of its own).
     pub fn update_velocities(&mut self, frame: &mut Frame) {
-        self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
             let (cur, upper, rows, raw) = (self.cur, self.upper, self.rows(), self.raw_ready);
+            let from_scratch = self.in_scratch;
             frame.rec.stage("pbf_velocity", |p| {
-                pbf.encode_velocity(p, cur, upper, raw, rows)
+                pbf.encode_velocity(p, cur, upper, raw, from_scratch, rows)
             });
         }
+        self.in_scratch = false;
         self.raw_ready = false;
     }
 

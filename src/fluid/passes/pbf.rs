@@ -103,9 +103,11 @@ pub(crate) struct PbfPasses {
     correct_last: ParticlePass,
     correct_last_in_scratch: [wgpu::BindGroup; 2],
     commit: ParticlePass,
-    velocity: ParticlePass,
-    /// The velocity update reading the raw velocities the last correction wrote.
-    velocity_raw: ParticlePass,
+    /// The velocity update, reading the corrected positions in the particle array ([0]) or
+    /// in the scratch array, which it then writes home ([1]).
+    velocity: [ParticlePass; 2],
+    /// The same reading the raw velocities the last correction wrote.
+    velocity_raw: [ParticlePass; 2],
 }
 
 impl PbfPasses {
@@ -188,14 +190,19 @@ impl PbfPasses {
         let density_in_scratch = later.bind(gpu, |c| density_over(c, true));
         let correct_in_scratch = correct.bind(gpu, |c| correct_over(c, true));
         let correct_last_in_scratch = correct_last.bind(gpu, |c| correct_over(c, true));
-        // After the last correction (`raw`) the velocity update reads the raw velocities.
-        let velocity_with = |raw: bool| {
+        // After the last correction (`raw`) the velocity update reads the raw velocities;
+        // `from_scratch`, the corrected positions in the scratch array, which it writes home.
+        let velocity_with = |raw: bool, from_scratch: bool| {
             ParticlePass::with_constants(
                 gpu,
                 "pbf_velocity",
                 ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
-                &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4],
-                &[("RAW", raw as u8 as f64), ("LIST_SHIFT", shift)],
+                &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4, r4],
+                &[
+                    ("RAW", raw as u8 as f64),
+                    ("FROM_SCRATCH", from_scratch as u8 as f64),
+                    ("LIST_SHIFT", shift),
+                ],
                 |c| {
                     vec![
                         b.params.raw(),
@@ -208,6 +215,7 @@ impl PbfPasses {
                         b.list.raw(),
                         b.list_count.raw(),
                         b.raw.raw(),
+                        b.scratch.raw(),
                     ]
                 },
             )
@@ -252,8 +260,8 @@ impl PbfPasses {
                     b.pos[c].raw(),
                 ]
             }),
-            velocity: velocity_with(false),
-            velocity_raw: velocity_with(true),
+            velocity: [false, true].map(|from_scratch| velocity_with(false, from_scratch)),
+            velocity_raw: [false, true].map(|from_scratch| velocity_with(true, from_scratch)),
         }
     }
 
@@ -310,13 +318,16 @@ impl PbfPasses {
     }
 
     /// Velocities from the substep's displacement, with XSPH; with `raw`, from the raw
-    /// velocities the substep's last correction wrote.
+    /// velocities the substep's last correction wrote; with `from_scratch`, at the corrected
+    /// positions in the scratch array, which the pass writes into the particle array (the
+    /// copy [`PbfPasses::encode_commit`] would make).
     pub(crate) fn encode_velocity(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
         raw: bool,
+        from_scratch: bool,
         rows: Rows,
     ) {
         let p = if raw {
@@ -324,6 +335,7 @@ impl PbfPasses {
         } else {
             &self.velocity
         };
+        let p = &p[from_scratch as usize];
         p.encode_over(pass, &p.groups, cur, upper, rows);
     }
 }
