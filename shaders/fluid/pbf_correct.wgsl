@@ -8,7 +8,7 @@
 // then x* + dx moved back inside the closed walls, into `out`: the scratch array when `pos` is
 // the particle array, the particle array when `pos` is the scratch array (the iterations
 // alternate between them; pbf_commit.wgsl copies back after an odd count).
-// The sum runs over the substep's neighbour lists (pbf_neighbours.wgsl).
+// The sum runs over the substep's neighbour lists (written by pbf_density.wgsl's listing sweep).
 // A non-finite correction is dropped. The substep's last correction (RAW) also writes each
 // particle's raw velocity v_i = (x*_i - x_i) / dt (m/s) from its corrected position and its
 // start, and its density (kg/m^3), into `raw` for pbf_velocity.wgsl, whose neighbour loads

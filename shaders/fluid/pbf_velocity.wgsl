@@ -9,7 +9,7 @@
 // and non-finite ones; reduces the substep's max |v| over the particles with a neighbour
 // within h (`rule_speed`: what the speed rule follows). Last, the closed walls' friction
 // (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
-// (pbf_neighbours.wgsl). After the substep's last correction (RAW) the raw velocities and
+// (written by pbf_density.wgsl's listing sweep). After the substep's last correction (RAW) the raw velocities and
 // densities come from `raw`, which that correction wrote (pbf_correct.wgsl), one load a
 // neighbour instead of three; else from the positions, the start and the densities. Where an
 // odd count of corrections left the positions in the scratch array (FROM_SCRATCH), the update

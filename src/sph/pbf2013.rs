@@ -41,7 +41,7 @@ pub struct PbfParams {
     /// of h in one substep (0.01..=2; a lone drop in flight has no constraint a long move
     /// could break, and is left out: in the 1M benchmark pool one lone drop at 11 m/s,
     /// thrown off a wall, held every frame of its traced flight at 5 substeps, `BENCHMARKS.md`
-    /// run 39). Neighbours are found at the predicted positions and the contact search
+    /// run 38b). Neighbours are found at the predicted positions and the contact search
     /// follows each particle's whole segment, so a move of h loses neither; what a longer
     /// move costs is compression in fast water (the frame benchmark's density error). The
     /// speed the corrections may add is capped apart ([`correction_reach`]).
@@ -197,7 +197,7 @@ pub fn list_len(p: &FluidParams) -> u32 {
     ((2.0 * rest / 4.0).ceil().clamp(2.0, 1.0e8) as u32) * 4
 }
 
-/// The neighbour lists the substep's passes read (`pbf_neighbours.wgsl`): for every particle
+/// The neighbour lists the substep's passes read (written by `pbf_density.wgsl`'s listing sweep): for every particle
 /// of `sorted` (positions in grid order), the sorted indices j != i with |x_i - x_j| < h, in
 /// the grid's visiting order ([`NeighbourGrid::for_each_neighbour`]). Uncapped: the GPU keeps
 /// the first [`list_len`].
