@@ -123,7 +123,9 @@ pub struct FluidParams {
     /// Neighbour-grid cells per cell size along x, k in 1..=8 (`None`: automatic). The grid's
     /// cells are h (1 + 1e-4) in y and z and that over k in x, and a neighbour sweep visits
     /// the 3 x 3 rows of 2k + 1 cells about a particle: (2 + 1/k) h by 3h by 3h, against 27 h^3
-    /// at k = 1, so k = 4 visits 25 % fewer candidates for k times the cells (8 bytes each:
+    /// at k = 1 (each row then cut to the cells within h of the particle, about a quarter
+    /// fewer: `sph::grid::GridSpec::row_near`), so k = 4 visits 25 % fewer candidates for k
+    /// times the cells (8 bytes each:
     /// counts and starts, and the grid's prefix scan over them every substep). `None` takes
     /// the largest of 4, 2 and 1 that keeps the cells within `capacity` + 2^18, about one a
     /// particle (on the H100, `BENCHMARKS.md` run 33: k = 4 paid at 62k and 262k particles

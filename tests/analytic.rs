@@ -67,10 +67,13 @@ fn the_grid_visits_every_neighbour_whatever_its_split() {
     };
     let h2 = p.h * p.h;
     let mut pos = common::random_points(&mut r, 400, -0.05 * ext, 1.05 * ext);
-    for k in 0..100 {
-        let dir = common::random_points(&mut r, 1, Vec3::splat(-1.0), Vec3::ONE)[0]
-            .try_normalize()
-            .unwrap_or(Vec3::X);
+    for k in 0..200 {
+        // Half of them across the y-z diagonals, where the sweep cuts the corner rows.
+        let mut dir = common::random_points(&mut r, 1, Vec3::splat(-1.0), Vec3::ONE)[0];
+        if k % 2 == 1 {
+            dir = Vec3::new(0.2 * dir.x, dir.y.signum(), dir.z.signum());
+        }
+        let dir = dir.try_normalize().unwrap_or(Vec3::X);
         pos.push(pos[k] + dir * p.h * r.random_range(0.999..0.99999));
     }
     let mut want: Vec<Vec<usize>> = pos
@@ -92,6 +95,39 @@ fn the_grid_visits_every_neighbour_whatever_its_split() {
             got.sort();
             assert_eq!(got, want[i], "particle {i} at {a}, split {split:?}");
         }
+    }
+}
+
+#[test]
+fn the_sweep_cuts_its_rows_to_the_sphere_of_radius_h() {
+    // The sweep's cells (`row_near`) against the whole 3 x 3 rows of 2k + 1 cells, over random
+    // points inside a box: the sphere of radius h touches on average 76 % / 73.5 % / 71.6 % of
+    // the box's volume at k = 1 / 2 / 4 (a Monte Carlo of the cut). The mean over 4000 points
+    // has a standard error under 0.3 %, so the bounds hold for every seed; the whole rows
+    // (no cut) give 100 %.
+    let mut r = common::rng("the_sweep_cuts_its_rows_to_the_sphere_of_radius_h");
+    let ext = Vec3::splat(r.random_range(0.4..0.8));
+    for (k, want) in [(1, 0.764), (2, 0.735), (4, 0.716)] {
+        let p = FluidParams {
+            domain: Domain::new(Vec3::ZERO, ext),
+            capacity: 1000,
+            grid_split_x: Some(k),
+            ..Default::default()
+        };
+        let spec = GridSpec::new(&p);
+        let inner = common::random_points(&mut r, 4000, Vec3::splat(0.1), ext - 0.1);
+        let mut kept = 0u64;
+        for &a in &inner {
+            let c = spec.coords(a);
+            for (dy, dz) in (-1..=1).flat_map(|z| (-1..=1).map(move |y| (y, z))) {
+                if let Some((first, end)) = spec.row_near(a, c, dy, dz, p.h * p.h) {
+                    kept += (end - first) as u64;
+                }
+            }
+        }
+        let whole = inner.len() as u64 * 9 * (2 * k as u64 + 1);
+        let share = kept as f64 / whole as f64;
+        assert!((share - want).abs() < 0.015, "k = {k}: {share:.4} of the cells kept");
     }
 }
 

@@ -42,7 +42,7 @@ fn density_pass(
     var acc = vec2<f32>(0.0);
     for (var dz = -1; dz <= 1; dz++) {
         for (var dy = -1; dy <= 1; dy++) {
-            acc += row_density(xi, row_cells(c, dy, dz, P));
+            acc += row_density(xi, row_near(xi, c, dy, dz, P));
         }
     }
     let sum = acc.x;
@@ -72,7 +72,7 @@ fn density_split(
     var xi = vec3<f32>(0.0);
     if valid {
         xi = pos[i].xyz;
-        let acc = row_density(xi, row_of(cell_coords(xi, P), r, P));
+        let acc = row_density(xi, row_of(xi, cell_coords(xi, P), r, P));
         sum = acc.x;
         count = u32(acc.y);
     }

@@ -57,7 +57,7 @@ fn forces_pass(
         var f = vec3<f32>(0.0);
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
-                f += row_force(i, xi, vi, pi, row_cells(c, dy, dz, P));
+                f += row_force(i, xi, vi, pi, row_near(xi, c, dy, dz, P));
             }
         }
         let a = P.gravity + f / rhoi + wall_terms(xi, P).xyz * (pi * P.rest_density / (rhoi * rhoi));
@@ -96,7 +96,7 @@ fn forces_split(
         let vi = vel[i].xyz;
         rhoi = density[i];
         pi = pressure(rhoi, P);
-        f = row_force(i, xi, vi, pi, row_of(cell_coords(xi, P), r, P));
+        f = row_force(i, xi, vi, pi, row_of(xi, cell_coords(xi, P), r, P));
     }
     part_f[lid] = f;
     workgroupBarrier();

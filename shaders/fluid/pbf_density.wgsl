@@ -76,7 +76,7 @@ fn pbf_density_listing(
         var s = own_sums();
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
-                let rr = row_cells(c, dy, dz, P);
+                let rr = row_near(xi, c, dy, dz, P);
                 if rr.x == rr.y {
                     continue;
                 }

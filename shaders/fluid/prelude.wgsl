@@ -44,9 +44,9 @@ fn row_id(wid: vec3<u32>, nwg: vec3<u32>, lid: u32) -> SplitId {
 }
 
 // Cells of neighbour row `row` (0..ROWS, dz outer, dy inner, as the whole sweeps visit them)
-// of cell c: `row_cells` at dy = row % 3 - 1, dz = row / 3 - 1.
-fn row_of(c: vec3<u32>, row: u32, sp: SimParams) -> vec2<u32> {
-    return row_cells(c, i32(row % 3u) - 1, i32(row / 3u) - 1, sp);
+// about x in cell c: `row_near` at dy = row % 3 - 1, dz = row / 3 - 1.
+fn row_of(x: vec3<f32>, c: vec3<u32>, row: u32, sp: SimParams) -> vec2<u32> {
+    return row_near(x, c, i32(row % 3u) - 1, i32(row / 3u) - 1, sp);
 }
 
 // Simulation constants, SI units (uniform, written once).
@@ -212,6 +212,58 @@ fn row_cells(c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
     let x0 = max(c.x, sp.split_x) - sp.split_x;
     let x1 = min(c.x + sp.split_x, sp.dims.x - 1u);
     return vec2<u32>(row + x0, row + x1 + 1u);
+}
+
+// Slack of `row_near` (cells): a thousandth of a cell for the pair distance's rounding and a
+// few ulps of the largest cell coordinate for the cells', so that the trim never drops a pair
+// closer than h.
+fn near_slack(sp: SimParams) -> f32 {
+    return 1e-3 + 4e-7 * f32(max(sp.dims.x, max(sp.dims.y, sp.dims.z)));
+}
+
+// Gap (cells) from grid coordinate g, in cell c, to the slab of the row offset by d: 0 for
+// d = 0.
+fn slab_gap(g: f32, c: u32, d: i32) -> f32 {
+    if d > 0 {
+        return f32(i32(c) + d) - g;
+    }
+    if d < 0 {
+        return g - f32(i32(c) + d + 1);
+    }
+    return 0.0;
+}
+
+// The cells of `row_cells(c, dy, dz)` that can hold a particle within h of x (in cell c):
+// none when the row's y-z slab lies h or more from x (distance e), else those overlapping
+// [x - r, x + r] in x with r = sqrt(h^2 - e^2), both with `near_slack` cells to spare. The
+// same pairs in the same order as the whole row, from about a quarter fewer candidates (the
+// 3 x 3 rows cut to the cells the sphere of radius h touches: 22.5 -> 16.5 h^3 at k = 2).
+// Positions outside the grid count as on its border (as `cell_coords` clamps them). CPU
+// twin: `sph::grid::GridSpec::row_near`.
+fn row_near(x: vec3<f32>, c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
+    let y = i32(c.y) + dy;
+    let z = i32(c.z) + dz;
+    if y < 0 || z < 0 || y >= i32(sp.dims.y) || z >= i32(sp.dims.z) {
+        return vec2<u32>(0u, 0u);
+    }
+    let scale = vec3<f32>(sp.inv_cell_x, sp.inv_cell, sp.inv_cell);
+    let g = clamp((x - sp.domain_min) * scale, vec3<f32>(0.0), vec3<f32>(sp.dims));
+    let slack = near_slack(sp);
+    let ey = max(slab_gap(g.y, c.y, dy) - slack, 0.0) / sp.inv_cell;
+    let ez = max(slab_gap(g.z, c.z, dz) - slack, 0.0) / sp.inv_cell;
+    let rest = sp.h2 - ey * ey - ez * ez;
+    if rest <= 0.0 {
+        return vec2<u32>(0u, 0u);
+    }
+    let reach = sqrt(rest) * sp.inv_cell_x + slack;
+    let k = i32(sp.split_x);
+    let x0 = max(i32(floor(g.x - reach)), max(i32(c.x) - k, 0));
+    let x1 = min(i32(floor(g.x + reach)), min(i32(c.x) + k, i32(sp.dims.x) - 1));
+    if x1 < x0 {
+        return vec2<u32>(0u, 0u);
+    }
+    let row = sp.dims.x * (u32(y) + sp.dims.y * u32(z));
+    return vec2<u32>(row + u32(x0), row + u32(x1) + 1u);
 }
 
 // Equation of state p = k (rho - rho0), negative part scaled (Pa).

@@ -57,7 +57,7 @@ fn query(
             }
         }
     } else if lid < 9u {
-        let rr = row_cells(c, i32(lid % 3u) - 1, i32(lid / 3u) - 1, P);
+        let rr = row_near(q.xyz, c, i32(lid % 3u) - 1, i32(lid / 3u) - 1, P);
         if rr.x != rr.y {
             for (var j = cell_start[rr.x]; j < cell_start[rr.y]; j++) {
                 let x = pos[j];

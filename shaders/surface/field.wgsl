@@ -40,6 +40,9 @@ fn surface_field(
     let q = st.origin + vec3<f32>(nc) * S.cell;
     let c = cell_coords(q, P);
     var sum = 0.0;
+    // Whole rows, not the fluid sweeps' `row_near`: a workgroup's 8 x 8 x 4 nodes span the
+    // cells about them, so a subgroup would run the union of its nodes' cuts, and the cut's
+    // arithmetic made this pass slower (H100, BENCHMARKS.md run 45: 1.29 -> 1.40 ms at 1M).
     for (var dz = -1; dz <= 1; dz++) {
         for (var dy = -1; dy <= 1; dy++) {
             let r = row_cells(c, dy, dz, P);
