@@ -170,6 +170,7 @@ fn mirrors() -> Vec<Mirror> {
                 radius,
                 friction,
                 support_share,
+                body_shift,
             ]
         ),
         mirror!(

@@ -127,7 +127,10 @@ fn the_sweep_cuts_its_rows_to_the_sphere_of_radius_h() {
         }
         let whole = inner.len() as u64 * 9 * (2 * k as u64 + 1);
         let share = kept as f64 / whole as f64;
-        assert!((share - want).abs() < 0.015, "k = {k}: {share:.4} of the cells kept");
+        assert!(
+            (share - want).abs() < 0.015,
+            "k = {k}: {share:.4} of the cells kept"
+        );
     }
 }
 

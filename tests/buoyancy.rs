@@ -174,8 +174,9 @@ fn a_light_box_floats_at_half_its_height(solver: Solver) {
     let d = draft(bottom, level);
     eprintln!("bottom {bottom:.4} m, still level {level:.4} m, draft {d:.4} m (Archimedes 0.05 m)");
     // Within 10 % of its size (its 0.1 m height), the criterion every floating shape is held
-    // to (the ball below): measured 0.042-0.044 m under PBF (its bodies' virtual fluid), 0.045 m
-    // under WCSPH (contacts alone).
+    // to (the ball below): measured 0.053 m under PBF (its bodies' virtual fluid, begun a
+    // quarter spacing behind the faces; 0.042-0.044 m with it at the faces and the water
+    // keeping its whole push), 0.046 m under WCSPH (contacts alone).
     assert!(
         (d - 0.05).abs() <= 0.1 * 0.1,
         "submerged depth {d:.4} m, want 0.05 m +- 0.01 m"
@@ -233,13 +234,15 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     // the same box read largest |v_y| 0.061, 0.127 and 0.236 m/s, spin 0.63-1.31 rad/s (PBF,
     // max_move 0.5; one substep more in 150 frames is enough to change it). So three trials,
     // released at the centre and 1 and 3 mm aside, and their median figures against bounds
-    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.082 m/s, mean |v_y|
-    // 0.024, spin 0.60 rad/s; before the water kept only its share of a contact's push,
-    // body_update.wgsl: 0.119, 0.032, 1.14). Under PBF the bodies' friction
+    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.054 m/s, mean |v_y|
+    // 0.016, spin 0.40 rad/s since the support terms conserve momentum and the water carries
+    // its share of the body's weight, body_support.wgsl; before: 0.082, 0.024, 0.60; before
+    // the water kept only its share of a contact's push, body_update.wgsl: 0.119, 0.032,
+    // 1.14). Under PBF the bodies' friction
     // (coupling::friction) keeps the box from drifting into the basin's wall: without it the
     // box hit the wall, whose squeezed water threw it up (0.30 m/s). WCSPH, with no friction by
-    // default: 0.103 m/s largest, mean |v_y| 0.031, for the centre release (before: 0.155,
-    // 0.044).
+    // default: 0.092 m/s largest, mean |v_y| 0.035, for the centre release (before the
+    // contacts' water carried its share of the weight: 0.103, 0.031; earlier 0.155, 0.044).
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     let shifts: &[f32] = match solver {
         Solver::Pbf(_) => &[0.0, 0.001, 0.003],
@@ -271,11 +274,14 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
         let typical = median(&mut typicals);
         let spin = median(&mut spins);
         assert!(
-            worst < 0.13,
+            worst < 0.08,
             "single frames read up to {worst:.4} m/s (median trial)"
         );
-        assert!(typical < 0.04, "mean |v_y| {typical:.4} m/s (median trial)");
-        assert!(spin < 0.9, "spins at {spin:.3} rad/s (median trial)");
+        assert!(
+            typical < 0.025,
+            "mean |v_y| {typical:.4} m/s (median trial)"
+        );
+        assert!(spin < 0.6, "spins at {spin:.3} rad/s (median trial)");
     }
 }
 

@@ -129,6 +129,8 @@ fn contact_once(
                 linvel: lv.extend(0.0).into(),
                 angvel: av.extend(0.0).into(),
                 com: rb.center_of_mass().extend(0.0).into(),
+                // The water a body meets takes its share of the body's weight.
+                gravity: [0.0, -9.81, 0.0, 0.0],
                 ..Default::default()
             }
         })
@@ -164,6 +166,7 @@ fn contact_once(
             prev: v3(&before.prev[i]),
             pos: b,
             vel: v,
+            dt,
         };
         let (d, v1) = contact_cpu(&layers, settings, &p, &body_data, &[], moved, &mut imp);
         let (gd, gv) = (v3(&after.pos[i]), v3(&after.vel[i]));

@@ -243,6 +243,7 @@ fn support_terms_and_body_update_match_cpu() {
             prev: v3(&moved.prev[i]),
             pos: v3(&moved.pos[i]),
             vel: v3(&moved.vel[i]),
+            dt,
         };
         let (d, v) = contact_cpu(
             &layers,
@@ -353,10 +354,26 @@ fn body_support_matches_cpu() {
     let changed = lambdas_follow_terms(&swept, &t0, &p);
     eprintln!("the ground changed {changed} lambdas");
     assert!(changed > 50, "the ground changed only {changed} lambdas");
+    // For this pass the bodies weigh 1000 times as much: the water's share of a body's weight,
+    // s g dt^2 / iterations, then moves x_prev by about 1e-4 m, far above its f32 rounding
+    // (nothing else in the pass reads a body's gravity). The bodies are restored after it.
+    let heavy: Vec<BodyGpu> = body_data
+        .iter()
+        .map(|b| BodyGpu {
+            gravity: b.gravity.map(|g| 1000.0 * g),
+            ..*b
+        })
+        .collect();
+    gpu_bodies.upload(&mut &gpu, &heavy);
     common::once(&mut f, dt, |f, frame| {
         support.add_body_constraint(frame, f, raster, gpu_bodies)
     });
+    gpu_bodies.upload(&mut &gpu, body_data);
     let t1 = f.debug_read().unwrap();
+    let heavy_layers = Layers {
+        bodies: &heavy,
+        ..layers
+    };
     let v3 = |a: &[f32; 4]| Vec3::new(a[0], a[1], a[2]);
     let n = t0.count as usize;
     let mass = p.particle_mass();
@@ -364,7 +381,7 @@ fn body_support_matches_cpu() {
     let mut scale = vec![0.0f64; body_data.len()];
     let mut adds = vec![0u32; body_data.len()];
     let mut largest = vec![0.0f64; body_data.len()];
-    let (mut touched, mut agree) = (0, 0);
+    let (mut touched, mut agree, mut moved_prev) = (0, 0, 0);
     for i in 0..n {
         let x = v3(&t0.pos[i]);
         let before = ConstraintTerms {
@@ -373,7 +390,7 @@ fn body_support_matches_cpu() {
             others: t0.accel[i][3],
             neighbours: t0.neighbours[i],
         };
-        let cpu = body_terms(&layers, &p, mass, dt, x, before);
+        let cpu = body_terms(&heavy_layers, &p, &scene.shares, (mass, dt), x, before);
         touched += (cpu.terms.grad != before.grad) as usize;
         for (owner, j, tq) in &cpu.impulses {
             let k = *owner as usize - 1;
@@ -385,17 +402,30 @@ fn body_support_matches_cpu() {
             largest[k] = largest[k].max((j.length() + tq.length()) as f64);
             adds[k] += 1;
         }
-        // f32 rounding, as for the ground's terms: 1e-3 of rho0 and of the gradient.
+        // f32 rounding, as for the ground's terms: 1e-3 of rho0 and of the gradient. The start
+        // x_prev moved by the water's kept share of the push and its share of the body's
+        // weight: x_prev + shift rounds to 6e-8 m a component in this 1 m domain, and the
+        // weight's share alone moves it by 1e-4 m.
+        let shift = v3(&t1.prev[i]) - v3(&t0.prev[i]);
+        moved_prev += (shift != Vec3::ZERO) as usize;
         if (t1.density[i] - cpu.terms.rho).abs() <= 1e-3 * p.rest_density
             && (v3(&t1.accel[i]) - cpu.terms.grad).length()
                 <= 1e-3 * (1.0 + cpu.terms.grad.length())
             && t1.accel[i][3] == before.others
+            && (shift - cpu.prev_shift).length() <= 1.1e-7 + 1e-3 * cpu.prev_shift.length()
         {
             agree += 1;
         }
     }
-    eprintln!("{touched} of {n} particles near the bodies; pushes per body {adds:?}");
+    eprintln!(
+        "{touched} of {n} particles near the bodies, {moved_prev} starts moved; pushes per body \
+         {adds:?}"
+    );
     assert!(touched > 200, "only {touched} particles near the bodies");
+    assert!(
+        moved_prev > 100,
+        "only {moved_prev} particles' starts moved"
+    );
     let changed = lambdas_follow_terms(&t0, &t1, &p);
     eprintln!("the bodies changed {changed} lambdas");
     assert!(changed > 100, "the bodies changed only {changed} lambdas");

@@ -3,13 +3,15 @@
 // bottom (below it) in its own texel column, in any slot, sees the body's face as the plane
 // through it with the texel's unit normal n (into the water), at distance d = gap |n_y| from
 // the face itself (prelude `body_face`; C.radius, the gap the contact pass keeps, 0 by
-// default under PBF, is not part of the body). Texels steeper than MIN_NY are left to the
+// default under PBF, is not part of the body). The virtual fluid begins C.body_shift behind
+// the face (`PbfParams::body_shift`, a quarter spacing by default): Phi(d + shift), so that the
+// water meets the face and the body displaces its own volume. Texels steeper than MIN_NY are left to the
 // contact pass. The plane stands for the body only where the body covers the kernel's reach:
 // near the rim of its footprint (where air or free water lies beyond the face) it is weighted
 // by the cover c (prelude `footprint_cover`; without it the rim of a flat box counted water
 // where there is none, and a 500 kg/m^3 box floated at 70 % of its draft). Run after each
 // iteration's density and ground terms, last before the correction:
-//   rho_i += rho0 s c Phi(d),    grad_i += -s c (-dPhi/dd) n                 (kg/m^3, 1/m)
+//   rho_i += rho0 s c Phi(d + shift),    grad_i += -s c (-dPhi/dd)(d + shift) n    (kg/m^3, 1/m)
 // with s = prod (1 - Phi) over the walls, the ground and the slots before it (a corner counts
 // the space behind each solid once). lambda_i then is what pbf_correct will use,
 //   lambda_i = -max(rho_i / rho0 - 1, 0) / (|grad_i|^2 + others_i + epsilon),
@@ -17,8 +19,14 @@
 // the body), moves the particle's momentum by m dx_b / dt over the substep. The body receives
 // the opposite, J = -m dx_b / dt (N s), at the face point x - d n, summed as the contact pass
 // sums but in sums of their own (64-bit fixed point, words SUPPORT_SUMS..; the particle counted
-// in the body's support count, word 13, which body_update.wgsl weighs as water the body meets;
-// the water keeps the whole correction, and the body its share of it): the water's pressure on a body
+// in the body's support count, word 13, which body_update.wgsl weighs as water the body meets).
+// The body takes its share s of J (body_update.wgsl) and the water keeps s of its push,
+// x_prev += (1 - s) dx_b, as in an inelastic collision of the body with the water it meets:
+// momentum is conserved. The water also takes its share of the body's weight, s g dt a term
+// (x_prev -= s g dt^2 C.support_share), as the contact pass's water does: the body update
+// gives the body s g dt of it. (With the water keeping its whole push, as before, a free
+// 500 kg/m^3 box stirred the water it floated on to 0.10 m/s and read mean |v_y| 0.024 m/s;
+// README, limits of the coupling.) The water's pressure on a body
 // arrives every iteration as it does on a wall, including its part along a tilted face, which
 // the contact pass alone (stopping only the velocity into the face) loses: a ball of
 // 800 kg/m^3 sank to the floor without this. CPU twin: `coupling::support::body_terms`.
@@ -87,8 +95,8 @@ fn add_body_constraint(i: u32) {
             t = accel[i];
         }
         let cover = footprint_cover(x - m.off, k, m.owner);
-        let phi = cover * wall_density_fraction(d, P.h);
-        let gb = -share * cover * wall_density_slope(d, P.h) * n;
+        let phi = cover * wall_density_fraction(d + C.body_shift, P.h);
+        let gb = -share * cover * wall_density_slope(d + C.body_shift, P.h) * n;
         rho += P.rest_density * share * phi;
         t = vec4<f32>(t.xyz + gb, t.w);
         share *= 1.0 - phi;
@@ -107,17 +115,25 @@ fn add_body_constraint(i: u32) {
     if lambda_i == 0.0 {
         return;
     }
+    var back = vec3<f32>(0.0);
     for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
         let owner = owners[k];
         if owner == 0u {
             continue;
         }
-        let j = -C.mass * P.omega * lambda_i * grads[k].xyz / state.dt; // on the body (N s)
+        let dxb = P.omega * lambda_i * grads[k].xyz;
+        let j = -C.mass * dxb / state.dt; // on the body (N s)
         if !finite3(j) {
             continue;
         }
         let cpt = x - grads[k].w * normals[k];
         add_support_impulse(owner, j, cross(cpt - centre_of(bodies[owner - 1u]), j));
         atomicAdd(&accum[(owner - 1u) * WORDS_PER_BODY + SUPPORT_WORD], 1u);
+        let s = water_share(owner);
+        back += (1.0 - s) * dxb
+            - s * bodies[owner - 1u].gravity.xyz * (state.dt * state.dt * C.support_share);
     }
+    // The water keeps its share s of the push (the velocity update's v = (x* - x_prev) / dt
+    // reads x_prev moved by (1 - s) dx_b) and takes s g dt of the body's weight a term.
+    prev[i] = vec4<f32>(prev[i].xyz + back, prev[i].w);
 }

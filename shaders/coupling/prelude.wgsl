@@ -12,6 +12,7 @@ struct ContactParams {
     radius: f32,         // particle radius kept off moving bodies (m)
     friction: f32,       // friction rate k of the water on moving bodies (1/s)
     support_share: f32,  // water a body meets per PBF support term: 1 / iterations (0: WCSPH)
+    body_shift: f32,     // depth behind a body's face where its PBF virtual fluid begins (m)
 }
 
 struct Body {

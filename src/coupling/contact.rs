@@ -157,6 +157,8 @@ pub struct Moved {
     pub pos: Vec3,
     /// Velocity after integrate (m/s).
     pub vel: Vec3,
+    /// The substep (s).
+    pub dt: f32,
 }
 
 /// Texels searched sideways for free water at a caught particle's height (contact.wgsl's
@@ -233,7 +235,8 @@ fn freed(
 /// `impulses[owner - 1]`. The particle keeps `shares[owner - 1]` of the normal push an
 /// immovable body would give ([`WaterShare`]; the ground's and fixed bodies' in full, as where
 /// `shares` is empty) and the body gets what the water lost; the speed a held particle loses
-/// along its path it loses in full, the body taking its share of it.
+/// along its path it loses in full, the body taking its share of it. A particle that met a
+/// moving body also takes its share of the body's weight, s g dt (left out of the impulse).
 pub fn contact_cpu(
     l: &Layers,
     s: &ContactSettings,
@@ -373,7 +376,15 @@ pub fn contact_cpu(
             acc[k] += (x * FIXED_SCALE).round() as f64 / FIXED_SCALE as f64;
         }
     }
-    inside_walls(d, v1, p)
+    let carry = match owner {
+        0 => Vec3::ZERO,
+        o => {
+            Vec3::from_array(share.linear)
+                * Vec3::from_slice(&bodies[o as usize - 1].gravity[..3])
+                * m.dt
+        }
+    };
+    inside_walls(d, v1 + carry, p)
 }
 
 /// A contact result kept inside the closed walls: the position clamped to them and the

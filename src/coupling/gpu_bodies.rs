@@ -37,6 +37,9 @@ pub struct ContactParams {
     /// 1 / iterations (each iteration counts the particles supporting the body again); 0 under
     /// WCSPH, which has none.
     pub support_share: f32,
+    /// Depth behind a moving body's face where its virtual fluid begins under PBF (m):
+    /// [`crate::PbfParams::body_shift`] spacings; 0 under WCSPH, which has none.
+    pub body_shift: f32,
 }
 
 impl ContactParams {
@@ -60,6 +63,10 @@ impl ContactParams {
             support_share: match p.solver {
                 Solver::Wcsph => 0.0,
                 Solver::Pbf(s) => 1.0 / s.iterations.max(1) as f32,
+            },
+            body_shift: match p.solver {
+                Solver::Wcsph => 0.0,
+                Solver::Pbf(s) => s.body_shift * p.spacing,
             },
         }
     }

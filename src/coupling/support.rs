@@ -26,7 +26,7 @@
 //! through the contact pass alone, with particles kept a particle radius away from them
 //! ([`super::contact::ContactSettings`]).
 
-use super::gpu_bodies::BodyBuffers;
+use super::gpu_bodies::{BodyBuffers, WaterShare};
 use crate::fluid::GpuFluid;
 use crate::fluid::frame::Frame;
 use crate::gpu::ComputeKernel;
@@ -100,6 +100,10 @@ pub struct BodyTerms {
     /// Per body touched: (owner = body id + 1, impulse on it in N s, angular impulse about
     /// its centre of mass in N m s).
     pub impulses: Vec<(u32, Vec3, Vec3)>,
+    /// How far the particle's substep start x_prev moves (m): per body touched,
+    /// (1 - s) dx_b - s g dt^2 / iterations, so that the water keeps its share s of the push
+    /// and takes s g dt of the body's weight.
+    pub prev_shift: Vec3,
 }
 
 /// The share of `q` and the eight points h/2 from it (along x, z and the diagonals) whose
@@ -155,16 +159,18 @@ pub fn body_face(l: &Layers, p: &FluidParams, x: Vec3, m: &Moving) -> Option<(Ve
 }
 
 /// CPU twin of `body_constraint`: the moving bodies' faces within h of `x` (above a top or
-/// below a bottom, in `x`'s column, slot by slot) as virtual fluid, weighted by their
-/// [`footprint_cover`], added to the particle's
-/// `terms` (density and ground already in), and each body's impulse
-/// J = -m omega lambda grad_b / dt at the face point, lambda from the completed terms.
+/// below a bottom, in `x`'s column, slot by slot) as virtual fluid begun
+/// [`crate::PbfParams::body_shift`] behind the face, weighted by their [`footprint_cover`],
+/// added to the particle's `terms` (density and ground already in); each body's impulse
+/// J = -m dx_b / dt, dx_b = omega lambda grad_b, at the face point, lambda from the completed
+/// terms; and the shift of the particle's x_prev that leaves the water its share s of the push
+/// (`shares[owner - 1]`, [`WaterShare`]; FULL where missing) and s g dt of the body's weight.
 /// `mass` is the particle mass (kg), `dt` the substep (s).
 pub fn body_terms(
     l: &Layers,
     p: &FluidParams,
-    mass: f32,
-    dt: f32,
+    shares: &[WaterShare],
+    (mass, dt): (f32, f32),
     x: Vec3,
     terms: ConstraintTerms,
 ) -> BodyTerms {
@@ -172,8 +178,10 @@ pub fn body_terms(
         return BodyTerms {
             terms,
             impulses: Vec::new(),
+            prev_shift: Vec3::ZERO,
         };
     };
+    let shift = s.body_shift * p.spacing;
     let mut share = 1.0 - wall_density(x, p) / p.rest_density;
     if let Some((_, d)) = ground_plane(l, p, x) {
         share *= 1.0 - boundary_fraction(d, p);
@@ -187,8 +195,8 @@ pub fn body_terms(
             continue;
         };
         let cover = footprint_cover(l, p, x - m.offset, k, m.top.owner);
-        let phi = cover * density_fraction(d, p.h);
-        let gb = -share * cover * density_fraction_slope(d, p.h) * n;
+        let phi = cover * density_fraction(d + shift, p.h);
+        let gb = -share * cover * density_fraction_slope(d + shift, p.h) * n;
         t.rho += p.rest_density * share * phi;
         t.grad += gb;
         share *= 1.0 - phi;
@@ -196,17 +204,33 @@ pub fn body_terms(
     }
     let lambda = t.lambda(p.rest_density, pbf2013::epsilon(p, s));
     let mut impulses = Vec::new();
+    let mut prev_shift = Vec3::ZERO;
+    let support_share = 1.0 / s.iterations.max(1) as f32;
     if lambda != 0.0 {
         for (owner, gb, at) in near {
-            let j = -mass * s.over_relaxation * lambda * gb / dt;
+            let dxb = s.over_relaxation * lambda * gb;
+            let j = -mass * dxb / dt;
             if !j.is_finite() {
                 continue;
             }
-            let com = l.bodies[owner as usize - 1].centre();
-            impulses.push((owner, j, (at - com).cross(j)));
+            let body = &l.bodies[owner as usize - 1];
+            impulses.push((owner, j, (at - body.centre()).cross(j)));
+            let ws = Vec3::from_array(
+                shares
+                    .get(owner as usize - 1)
+                    .copied()
+                    .unwrap_or_default()
+                    .linear,
+            );
+            let g = Vec3::from_slice(&body.gravity[..3]);
+            prev_shift += (Vec3::ONE - ws) * dxb - ws * g * (dt * dt * support_share);
         }
     }
-    BodyTerms { terms: t, impulses }
+    BodyTerms {
+        terms: t,
+        impulses,
+        prev_shift,
+    }
 }
 
 /// The GPU kernels, over the fluid's read-write group and the heightmap's group.

@@ -113,6 +113,9 @@ pub struct PbfSpec {
     /// Where the fixed boundaries' virtual fluid begins, in spacings in front of their faces
     /// ([`PbfParams::boundary_shift`]).
     pub boundary_shift: Option<f32>,
+    /// Where moving bodies' virtual fluid begins, in spacings behind their faces
+    /// ([`PbfParams::body_shift`]).
+    pub body_shift: Option<f32>,
     /// Speed limit of the water (m/s, [`PbfParams::max_speed`]; left out: its default,
     /// [`crate::sph::pbf2013::DEFAULT_MAX_SPEED`]).
     pub max_speed: Option<f32>,
@@ -319,6 +322,7 @@ impl Scene {
                     xsph: s.xsph.unwrap_or(base.xsph),
                     wall_friction: s.wall_friction.unwrap_or(base.wall_friction),
                     boundary_shift: s.boundary_shift.unwrap_or(base.boundary_shift),
+                    body_shift: s.body_shift.unwrap_or(base.body_shift),
                     max_speed: s.max_speed.or(base.max_speed),
                     ..base
                 })

@@ -67,10 +67,8 @@ impl GridSpec {
             return None;
         }
         let scale = Vec3::new(self.inv_cell_x, self.inv_cell, self.inv_cell);
-        let g = ((p - self.min) * scale).clamp(
-            Vec3::ZERO,
-            Vec3::new(nx as f32, ny as f32, nz as f32),
-        );
+        let g =
+            ((p - self.min) * scale).clamp(Vec3::ZERO, Vec3::new(nx as f32, ny as f32, nz as f32));
         let slack = self.near_slack();
         let gap = |g: f32, c: u32, d: i32| match d.signum() {
             1 => (c as i32 + d) as f32 - g,

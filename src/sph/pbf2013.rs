@@ -76,8 +76,14 @@ pub struct PbfParams {
     /// `tests/pbf_column.rs`), but the walls' friction is calibrated at 0: with 0.035 a
     /// quasi-2D dam break 4 particles deep runs 12 % ahead of Martin and Moyce early on, and
     /// the 18 /s that brings it back within 10 % unsettles a floating box (README, model and
-    /// limits). Moving bodies' faces keep their virtual fluid at the face.
+    /// limits). Moving bodies' faces have their own, [`PbfParams::body_shift`].
     pub boundary_shift: f32,
+    /// How far behind a moving body's faces its virtual fluid begins, as a fraction of the
+    /// spacing (0..=1): its terms are taken at d + shift (`coupling::support::body_terms`), so
+    /// that the water meets the face itself. 0.25 (the default) floats the 500 kg/m^3 box of
+    /// `tests/buoyancy.rs` at 0.053 m against Archimedes' 0.05 and its 800 kg/m^3 ball
+    /// within 0.014 m of its draft; 0.5 floated the box 0.006 m deeper, 0 the ball shallower.
+    pub body_shift: f32,
     /// Speed limit (m/s; 0.01..=1e4): each substep's final velocity is clamped to |v| <=
     /// max_speed ([`clamp_speed`], last in `pbf_velocity.wgsl`). The default,
     /// [`DEFAULT_MAX_SPEED`], is a guard far above what game water reaches (the benchmark
@@ -112,6 +118,7 @@ impl Default for PbfParams {
             over_relaxation: 1.0,
             wall_friction: WALL_FRICTION,
             boundary_shift: 0.0,
+            body_shift: 0.25,
             max_speed: Some(DEFAULT_MAX_SPEED),
         }
     }
@@ -130,6 +137,7 @@ impl PbfParams {
         in_range("pbf.xsph", self.xsph, 0.0, 1.0)?;
         in_range("pbf.over_relaxation", self.over_relaxation, 0.1, 2.0)?;
         in_range("pbf.boundary_shift", self.boundary_shift, 0.0, 0.5)?;
+        in_range("pbf.body_shift", self.body_shift, 0.0, 1.0)?;
         if let Some(v) = self.max_speed {
             in_range("pbf.max_speed", v, 0.01, 1.0e4)?;
         }
