@@ -201,6 +201,25 @@ impl FluidParams {
         }
     }
 
+    /// Distance behind a moving body's face where its virtual fluid begins (m):
+    /// [`PbfParams::body_shift`] spacings under PBF, 0 under WCSPH (no virtual fluid there).
+    pub fn body_shift(&self) -> f32 {
+        match self.solver {
+            Solver::Pbf(s) => s.body_shift * self.spacing,
+            Solver::Wcsph => 0.0,
+        }
+    }
+
+    /// Water a moving body meets per PBF support term, in particles: 1 / iterations (each
+    /// iteration counts the particles supporting the body again); 0 under WCSPH, which has
+    /// none.
+    pub fn support_share(&self) -> f32 {
+        match self.solver {
+            Solver::Pbf(s) => 1.0 / s.iterations.max(1) as f32,
+            Solver::Wcsph => 0.0,
+        }
+    }
+
     /// Particle mass m (kg).
     pub fn particle_mass(&self) -> f32 {
         self.mass

@@ -4,9 +4,9 @@
 // through it with the texel's unit normal n (into the water), at distance d = gap |n_y| from
 // the face itself (prelude `body_face`; C.radius, the gap the contact pass keeps, 0 by
 // default under PBF, is not part of the body). The virtual fluid begins C.body_shift behind
-// the face (`PbfParams::body_shift`, a quarter spacing by default): Phi(d + shift), so that the
-// water meets the face and the body displaces its own volume. Texels steeper than MIN_NY are left to the
-// contact pass. The plane stands for the body only where the body covers the kernel's reach:
+// the face (`FluidParams::body_shift`, a quarter spacing by default): Phi(d + shift), so that
+// the water meets the face and the body displaces its own volume. Texels steeper than MIN_NY
+// are left to the contact pass. The plane stands for the body only where the body covers the kernel's reach:
 // near the rim of its footprint (where air or free water lies beyond the face) it is weighted
 // by the cover c (prelude `footprint_cover`; without it the rim of a flat box counted water
 // where there is none, and a 500 kg/m^3 box floated at 70 % of its draft). Run after each

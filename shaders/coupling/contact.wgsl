@@ -251,8 +251,6 @@ fn resolve_contact(i: u32) {
         kept = (1.0 - s) * dh;
     }
     let v1 = vb + vr;
-    // Kept inside the closed walls (whose rule ran before this pass): a reflection off a body
-    // beside a wall can cross it. The body's impulse is what the body did, before this.
     // The water a moving body meets carries that body's weight with it: the body update gives
     // the body s g dt of its gravity (body_update.wgsl), and the rest, (1 - s) m g dt =
     // s m_w g dt, reaches the water as s g dt on each particle it met (the body's impulse
@@ -261,6 +259,8 @@ fn resolve_contact(i: u32) {
     if owner != 0u {
         carry = s * bodies[owner - 1u].gravity.xyz * state.dt;
     }
+    // Kept inside the closed walls (whose rule ran before this pass): a reflection off a body
+    // beside a wall can cross it. The body's impulse is what the body did, before this.
     let dw = clamp_to_walls(d, P);
     var vw = v1 + carry;
     for (var a = 0u; a < 3u; a++) {

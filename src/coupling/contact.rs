@@ -378,11 +378,7 @@ pub fn contact_cpu(
     }
     let carry = match owner {
         0 => Vec3::ZERO,
-        o => {
-            Vec3::from_array(share.linear)
-                * Vec3::from_slice(&bodies[o as usize - 1].gravity[..3])
-                * m.dt
-        }
+        o => share.scale(Vec3::from_slice(&bodies[o as usize - 1].gravity[..3])) * m.dt,
     };
     inside_walls(d, v1 + carry, p)
 }

@@ -34,11 +34,10 @@ pub struct ContactParams {
     /// Friction rate k of the water on moving bodies (1/s; `body_friction.wgsl`).
     pub friction: f32,
     /// Weight of one of PBF's body-support terms in the water a body meets in a substep:
-    /// 1 / iterations (each iteration counts the particles supporting the body again); 0 under
-    /// WCSPH, which has none.
+    /// [`FluidParams::support_share`].
     pub support_share: f32,
-    /// Depth behind a moving body's face where its virtual fluid begins under PBF (m):
-    /// [`crate::PbfParams::body_shift`] spacings; 0 under WCSPH, which has none.
+    /// Depth behind a moving body's face where its virtual fluid begins (m):
+    /// [`FluidParams::body_shift`].
     pub body_shift: f32,
 }
 
@@ -60,14 +59,8 @@ impl ContactParams {
                 Solver::Wcsph => 0.0,
                 Solver::Pbf(_) => super::contact::BODY_FRICTION,
             }),
-            support_share: match p.solver {
-                Solver::Wcsph => 0.0,
-                Solver::Pbf(s) => 1.0 / s.iterations.max(1) as f32,
-            },
-            body_shift: match p.solver {
-                Solver::Wcsph => 0.0,
-                Solver::Pbf(s) => s.body_shift * p.spacing,
-            },
+            support_share: p.support_share(),
+            body_shift: p.body_shift(),
         }
     }
 }

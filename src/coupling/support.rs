@@ -160,7 +160,7 @@ pub fn body_face(l: &Layers, p: &FluidParams, x: Vec3, m: &Moving) -> Option<(Ve
 
 /// CPU twin of `body_constraint`: the moving bodies' faces within h of `x` (above a top or
 /// below a bottom, in `x`'s column, slot by slot) as virtual fluid begun
-/// [`crate::PbfParams::body_shift`] behind the face, weighted by their [`footprint_cover`],
+/// [`FluidParams::body_shift`] behind the face, weighted by their [`footprint_cover`],
 /// added to the particle's `terms` (density and ground already in); each body's impulse
 /// J = -m dx_b / dt, dx_b = omega lambda grad_b, at the face point, lambda from the completed
 /// terms; and the shift of the particle's x_prev that leaves the water its share s of the push
@@ -181,7 +181,7 @@ pub fn body_terms(
             prev_shift: Vec3::ZERO,
         };
     };
-    let shift = s.body_shift * p.spacing;
+    let shift = p.body_shift();
     let mut share = 1.0 - wall_density(x, p) / p.rest_density;
     if let Some((_, d)) = ground_plane(l, p, x) {
         share *= 1.0 - boundary_fraction(d, p);
@@ -205,7 +205,7 @@ pub fn body_terms(
     let lambda = t.lambda(p.rest_density, pbf2013::epsilon(p, s));
     let mut impulses = Vec::new();
     let mut prev_shift = Vec3::ZERO;
-    let support_share = 1.0 / s.iterations.max(1) as f32;
+    let support_share = p.support_share();
     if lambda != 0.0 {
         for (owner, gb, at) in near {
             let dxb = s.over_relaxation * lambda * gb;
@@ -215,15 +215,10 @@ pub fn body_terms(
             }
             let body = &l.bodies[owner as usize - 1];
             impulses.push((owner, j, (at - body.centre()).cross(j)));
-            let ws = Vec3::from_array(
-                shares
-                    .get(owner as usize - 1)
-                    .copied()
-                    .unwrap_or_default()
-                    .linear,
-            );
-            let g = Vec3::from_slice(&body.gravity[..3]);
-            prev_shift += (Vec3::ONE - ws) * dxb - ws * g * (dt * dt * support_share);
+            let share = shares.get(owner as usize - 1).copied().unwrap_or_default();
+            let weight = share.scale(Vec3::from_slice(&body.gravity[..3]));
+            prev_shift += (Vec3::ONE - Vec3::from_array(share.linear)) * dxb
+                - weight * (dt * dt * support_share);
         }
     }
     BodyTerms {

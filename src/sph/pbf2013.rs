@@ -82,7 +82,9 @@ pub struct PbfParams {
     /// spacing (0..=1): its terms are taken at d + shift (`coupling::support::body_terms`), so
     /// that the water meets the face itself. 0.25 (the default) floats the 500 kg/m^3 box of
     /// `tests/buoyancy.rs` at 0.053 m against Archimedes' 0.05 and its 800 kg/m^3 ball
-    /// within 0.014 m of its draft; 0.5 floated the box 0.006 m deeper, 0 the ball shallower.
+    /// within 0.014 m of its draft (before the contacts' water carried its share of a body's
+    /// weight, 0.5 floated the box 0.006 m deeper than 0.25, and 0.25 the ball 0.005 m
+    /// shallower than 0.5).
     pub body_shift: f32,
     /// Speed limit (m/s; 0.01..=1e4): each substep's final velocity is clamped to |v| <=
     /// max_speed ([`clamp_speed`], last in `pbf_velocity.wgsl`). The default,
@@ -205,8 +207,9 @@ pub fn list_len(p: &FluidParams) -> u32 {
     ((2.0 * rest / 4.0).ceil().clamp(2.0, 1.0e8) as u32) * 4
 }
 
-/// The neighbour lists the substep's passes read (written by `pbf_density.wgsl`'s listing sweep): for every particle
-/// of `sorted` (positions in grid order), the sorted indices j != i with |x_i - x_j| < h, in
+/// The neighbour lists the substep's passes read (written by `pbf_density.wgsl`'s listing
+/// sweep): for every particle of `sorted` (positions in grid order), the sorted indices j != i
+/// with |x_i - x_j| < h, in
 /// the grid's visiting order ([`NeighbourGrid::for_each_neighbour`]). Uncapped: the GPU keeps
 /// the first [`list_len`].
 pub fn neighbour_lists(grid: &NeighbourGrid, sorted: &[Vec3], p: &FluidParams) -> Vec<Vec<u32>> {
