@@ -29,7 +29,7 @@ fn body_support_matches_cpu() {
         support.add_solid_density(frame, f, raster)
     });
     let t0 = f.debug_read().unwrap();
-    let changed = common::bodies::lambdas_follow_terms(&swept, &t0, &p);
+    let changed = common::lambdas_follow_terms(&swept, &t0, &p);
     eprintln!("the ground changed {changed} lambdas");
     assert!(changed > 50, "the ground changed only {changed} lambdas");
     // For this pass the bodies weigh 1000 times as much: the water's share of a body's weight,
@@ -104,7 +104,7 @@ fn body_support_matches_cpu() {
         moved_prev > 100,
         "only {moved_prev} particles' starts moved"
     );
-    let changed = common::bodies::lambdas_follow_terms(&t0, &t1, &p);
+    let changed = common::lambdas_follow_terms(&t0, &t1, &p);
     eprintln!("the bodies changed {changed} lambdas");
     assert!(changed > 100, "the bodies changed only {changed} lambdas");
     // A texel lookup right at a texel edge may round the other way: 0.5 % may differ.

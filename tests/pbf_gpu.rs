@@ -234,23 +234,8 @@ fn check_chain(
         lambdas > 100,
         "only {lambdas} compressed particles: the test did not test lambda"
     );
-    // The sweep writes lambda from its own terms (the CPU's formula on the GPU's terms, the
-    // same f32 operations but for a fused multiply-add: 1e-5 of it).
-    let eps = pbf2013::epsilon(p, s);
-    for i in 0..x.len() {
-        let own = pbf2013::ConstraintTerms {
-            rho: d.density[i],
-            grad: v3(&d.accel[i]),
-            others: d.accel[i][3],
-            neighbours: d.neighbours[i],
-        }
-        .lambda(p.rest_density, eps);
-        assert!(
-            (d.lambda[i] - own).abs() <= 1e-5 * own.abs() + 1e-12,
-            "lambda of {i}: gpu {} cpu {own}",
-            d.lambda[i]
-        );
-    }
+    // The sweep writes lambda from its own terms.
+    common::lambdas_match_terms(&d, p);
 
     // The predicted velocities (no stage since the prediction changed them).
     let predicted: Vec<Vec3> = d.vel.iter().map(v3).collect();

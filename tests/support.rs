@@ -206,7 +206,7 @@ fn support_terms_and_body_update_match_cpu() {
     );
     // (This band is too sparse to be compressed, so its lambdas stay 0: the ground's lambdas
     // are tested in tests/body_support.rs, whose water is.)
-    common::bodies::lambdas_follow_terms(&t0, &t1, &pp);
+    common::lambdas_follow_terms(&t0, &t1, &pp);
     // Forces: the added acceleration.
     f.debug_stages(dt, &[Stage::Forces]).unwrap();
     let a0 = f.debug_read().unwrap();

@@ -4,10 +4,8 @@
 
 use cascata::coupling::contact::ContactSettings;
 use cascata::coupling::gpu_bodies::{BodyBuffers, BodyGpu, WaterShare};
-use cascata::fluid::DebugArrays;
 use cascata::gpu::Gpu;
 use cascata::heightmap::{HeightmapRaster, HeightmapSpec, Layers, Texel};
-use cascata::sph::pbf2013::ConstraintTerms;
 use cascata::{Domain, FluidParams, GpuFluid, Solver};
 use glam::Vec3;
 use rand::Rng;
@@ -185,35 +183,4 @@ pub fn shares_agree(got: &WaterShare, want: &WaterShare, scale: f32) -> bool {
         && (got.spin - want.spin).abs() <= 1e-6
         && (v(got.owed) - v(want.owed)).abs().max_element() <= 2e-6 + 1e-5 * scale
         && (got.carried - want.carried).abs() <= 1e-6 * (1.0 + want.carried)
-}
-
-/// Every particle's lambda after a solids pass is the one its stored terms give, the pass
-/// having written it again where it added to them (the correction reads lambda, not the
-/// terms): the CPU's formula on the GPU's density and terms, within 1e-5 of it (the same f32
-/// operations but for a fused multiply-add). Returns how many lambdas the pass changed.
-pub fn lambdas_follow_terms(before: &DebugArrays, after: &DebugArrays, p: &FluidParams) -> usize {
-    let Solver::Pbf(s) = &p.solver else {
-        panic!("lambda is PBF's");
-    };
-    let eps = cascata::sph::pbf2013::epsilon(p, s);
-    let n = after.count as usize;
-    assert_eq!(after.lambda.len(), before.lambda.len());
-    for i in 0..n {
-        let t = &after.accel[i];
-        let own = ConstraintTerms {
-            rho: after.density[i],
-            grad: Vec3::new(t[0], t[1], t[2]),
-            others: t[3],
-            neighbours: after.neighbours[i],
-        }
-        .lambda(p.rest_density, eps);
-        assert!(
-            (after.lambda[i] - own).abs() <= 1e-5 * own.abs() + 1e-12,
-            "lambda of {i}: gpu {} from its terms {own}",
-            after.lambda[i]
-        );
-    }
-    (0..n)
-        .filter(|&i| after.lambda[i] != before.lambda[i])
-        .count()
 }

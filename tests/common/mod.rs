@@ -5,6 +5,8 @@ pub mod bodies;
 pub mod heightmap;
 pub mod world;
 
+use cascata::fluid::DebugArrays;
+use cascata::sph::pbf2013::ConstraintTerms;
 use cascata::{Domain, FluidParams, Gpu, GpuFluid, OpenSides, Solver};
 use glam::Vec3;
 use rand::rngs::StdRng;
@@ -191,4 +193,40 @@ pub fn random_fluid(
     let mut f = GpuFluid::new(&gpu, p).unwrap();
     f.spawn(&pos, &vel).unwrap();
     (f, p, pos, vel)
+}
+
+/// Every particle's lambda in `d` is the one its stored terms give (the CPU's formula on the
+/// GPU's density and terms, within 1e-5 of it: the same f32 operations but for a fused
+/// multiply-add).
+pub fn lambdas_match_terms(d: &DebugArrays, p: &FluidParams) {
+    let Solver::Pbf(s) = &p.solver else {
+        panic!("lambda is PBF's");
+    };
+    let eps = cascata::sph::pbf2013::epsilon(p, s);
+    for i in 0..d.count as usize {
+        let t = &d.accel[i];
+        let own = ConstraintTerms {
+            rho: d.density[i],
+            grad: Vec3::new(t[0], t[1], t[2]),
+            others: t[3],
+            neighbours: d.neighbours[i],
+        }
+        .lambda(p.rest_density, eps);
+        assert!(
+            (d.lambda[i] - own).abs() <= 1e-5 * own.abs() + 1e-12,
+            "lambda of {i}: gpu {} from its terms {own}",
+            d.lambda[i]
+        );
+    }
+}
+
+/// Every particle's lambda after a solids pass is the one its stored terms give, the pass
+/// having written it again where it added to them (the correction reads lambda, not the
+/// terms; [`lambdas_match_terms`]). Returns how many lambdas the pass changed.
+pub fn lambdas_follow_terms(before: &DebugArrays, after: &DebugArrays, p: &FluidParams) -> usize {
+    assert_eq!(after.lambda.len(), before.lambda.len());
+    lambdas_match_terms(after, p);
+    (0..after.count as usize)
+        .filter(|&i| after.lambda[i] != before.lambda[i])
+        .count()
 }
