@@ -70,8 +70,7 @@ fn pbf_passes_match_cpu() {
         };
         let dt = r.random_range(5e-4..2e-3);
         // Both spreads of the list sweeps: one invocation a particle, and LANES of them; the
-        // correction and the velocity update in frames of their own, and in one frame, where
-        // the update reads the corrected positions in the scratch array and writes them home.
+        // correction and the velocity update in frames of their own, and in one frame.
         for rows in [Rows::Whole, Rows::Split] {
             for together in [false, true] {
                 let (mut f, p, pos, vel) =
@@ -166,8 +165,7 @@ fn a_crowded_particle_keeps_its_first_neighbours() {
 }
 
 /// The chain predict, grid, density, correction, velocity against the CPU twins; with
-/// `together` the correction and the velocity update in one frame (the positions the
-/// correction leaves in the scratch array go home through the update, not a copy stage).
+/// `together` the correction and the velocity update in one frame.
 fn check_chain(
     f: &mut cascata::GpuFluid,
     p: &FluidParams,
@@ -306,9 +304,9 @@ fn check_chain(
     }
 }
 
-/// The Jacobi iterations alternate between the particle array and the scratch one, with no
-/// copy between them: k of them in one frame (k from 2 to 5, so the last lands in either
-/// array) against the CPU twin's k iterations over the same neighbour lists. Each iteration
+/// The Jacobi iterations correct the positions in place, each reading its neighbours'
+/// positions from the density sweep's copy beside their lambdas: k of them in one frame (k
+/// from 2 to 5) against the CPU twin's k iterations over the same neighbour lists. Each iteration
 /// carries the single pass's 1e-3 of its largest correction (check_chain), so the bound is
 /// 2e-3 of the sum of the iterations' largest corrections, plus 1e-5 m of rounding.
 #[test]
@@ -452,12 +450,11 @@ fn iterations_match_cpu(solver: Solver, dt: f32, k: usize, rows: Rows) {
     }
 }
 
-/// Inside PBF's iterations the latest positions alternate between the particle array and the
-/// scratch one, and the solids' passes read them where the last correction left them
-/// (`GpuFluid::access_group`): one frame of correction, density and the solids' terms (the
-/// positions then in the scratch array) against twin water, built from the same draws, whose
-/// frame ends after the correction (the positions copied back) before the density and the
-/// solids' terms: the same positions, densities, terms, lambdas and impulses, bit for bit.
+/// Inside PBF's iterations the solids' passes read the positions the last correction left
+/// (`GpuFluid::access_group`): one frame of correction, density and the solids' terms against
+/// twin water, built from the same draws, whose frame ends after the correction before the
+/// density and the solids' terms: the same positions, densities, terms, lambdas and impulses,
+/// bit for bit.
 #[test]
 fn the_solids_read_the_positions_where_the_correction_left_them() {
     let gpu = common::gpu();

@@ -5,9 +5,10 @@
 //   with s_corr = -k w (W_poly6(r) / W_poly6(dq))^n / S0 (w = state.scorr_scale, (dt / nominal)^2
 //   in a substep the speed rule shortened, else 1) and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
-// then x* + dx moved back inside the closed walls, into `out`: the scratch array when `pos` is
-// the particle array, the particle array when `pos` is the scratch array (the iterations
-// alternate between them; pbf_commit.wgsl copies back after an odd count).
+// then x* + dx moved back inside the closed walls, in place: each invocation reads its own
+// particle's position and writes it, and takes its neighbours' x*_j and lambda_j from `lambda`
+// (one load; the density sweep wrote x*_j there beside lambda_j), so the correction needs no
+// second position array.
 // The sum runs over the substep's neighbour lists (written by pbf_density.wgsl's listing sweep).
 // A non-finite correction is dropped. The substep's last correction (RAW) also writes each
 // particle's raw velocity v_i = (x*_i - x_i) / dt (m/s) from its corrected position and its
@@ -22,16 +23,15 @@ override RAW: bool = false;
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> lambda: array<f32>;
+@group(0) @binding(2) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> lambda: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> terms: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> out: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> list: array<u32>;
-@group(0) @binding(7) var<storage, read> list_count: array<u32>;
-@group(0) @binding(8) var<storage, read_write> state: SimState;
-@group(0) @binding(9) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(10) var<storage, read> density: array<f32>;
-@group(0) @binding(11) var<storage, read_write> raw: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> list: array<u32>;
+@group(0) @binding(6) var<storage, read> list_count: array<u32>;
+@group(0) @binding(7) var<storage, read_write> state: SimState;
+@group(0) @binding(8) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> density: array<f32>;
+@group(0) @binding(10) var<storage, read_write> raw: array<vec4<f32>>;
 
 // The correction's sums over list entries first, first + step, ... of particle i (multiplier
 // li): sum_j (li + lambda_j + s_corr) grad W and sum_j grad W, both times m / rho0.
@@ -47,7 +47,8 @@ fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Cor
     let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
-        let d = xi - pos[j].xyz;
+        let xl = lambda[j];
+        let d = xi - xl.xyz;
         let r2 = dot(d, d);
         if r2 < P.h2 {
             let g = pbf_grad(i, j, d, r2, P) * scale;
@@ -56,14 +57,14 @@ fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Cor
             for (var e = 0u; e < SCORR_N; e++) {
                 s *= q * q * q;
             }
-            c.dx += (li + lambda[j] - k_s * s) * g;
+            c.dx += (li + xl.w - k_s * s) * g;
             c.own += g;
         }
     }
     return c;
 }
 
-// x* + dx of particle i from its sums, moved back inside the closed walls, into `out`.
+// x* + dx of particle i from its sums, moved back inside the closed walls, in place.
 fn store_corrected(i: u32, xi: vec3<f32>, li: f32, c: Correction) {
     let dx = P.omega * (c.dx + li * (terms[i].xyz - c.own));
     var x = xi + dx;
@@ -71,7 +72,7 @@ fn store_corrected(i: u32, xi: vec3<f32>, li: f32, c: Correction) {
         x = xi;
     }
     let xo = clamp_to_walls(x, P);
-    out[i] = vec4<f32>(xo, pos[i].w);
+    pos[i] = vec4<f32>(xo, pos[i].w);
     if RAW {
         // pbf_velocity.wgsl's `raw_velocity`, the same f32 operations.
         raw[i] = vec4<f32>((xo - prev[i].xyz) * (1.0 / state.dt), density[i]);
@@ -89,7 +90,7 @@ fn pbf_correct(
         return;
     }
     let xi = pos[i].xyz;
-    let li = lambda[i];
+    let li = lambda[i].w;
     store_corrected(i, xi, li, correction_sums(i, xi, li, 0u, 1u));
 }
 
@@ -112,7 +113,7 @@ fn pbf_correct_lanes(
     var li = 0.0;
     if valid {
         xi = pos[id.i].xyz;
-        li = lambda[id.i];
+        li = lambda[id.i].w;
         c = correction_sums(id.i, xi, li, id.part, LANES);
     }
     part_dx[lid] = c.dx;

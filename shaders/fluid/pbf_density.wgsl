@@ -4,7 +4,9 @@
 //   grad_i = d C_i / d x_i = (m / rho0) sum_j grad W_spiky(x_i - x_j) - sum_walls Phi'(d) n (1/m);
 //   others_i = sum_{j != i} |(m / rho0) grad W_spiky|^2 (1/m^2);
 // stored as density, neighbours and terms = (grad, others), with lambda_i from them (prelude
-// `pbf_lambda_of`): no pass runs between the density and the correction. A coupling pass
+// `pbf_lambda_of`) stored beside x*_i, (x*_i, lambda_i), so that the correction takes a
+// neighbour's position and multiplier in one load: no pass runs between the density and the
+// correction. A coupling pass
 // that adds the solids' share to a particle's terms (coupling/ground_support.wgsl,
 // body_support.wgsl) writes that particle's lambda again from them.
 // Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
@@ -24,7 +26,7 @@
 @group(0) @binding(6) var<storage, read_write> list: array<u32>;
 @group(0) @binding(7) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(8) var<storage, read_write> state: SimState;
-@group(0) @binding(9) var<storage, read_write> lambda: array<f32>;
+@group(0) @binding(9) var<storage, read_write> lambda: array<vec4<f32>>;
 
 // The sums of particle i: poly6 (without its factor), neighbours within h (itself included),
 // the constraint gradient over the neighbours and its squares.
@@ -57,7 +59,7 @@ fn store(i: u32, xi: vec3<f32>, s: Sums) {
     density[i] = rho;
     neighbours[i] = s.count;
     terms[i] = t;
-    lambda[i] = pbf_lambda_of(rho, t, P);
+    lambda[i] = vec4<f32>(xi, pbf_lambda_of(rho, t, P));
 }
 
 var<workgroup> wg_most: atomic<u32>;

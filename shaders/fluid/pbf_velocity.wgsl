@@ -11,10 +11,7 @@
 // (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
 // (written by pbf_density.wgsl's listing sweep). After the substep's last correction (RAW) the raw velocities and
 // densities come from `raw`, which that correction wrote (pbf_correct.wgsl), one load a
-// neighbour instead of three; else from the positions, the start and the densities. Where an
-// odd count of corrections left the positions in the scratch array (FROM_SCRATCH), the update
-// reads them there (`corrected`) and writes each particle's home, the copy pbf_commit.wgsl
-// would make, so the substep runs one dispatch fewer. CPU twin: `sph::pbf2013::velocities`, `xsph`,
+// neighbour instead of three; else from the positions, the start and the densities. CPU twin: `sph::pbf2013::velocities`, `xsph`,
 // `sph::walls::wall_friction`, `sph::pbf2013::clamp_speed`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
@@ -27,29 +24,9 @@
 @group(0) @binding(7) var<storage, read> list: array<u32>;
 @group(0) @binding(8) var<storage, read> list_count: array<u32>;
 @group(0) @binding(9) var<storage, read> raw: array<vec4<f32>>;
-@group(0) @binding(10) var<storage, read> corrected: array<vec4<f32>>;
 
 // Whether `raw` holds this substep's raw velocities (pbf_correct.wgsl), compiled in.
 override RAW: bool = false;
-// Whether the corrected positions are in `corrected` (the scratch array), compiled in.
-override FROM_SCRATCH: bool = false;
-
-// The corrected position (and flag) of particle j: where the last correction left it.
-fn x_at(j: u32) -> vec4<f32> {
-    if FROM_SCRATCH {
-        return corrected[j];
-    }
-    return pos[j];
-}
-
-// Particle i's corrected position home into the particle array (FROM_SCRATCH), before its
-// flags are set there; every particle below the count, as pbf_commit.wgsl copies.
-fn commit(i: u32) {
-    if FROM_SCRATCH {
-        pos[i] = corrected[i];
-    }
-}
-
 var<workgroup> wg_vmax: atomic<u32>;
 
 // v_i = (x*_i - x_i) / dt of particle i (m/s).
@@ -57,7 +34,7 @@ fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
     if RAW {
         return raw[i].xyz;
     }
-    return (x_at(i).xyz - prev[i].xyz) * inv_dt;
+    return (pos[i].xyz - prev[i].xyz) * inv_dt;
 }
 
 // XSPH's sum over list entries first, first + step, ... of particle i:
@@ -67,7 +44,7 @@ fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step:
     let n = list_kept(list_count[i], P);
     for (var k = first; k < n; k += step) {
         let j = list[list_word(i, k, P)];
-        let xj = x_at(j).xyz;
+        let xj = pos[j].xyz;
         let d = xi - xj;
         let r2 = dot(d, d);
         if r2 < P.h2 {
@@ -158,13 +135,9 @@ fn pbf_velocity(
 ) {
     let i = linear_id(wid, nwg, lid);
     var vmax = 0.0;
-    let inside = i < cell_start[P.num_cells];
-    if inside {
-        commit(i);
-    }
-    if inside && x_at(i).w == FLAG_ALIVE {
+    if i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE {
         let inv_dt = 1.0 / state.dt;
-        let xi = x_at(i).xyz;
+        let xi = pos[i].xyz;
         let vi = raw_velocity(i, inv_dt);
         let v = finish_velocity(i, xi, vi, xsph_sum(i, xi, vi, inv_dt, 0u, 1u));
         vmax = rule_speed(i, v);
@@ -184,23 +157,19 @@ fn pbf_velocity_lanes(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let id = lane_id(wid, nwg, lid);
-    let inside = id.i < cell_start[P.num_cells];
-    let valid = inside && x_at(id.i).w == FLAG_ALIVE;
+    let valid = id.i < cell_start[P.num_cells] && pos[id.i].w == FLAG_ALIVE;
     let inv_dt = 1.0 / state.dt;
     var xi = vec3<f32>(0.0);
     var vi = vec3<f32>(0.0);
     var dv = vec3<f32>(0.0);
     if valid {
-        xi = x_at(id.i).xyz;
+        xi = pos[id.i].xyz;
         vi = raw_velocity(id.i, inv_dt);
         dv = xsph_sum(id.i, xi, vi, inv_dt, id.part, LANES);
     }
     part_dv[lid] = dv;
     workgroupBarrier();
     var vmax = 0.0;
-    if inside && id.part == 0u {
-        commit(id.i);
-    }
     if valid && id.part == 0u {
         for (var q = 1u; q < LANES; q++) {
             dv += part_dv[id.lp + q * PER_LANE_GROUP];

@@ -220,11 +220,12 @@ pub(crate) struct FluidBuffers {
     /// Acceleration (m/s^2) in sorted order (Müller 2003); under PBF the constraint terms of
     /// the current iteration: d C_i / d x_i (1/m) and sum_j |d C_i / d x_j|^2 (1/m^2).
     pub(crate) accel: GpuArray<[f32; 4]>,
-    /// PBF: the substep's start positions before the grid (unsorted), then each iteration's
-    /// corrected positions before they are copied back (m).
+    /// PBF: the substep's start positions before the grid (unsorted, m).
     pub(crate) scratch: GpuArray<[f32; 4]>,
-    /// PBF: lambda_i of the current iteration (m^2), from `density` and `accel`.
-    pub(crate) lambda: GpuArray<f32>,
+    /// PBF: each particle's position x*_i (m) and, in w, its lambda_i of the current iteration
+    /// (m^2, from `density` and `accel`), written by the density sweep, so that the
+    /// correction takes a neighbour's position and multiplier in one load.
+    pub(crate) lambda: GpuArray<[f32; 4]>,
     /// PBF: each particle's raw velocity (x* - x) / dt (m/s) and its density (kg/m^3, w) as
     /// the substep's last correction left them, for the velocity update's neighbour loads.
     pub(crate) raw: GpuArray<[f32; 4]>,
@@ -324,8 +325,6 @@ pub struct FluidGroups {
     access_layout: GroupLayout,
     read: [wgpu::BindGroup; 2],
     access: [wgpu::BindGroup; 2],
-    /// `access` with the scratch array as the positions (PBF, between two corrections).
-    access_in_scratch: [wgpu::BindGroup; 2],
 }
 
 impl FluidGroups {
@@ -353,7 +352,7 @@ impl FluidGroups {
                 v4,
                 Slot::read_write::<f32>(),
                 v4,
-                Slot::read_write::<f32>(),
+                v4,
             ],
         );
         let read = [0, 1].map(|c| {
@@ -367,14 +366,14 @@ impl FluidGroups {
                 ],
             )
         });
-        let access_over = |c: usize, pos: &wgpu::Buffer| {
+        let access = [0, 1].map(|c| {
             access_layout.bind_buffers(
                 gpu,
                 &[
                     b.params.raw(),
                     b.state.raw(),
                     b.cells.raw(),
-                    pos,
+                    b.pos[c].raw(),
                     b.vel[c].raw(),
                     b.prev.raw(),
                     b.density.raw(),
@@ -382,15 +381,12 @@ impl FluidGroups {
                     b.lambda.raw(),
                 ],
             )
-        };
-        let access = [0, 1].map(|c| access_over(c, b.pos[c].raw()));
-        let access_in_scratch = [0, 1].map(|c| access_over(c, b.scratch.raw()));
+        });
         Self {
             read_layout,
             access_layout,
             read,
             access,
-            access_in_scratch,
         }
     }
 
@@ -412,11 +408,5 @@ impl FluidGroups {
     /// The read-write group over particle array `cur`.
     pub(crate) fn access(&self, cur: usize) -> &wgpu::BindGroup {
         &self.access[cur]
-    }
-
-    /// The read-write group over particle array `cur` but for the positions, taken from the
-    /// scratch array.
-    pub(crate) fn access_in_scratch(&self, cur: usize) -> &wgpu::BindGroup {
-        &self.access_in_scratch[cur]
     }
 }

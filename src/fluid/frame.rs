@@ -15,12 +15,9 @@
 //!     build_grid                   counting sort of x* (the start x carried along)
 //!     per iteration:
 //!         compute_density          density, constraint gradients and lambda at x*
-//!         correct_positions        dx, walls; x* + dx into the other of the particle
-//!                                  and scratch arrays (the iterations alternate); the
-//!                                  last also (x* - x) / dt and rho for the velocities
-//!     update_velocities            x* back into the particle array if the last
-//!                                  correction left it in the scratch one;
-//!                                  v = (x* - x) / dt, XSPH
+//!         correct_positions        dx, walls; x* + dx in place; the last also
+//!                                  (x* - x) / dt and rho for the velocities
+//!     update_velocities            v = (x* - x) / dt, XSPH
 //! answer_queries                   water queries, their answers into a read-back ring
 //! end_frame                        statistics into the read-back ring, submit
 //! ```
@@ -180,10 +177,7 @@ impl GpuFluid {
 
     fn open(&mut self, dt: f32, substeps: u32, mode: StepMode) -> Frame {
         self.serial = self.serial.wrapping_add(1);
-        // A frame dropped unsubmitted left its corrections unrun: the particle array holds
-        // the latest positions.
-        self.in_scratch = false;
-        // Nor did it count into the cells.
+        // A frame dropped unsubmitted did not count into the cells.
         self.counted = false;
         let scope = self.gpu.scope();
         let frame = FrameGpu {
@@ -230,7 +224,6 @@ impl GpuFluid {
     /// already, and the grid starts from the scan: stages recorded between the two must not
     /// move the particles.
     pub fn build_grid(&mut self, frame: &mut Frame) {
-        self.settle_positions(frame);
         let (cur, upper) = (self.cur, self.upper);
         if !std::mem::take(&mut self.counted) {
             frame
@@ -254,21 +247,17 @@ impl GpuFluid {
     /// Stage: poly6 density and neighbour counts; under PBF also the density constraint's
     /// gradients and lambda, the first sweep after the grid writing the neighbour lists.
     pub fn compute_density(&mut self, frame: &mut Frame) {
-        let (cur, upper) = (self.cur, self.upper);
-        if self.lists_stale {
-            self.settle_positions(frame);
-        }
-        let (in_scratch, rows) = (self.in_scratch, self.rows());
+        let (cur, upper, rows) = (self.cur, self.upper, self.rows());
         self.raw_ready = false;
         match &self.pbf {
             Some(pbf) if self.lists_stale => {
                 self.lists_stale = false;
                 frame.rec.stage("pbf_density_listing", |p| {
-                    pbf.encode_density(p, cur, upper, true, false, rows)
+                    pbf.encode_density(p, cur, upper, true, rows)
                 })
             }
             Some(pbf) => frame.rec.stage("pbf_density", |p| {
-                pbf.encode_density(p, cur, upper, false, in_scratch, rows)
+                pbf.encode_density(p, cur, upper, false, rows)
             }),
             None => frame
                 .rec
@@ -284,7 +273,6 @@ impl GpuFluid {
         if self.counted {
             self.build_grid(frame);
         }
-        self.settle_positions(frame);
         if let Some(pbf) = &self.pbf {
             let (cur, upper) = (self.cur, self.upper);
             frame
@@ -295,12 +283,8 @@ impl GpuFluid {
     }
 
     /// Stage (PBF): one Jacobi correction of the density constraints from each particle's
-    /// lambda, the walls applied. The corrected positions go to the other of the particle
-    /// array and the scratch array, so the iterations alternate between the two (the later
-    /// density sweeps, the correction and [`GpuFluid::access_group`] follow them). Where the last
-    /// one left them in the scratch array (an odd iteration count), the velocity update reads
-    /// them there and writes them home; any other stage recorded after the iterations copies
-    /// them back first (no copy at an even count, instead of one an iteration).
+    /// lambda, the walls applied, in place (each particle reads its neighbours' positions
+    /// beside their lambdas, where the density sweep wrote them).
     ///
     /// The substep's last correction (its `frame.iterations()`-th since the grid) also writes
     /// each particle's raw velocity and density for [`GpuFluid::update_velocities`], which then
@@ -308,42 +292,24 @@ impl GpuFluid {
     /// move or reorder the particles.
     pub fn correct_positions(&mut self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
-            let (cur, upper, from_scratch) = (self.cur, self.upper, self.in_scratch);
-            let rows = self.rows();
+            let (cur, upper, rows) = (self.cur, self.upper, self.rows());
             self.corrections += 1;
             let last = self.corrections == frame.iterations();
             frame.rec.stage("pbf_correct", |p| {
-                pbf.encode_correct(p, cur, upper, from_scratch, last, rows)
+                pbf.encode_correct(p, cur, upper, last, rows)
             });
-            self.in_scratch = !from_scratch;
             self.raw_ready = last;
         }
     }
 
-    /// The positions back into the particle array where the last correction left them in the
-    /// scratch array: a dispatch (a buffer copy would end the frame's compute pass).
-    pub(super) fn settle_positions(&mut self, frame: &mut Frame) {
-        if let (Some(pbf), true) = (&self.pbf, self.in_scratch) {
-            let (cur, upper) = (self.cur, self.upper);
-            frame
-                .rec
-                .stage("pbf_commit", |p| pbf.encode_commit(p, cur, upper));
-        }
-        self.in_scratch = false;
-    }
-
     /// Stage (PBF): v = (x* - x) / dt with XSPH, escapes and non-finite particles flagged.
-    /// Where the last correction left the positions in the scratch array, the update reads
-    /// them there and writes them home (no copy stage of its own).
     pub fn update_velocities(&mut self, frame: &mut Frame) {
         if let Some(pbf) = &self.pbf {
             let (cur, upper, rows, raw) = (self.cur, self.upper, self.rows(), self.raw_ready);
-            let from_scratch = self.in_scratch;
             frame.rec.stage("pbf_velocity", |p| {
-                pbf.encode_velocity(p, cur, upper, raw, from_scratch, rows)
+                pbf.encode_velocity(p, cur, upper, raw, rows)
             });
         }
-        self.in_scratch = false;
         self.raw_ready = false;
     }
 
@@ -369,7 +335,6 @@ impl GpuFluid {
         if self.counted {
             self.build_grid(&mut frame);
         }
-        self.settle_positions(&mut frame);
         let serial = self.serial;
         self.ring
             .record(&self.gpu, frame.rec.tail(), self.bufs.state.raw(), serial);

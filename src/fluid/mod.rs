@@ -64,10 +64,6 @@ pub struct GpuFluid {
     /// PBF: the grid was rebuilt since the neighbour lists were written (the next density
     /// sweep writes them).
     lists_stale: bool,
-    /// PBF, inside a substep's iterations: the latest positions x* are in the scratch array
-    /// (a correction wrote them there), not in the particle array; the next correction writes
-    /// them back ([`GpuFluid::correct_positions`]).
-    in_scratch: bool,
     /// PBF: the predict recorded since the last grid counted the particles into the cells
     /// (the cell counts are not zero: the grid must follow, and starts from its scan).
     counted: bool,
@@ -141,7 +137,6 @@ impl GpuFluid {
                 crate::params::Solver::Wcsph => None,
             },
             lists_stale: true,
-            in_scratch: false,
             counted: false,
             corrections: 0,
             raw_ready: false,
@@ -219,13 +214,9 @@ impl GpuFluid {
         self.groups.read(self.cur)
     }
 
-    /// The read-write group over the particle arrays holding the latest data (inside PBF's
-    /// iterations, the positions where the last correction left them).
+    /// The read-write group over the particle arrays holding the latest data.
     pub fn access_group(&self) -> &wgpu::BindGroup {
-        match self.in_scratch {
-            false => self.groups.access(self.cur),
-            true => self.groups.access_in_scratch(self.cur),
-        }
+        self.groups.access(self.cur)
     }
 
     /// Sorted particle positions (`vec4<f32>`: xyz in m, w the flag, 0 alive), the first
@@ -458,7 +449,7 @@ impl GpuFluid {
         let g = &self.gpu;
         let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
         if self.pbf.is_some() {
-            lambda = self.bufs.lambda.read(g, n)?;
+            lambda = self.bufs.lambda.read(g, n)?.iter().map(|l| l[3]).collect();
             let (len, stride) = (
                 crate::sph::pbf2013::list_len(&self.params) as usize,
                 self.params.capacity as usize,

@@ -160,7 +160,6 @@ impl GpuFluid {
     /// the answers into the read-back ring (skipped, and said in the log, when every slot is
     /// still in flight).
     pub fn answer_queries(&mut self, frame: &mut Frame) {
-        self.settle_positions(frame);
         let q = &mut self.queries;
         if q.list.is_empty() {
             return;

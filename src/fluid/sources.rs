@@ -407,7 +407,6 @@ impl GpuFluid {
     /// poured during the last frame are appended where their flight has taken them. Nothing is
     /// recorded while the fluid has neither.
     pub fn run_sources(&mut self, frame: &mut Frame) {
-        self.settle_positions(frame);
         let time = frame.time();
         let n = self
             .sources

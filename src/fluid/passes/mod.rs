@@ -43,7 +43,7 @@ pub enum Rows {
 }
 
 /// The solver's passes (`shaders/fluid/NAME.wgsl`), by name.
-pub(crate) const SOURCES: [(&str, &str); 17] = [
+pub(crate) const SOURCES: [(&str, &str); 16] = [
     ("query", include_str!("../../../shaders/fluid/query.wgsl")),
     (
         "emit_reserve",
@@ -82,10 +82,6 @@ pub(crate) const SOURCES: [(&str, &str); 17] = [
     (
         "pbf_correct",
         include_str!("../../../shaders/fluid/pbf_correct.wgsl"),
-    ),
-    (
-        "pbf_commit",
-        include_str!("../../../shaders/fluid/pbf_commit.wgsl"),
     ),
     (
         "pbf_velocity",

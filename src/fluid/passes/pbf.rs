@@ -57,34 +57,19 @@ impl ParticlePass {
         }
     }
 
-    /// Bind groups of this pass over other buffers, for both parities.
-    fn bind<'b>(
-        &self,
-        gpu: &Gpu,
-        buffers: impl Fn(usize) -> Vec<&'b wgpu::Buffer>,
-    ) -> [wgpu::BindGroup; 2] {
-        [0, 1].map(|c| self.kernel.bind(gpu, &buffers(c)))
-    }
-
     fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.encode_over(pass, &self.groups, cur, upper, Rows::Whole);
+        self.encode_over(pass, cur, upper, Rows::Whole);
     }
 
-    /// [`ParticlePass::encode`] over groups made by [`ParticlePass::bind`], through the spread
-    /// kernel under [`Rows::Split`] where the pass has one.
-    fn encode_over(
-        &self,
-        pass: &mut wgpu::ComputePass<'_>,
-        groups: &[wgpu::BindGroup; 2],
-        cur: usize,
-        upper: u32,
-        rows: Rows,
-    ) {
+    /// [`ParticlePass::encode`] through the spread kernel under [`Rows::Split`] where the pass
+    /// has one.
+    fn encode_over(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, rows: Rows) {
+        let groups = &self.groups[cur];
         match (&self.spread, rows) {
             (Some((k, per_group)), Rows::Split) => {
-                k.dispatch(pass, &groups[cur], upper.div_ceil(*per_group) * WORKGROUP)
+                k.dispatch(pass, groups, upper.div_ceil(*per_group) * WORKGROUP)
             }
-            _ => self.kernel.dispatch(pass, &groups[cur], upper),
+            _ => self.kernel.dispatch(pass, groups, upper),
         }
     }
 }
@@ -95,19 +80,11 @@ pub(crate) struct PbfPasses {
     listing: ParticlePass,
     density: ParticlePass,
     correct: ParticlePass,
-    /// The later density sweeps and the correction with the scratch array as the positions:
-    /// the iterations alternate between the particle array and the scratch one.
-    density_in_scratch: [wgpu::BindGroup; 2],
-    correct_in_scratch: [wgpu::BindGroup; 2],
     /// The substep's last correction, which writes the raw velocities too.
     correct_last: ParticlePass,
-    correct_last_in_scratch: [wgpu::BindGroup; 2],
-    commit: ParticlePass,
-    /// The velocity update, reading the corrected positions in the particle array ([0]) or
-    /// in the scratch array, which it then writes home ([1]).
-    velocity: [ParticlePass; 2],
+    velocity: ParticlePass,
     /// The same reading the raw velocities the last correction wrote.
-    velocity_raw: [ParticlePass; 2],
+    velocity_raw: ParticlePass,
 }
 
 impl PbfPasses {
@@ -121,54 +98,28 @@ impl PbfPasses {
         let (rf, wf) = (Slot::read::<f32>(), Slot::read_write::<f32>());
         // Both density sweeps bind the same: the listing one writes the lists and the state;
         // both write lambda.
-        let density_over = |c: usize, scratch: bool| {
-            vec![
-                b.params.raw(),
-                b.cells.raw(),
-                if scratch {
-                    b.scratch.raw()
-                } else {
-                    b.pos[c].raw()
-                },
-                b.density.raw(),
-                b.neighbours.raw(),
-                b.accel.raw(),
-                b.list.raw(),
-                b.list_count.raw(),
-                b.state.raw(),
-                b.lambda.raw(),
-            ]
-        };
         let density = |entries| {
             ParticlePass::with_constants(
                 gpu,
                 "pbf_density",
                 entries,
-                &[uniform, ru, r4, wf, wu, w4, wu, wu, state, wf],
+                &[uniform, ru, r4, wf, wu, w4, wu, wu, state, w4],
                 &[("LIST_SHIFT", shift)],
-                |c| density_over(c, false),
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.density.raw(),
+                        b.neighbours.raw(),
+                        b.accel.raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                        b.state.raw(),
+                        b.lambda.raw(),
+                    ]
+                },
             )
-        };
-        let correct_over = |c: usize, scratch: bool| {
-            let (from, to) = if scratch {
-                (b.scratch.raw(), b.pos[c].raw())
-            } else {
-                (b.pos[c].raw(), b.scratch.raw())
-            };
-            vec![
-                b.params.raw(),
-                b.cells.raw(),
-                from,
-                b.lambda.raw(),
-                b.accel.raw(),
-                to,
-                b.list.raw(),
-                b.list_count.raw(),
-                b.state.raw(),
-                b.prev.raw(),
-                b.density.raw(),
-                b.raw.raw(),
-            ]
         };
         // The substep's last correction (`raw`) writes the raw velocities too.
         let correct_with = |raw: bool| {
@@ -176,33 +127,37 @@ impl PbfPasses {
                 gpu,
                 "pbf_correct",
                 ("pbf_correct", Some(("pbf_correct_lanes", PER_LANE_GROUP))),
-                &[uniform, ru, r4, rf, r4, w4, ru, ru, state, r4, rf, w4],
+                &[uniform, ru, w4, r4, r4, ru, ru, state, r4, rf, w4],
                 &[
                     ("SCORR_N", s.scorr_n as f64),
                     ("RAW", raw as u8 as f64),
                     ("LIST_SHIFT", shift),
                 ],
-                |c| correct_over(c, false),
+                |c| {
+                    vec![
+                        b.params.raw(),
+                        b.cells.raw(),
+                        b.pos[c].raw(),
+                        b.lambda.raw(),
+                        b.accel.raw(),
+                        b.list.raw(),
+                        b.list_count.raw(),
+                        b.state.raw(),
+                        b.prev.raw(),
+                        b.density.raw(),
+                        b.raw.raw(),
+                    ]
+                },
             )
         };
-        let (correct, correct_last) = (correct_with(false), correct_with(true));
-        let later = density(("pbf_density", Some(("pbf_density_lanes", PER_LANE_GROUP))));
-        let density_in_scratch = later.bind(gpu, |c| density_over(c, true));
-        let correct_in_scratch = correct.bind(gpu, |c| correct_over(c, true));
-        let correct_last_in_scratch = correct_last.bind(gpu, |c| correct_over(c, true));
-        // After the last correction (`raw`) the velocity update reads the raw velocities;
-        // `from_scratch`, the corrected positions in the scratch array, which it writes home.
-        let velocity_with = |raw: bool, from_scratch: bool| {
+        // After the last correction (`raw`) the velocity update reads the raw velocities.
+        let velocity_with = |raw: bool| {
             ParticlePass::with_constants(
                 gpu,
                 "pbf_velocity",
                 ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
-                &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4, r4],
-                &[
-                    ("RAW", raw as u8 as f64),
-                    ("FROM_SCRATCH", from_scratch as u8 as f64),
-                    ("LIST_SHIFT", shift),
-                ],
+                &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4],
+                &[("RAW", raw as u8 as f64), ("LIST_SHIFT", shift)],
                 |c| {
                     vec![
                         b.params.raw(),
@@ -215,7 +170,6 @@ impl PbfPasses {
                         b.list.raw(),
                         b.list_count.raw(),
                         b.raw.raw(),
-                        b.scratch.raw(),
                     ]
                 },
             )
@@ -246,22 +200,11 @@ impl PbfPasses {
                 },
             ),
             listing: density(("pbf_density_listing", None)),
-            density: later,
-            correct,
-            correct_last,
-            density_in_scratch,
-            correct_in_scratch,
-            correct_last_in_scratch,
-            commit: ParticlePass::new(gpu, "pbf_commit", &[uniform, ru, r4, w4], |c| {
-                vec![
-                    b.params.raw(),
-                    b.cells.raw(),
-                    b.scratch.raw(),
-                    b.pos[c].raw(),
-                ]
-            }),
-            velocity: [false, true].map(|from_scratch| velocity_with(false, from_scratch)),
-            velocity_raw: [false, true].map(|from_scratch| velocity_with(true, from_scratch)),
+            density: density(("pbf_density", Some(("pbf_density_lanes", PER_LANE_GROUP)))),
+            correct: correct_with(false),
+            correct_last: correct_with(true),
+            velocity: velocity_with(false),
+            velocity_raw: velocity_with(true),
         }
     }
 
@@ -272,62 +215,49 @@ impl PbfPasses {
     }
 
     /// Density and constraint gradients of particles `[cur]`: with `listing`, from the grid,
-    /// writing the neighbour lists (the first sweep after the grid, at the particle array);
-    /// else over the lists, at the positions in the scratch array when `in_scratch`.
+    /// writing the neighbour lists (the first sweep after the grid); else over the lists.
     pub(crate) fn encode_density(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
         listing: bool,
-        in_scratch: bool,
         rows: Rows,
     ) {
-        let (p, groups) = match (listing, in_scratch) {
-            (true, _) => (&self.listing, &self.listing.groups),
-            (false, false) => (&self.density, &self.density.groups),
-            (false, true) => (&self.density, &self.density_in_scratch),
+        let p = if listing {
+            &self.listing
+        } else {
+            &self.density
         };
-        p.encode_over(pass, groups, cur, upper, rows);
+        p.encode_over(pass, cur, upper, rows);
     }
 
-    /// Corrected positions of particles `[cur]`: from the particle array into the scratch
-    /// array, or, when `in_scratch`, from the scratch array back into the particle array;
-    /// with `last` (the substep's last correction) the raw velocities and densities too.
+    /// Corrected positions of particles `[cur]`, in place; with `last` (the substep's last
+    /// correction) the raw velocities and densities too.
     pub(crate) fn encode_correct(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
-        in_scratch: bool,
         last: bool,
         rows: Rows,
     ) {
-        let (p, groups) = match (last, in_scratch) {
-            (false, false) => (&self.correct, &self.correct.groups),
-            (false, true) => (&self.correct, &self.correct_in_scratch),
-            (true, false) => (&self.correct_last, &self.correct_last.groups),
-            (true, true) => (&self.correct_last, &self.correct_last_in_scratch),
+        let p = if last {
+            &self.correct_last
+        } else {
+            &self.correct
         };
-        p.encode_over(pass, groups, cur, upper, rows);
-    }
-
-    /// The corrected positions in the scratch array over particles `[cur]`.
-    pub(crate) fn encode_commit(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
-        self.commit.encode(pass, cur, upper);
+        p.encode_over(pass, cur, upper, rows);
     }
 
     /// Velocities from the substep's displacement, with XSPH; with `raw`, from the raw
-    /// velocities the substep's last correction wrote; with `from_scratch`, at the corrected
-    /// positions in the scratch array, which the pass writes into the particle array (the
-    /// copy [`PbfPasses::encode_commit`] would make).
+    /// velocities the substep's last correction wrote.
     pub(crate) fn encode_velocity(
         &self,
         pass: &mut wgpu::ComputePass<'_>,
         cur: usize,
         upper: u32,
         raw: bool,
-        from_scratch: bool,
         rows: Rows,
     ) {
         let p = if raw {
@@ -335,7 +265,6 @@ impl PbfPasses {
         } else {
             &self.velocity
         };
-        let p = &p[from_scratch as usize];
-        p.encode_over(pass, &p.groups, cur, upper, rows);
+        p.encode_over(pass, cur, upper, rows);
     }
 }
