@@ -230,58 +230,55 @@ fn a_floating_box_reads_at_rest_with_async_readback(solver: Solver) {
     //
     // Frame by frame what is left is the water's own noise: on a box held still at its draft
     // the water's force varies by 11 % (std) from frame to frame under PBF, 0.018 m/s of this
-    // 8 kg box's velocity, and the box's rocking, which is chaotic: released 1 or 3 mm aside,
-    // the same box read largest |v_y| 0.061, 0.127 and 0.236 m/s, spin 0.63-1.31 rad/s (PBF,
-    // max_move 0.5; one substep more in 150 frames is enough to change it). So three trials,
-    // released at the centre and 1 and 3 mm aside, and their median figures against bounds
-    // about 1.5x the measured medians (max_move 1.0: largest |v_y| 0.054 m/s, mean |v_y|
-    // 0.016, spin 0.40 rad/s since the support terms conserve momentum and the water carries
-    // its share of the body's weight, body_support.wgsl; before: 0.082, 0.024, 0.60; before
-    // the water kept only its share of a contact's push, body_update.wgsl: 0.119, 0.032,
-    // 1.14). Under PBF the bodies' friction
-    // (coupling::friction) keeps the box from drifting into the basin's wall: without it the
-    // box hit the wall, whose squeezed water threw it up (0.30 m/s). WCSPH, with no friction by
-    // default: 0.092 m/s largest, mean |v_y| 0.035, for the centre release (before the
-    // contacts' water carried its share of the weight: 0.103, 0.031; earlier 0.155, 0.044).
+    // 8 kg box's velocity, and the box's rocking, which is chaotic: any change to the water's
+    // rounding, or a release a millimetre aside, gives another trajectory. Over 14 releases
+    // 0-6 mm aside (two builds, session 31) the largest |v_y| of a trial's last second spread
+    // over 0.041-0.094 m/s, its mean |v_y| over 0.012-0.025 and its spin over 0.31-0.67
+    // rad/s, so a trial's largest frame (an extreme of 60) is no bound. Five releases, 0-4
+    // mm aside, and the frames of all five pooled: the 95th percentile of |v_y| and the mean
+    // |v_y|, and the median trial's spin, against bounds 1.5x what they read (p95 0.041 m/s,
+    // mean 0.016 m/s, spin 0.44 rad/s; with XSPH one iteration behind the final positions,
+    // tried and dropped: 0.057, 0.021, 0.54, BENCHMARKS run 50). Under PBF
+    // the bodies' friction (coupling::friction) keeps the box from drifting into the basin's
+    // wall: without it the box hit the wall, whose squeezed water threw it up (0.30 m/s).
+    // WCSPH, with no friction by default: 0.092 m/s largest, mean |v_y| 0.035, for the centre
+    // release (before the contacts' water carried its share of the weight: 0.103, 0.031;
+    // earlier 0.155, 0.044).
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
     let shifts: &[f32] = match solver {
-        Solver::Pbf(_) => &[0.0, 0.001, 0.003],
+        Solver::Pbf(_) => &[0.0, 0.001, 0.002, 0.003, 0.004],
         Solver::Wcsph => &[0.0],
     };
-    let (mut worsts, mut typicals, mut spins) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut speeds, mut spins) = (Vec::new(), Vec::new());
     for &dx in shifts {
         let late = drop_box_with(solver, 500.0, 2.0, 1.0, Readback::Async, Vec3::X * dx);
         let a = mean(&late.vy);
-        let worst = late.vy.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
-        let typical = mean(&late.vy.iter().map(|v| v.abs()).collect::<Vec<_>>());
+        let abs: Vec<f32> = late.vy.iter().map(|v| v.abs()).collect();
         eprintln!(
             "{solver:?}, released {dx} m aside: vertical velocity over the last second: mean \
-             {a:.4} m/s, mean |v| {typical:.4} m/s, largest |v| {worst:.4} m/s; largest \
-             sideways {:.4} m/s, spin {:.3} rad/s",
-            late.worst_drift, late.worst_spin
+             {a:.4} m/s, mean |v| {:.4} m/s, largest |v| {:.4} m/s; largest sideways {:.4} m/s, \
+             spin {:.3} rad/s",
+            mean(&abs),
+            abs.iter().fold(0.0f32, |m, &v| m.max(v)),
+            late.worst_drift,
+            late.worst_spin
         );
         assert!(a.abs() < 0.02, "Async: a box at rest reads {a:.4} m/s");
-        worsts.push(worst);
-        typicals.push(typical);
+        speeds.extend(abs);
         spins.push(late.worst_spin);
     }
-    let median = |v: &mut Vec<f32>| {
-        v.sort_by(f32::total_cmp);
-        v[v.len() / 2]
-    };
     if let Solver::Pbf(_) = solver {
-        let worst = median(&mut worsts);
-        let typical = median(&mut typicals);
-        let spin = median(&mut spins);
-        assert!(
-            worst < 0.08,
-            "single frames read up to {worst:.4} m/s (median trial)"
+        speeds.sort_by(f32::total_cmp);
+        spins.sort_by(f32::total_cmp);
+        let p95 = speeds[speeds.len() * 95 / 100];
+        let typical = mean(&speeds);
+        let spin = spins[spins.len() / 2];
+        eprintln!(
+            "pooled: p95 |v_y| {p95:.4} m/s, mean |v_y| {typical:.4} m/s, median spin {spin:.3} rad/s"
         );
-        assert!(
-            typical < 0.025,
-            "mean |v_y| {typical:.4} m/s (median trial)"
-        );
-        assert!(spin < 0.6, "spins at {spin:.3} rad/s (median trial)");
+        assert!(p95 < 0.062, "95 % of frames read under {p95:.4} m/s");
+        assert!(typical < 0.024, "mean |v_y| {typical:.4} m/s");
+        assert!(spin < 0.66, "spins at {spin:.3} rad/s (median trial)");
     }
 }
 

@@ -40,25 +40,37 @@ struct Correction {
     own: vec3<f32>,
 }
 
+// Neighbour j of particle i (at xi, multiplier li) with x*_j and lambda_j in xl, added to
+// the sums when within h.
+fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, j: u32, xl: vec4<f32>) {
+    let d = xi - xl.xyz;
+    let r2 = dot(d, d);
+    if r2 < P.h2 {
+        let g = pbf_grad(i, j, d, r2, P) * (P.mass / P.rest_density);
+        let q = (P.h2 - r2) * P.scorr_inv;
+        var s = 1.0;
+        for (var e = 0u; e < SCORR_N; e++) {
+            s *= q * q * q;
+        }
+        (*c).dx += (li + xl.w - P.scorr_k * state.scorr_scale * s) * g;
+        (*c).own += g;
+    }
+}
+
+// Two list entries a round, both neighbours loaded before either is added (the loads of a
+// round overlap), added in order: the sums of one entry a round, bit for bit.
 fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
-    let scale = P.mass / P.rest_density;
-    let k_s = P.scorr_k * state.scorr_scale;
     var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
     let n = list_kept(list_count[i], P);
-    for (var k = first; k < n; k += step) {
-        let j = list[list_word(i, k, P)];
-        let xl = lambda[j];
-        let d = xi - xl.xyz;
-        let r2 = dot(d, d);
-        if r2 < P.h2 {
-            let g = pbf_grad(i, j, d, r2, P) * scale;
-            let q = (P.h2 - r2) * P.scorr_inv;
-            var s = 1.0;
-            for (var e = 0u; e < SCORR_N; e++) {
-                s *= q * q * q;
-            }
-            c.dx += (li + xl.w - k_s * s) * g;
-            c.own += g;
+    for (var k = first; k < n; k += 2u * step) {
+        let second = k + step < n;
+        let ja = list[list_word(i, k, P)];
+        let jb = list[list_word(i, select(k, k + step, second), P)];
+        let xa = lambda[ja];
+        let xb = lambda[jb];
+        add_correction(&c, i, xi, li, ja, xa);
+        if second {
+            add_correction(&c, i, xi, li, jb, xb);
         }
     }
     return c;

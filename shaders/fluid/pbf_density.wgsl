@@ -62,6 +62,19 @@ fn store(i: u32, xi: vec3<f32>, s: Sums) {
     lambda[i] = vec4<f32>(xi, pbf_lambda_of(rho, t, P));
 }
 
+// Candidate j at d = x_i - x_j of the listing sweep: within h (and not i), it is entry n of
+// i's list (kept while n < P.list_len, as is its share of the sums) and n counts it.
+fn list_candidate(s: ptr<function, Sums>, n: ptr<function, u32>, i: u32, j: u32, d: vec3<f32>) {
+    let r2 = dot(d, d);
+    if r2 < P.h2 && j != i {
+        if *n < P.list_len {
+            list[list_word(i, *n, P)] = j;
+            add_pair(s, i, j, d, r2);
+        }
+        *n += 1u;
+    }
+}
+
 var<workgroup> wg_most: atomic<u32>;
 
 @compute @workgroup_size(256)
@@ -82,16 +95,15 @@ fn pbf_density_listing(
                 if rr.x == rr.y {
                     continue;
                 }
+                // Two candidates a round, both loaded before either is tested (the loads of a
+                // round overlap), taken in order: the same pairs in the same order.
                 let b = cell_start[rr.y];
-                for (var j = cell_start[rr.x]; j < b; j++) {
-                    let d = xi - pos[j].xyz;
-                    let r2 = dot(d, d);
-                    if r2 < P.h2 && j != i {
-                        if n < P.list_len {
-                            list[list_word(i, n, P)] = j;
-                            add_pair(&s, i, j, d, r2);
-                        }
-                        n += 1u;
+                for (var j = cell_start[rr.x]; j < b; j += 2u) {
+                    let xa = pos[j].xyz;
+                    let xb = pos[min(j + 1u, b - 1u)].xyz;
+                    list_candidate(&s, &n, i, j, xi - xa);
+                    if j + 1u < b {
+                        list_candidate(&s, &n, i, j + 1u, xi - xb);
                     }
                 }
             }
@@ -120,16 +132,24 @@ fn pbf_density(
     store(i, xi, list_sums(own_sums(), i, xi, 0u, 1u));
 }
 
-// `s` plus the pairs within h of particle i over list entries first, first + step, ...
+// `s` plus the pairs within h of particle i over list entries first, first + step, ...: two
+// entries a round, both neighbours loaded before either is added, added in order.
 fn list_sums(s0: Sums, i: u32, xi: vec3<f32>, first: u32, step: u32) -> Sums {
     var s = s0;
     let n = list_kept(list_count[i], P);
-    for (var k = first; k < n; k += step) {
-        let j = list[list_word(i, k, P)];
-        let d = xi - pos[j].xyz;
-        let r2 = dot(d, d);
-        if r2 < P.h2 {
-            add_pair(&s, i, j, d, r2);
+    for (var k = first; k < n; k += 2u * step) {
+        let second = k + step < n;
+        let ja = list[list_word(i, k, P)];
+        let jb = list[list_word(i, select(k, k + step, second), P)];
+        let da = xi - pos[ja].xyz;
+        let db = xi - pos[jb].xyz;
+        let ra = dot(da, da);
+        if ra < P.h2 {
+            add_pair(&s, i, ja, da, ra);
+        }
+        let rb = dot(db, db);
+        if second && rb < P.h2 {
+            add_pair(&s, i, jb, db, rb);
         }
     }
     return s;

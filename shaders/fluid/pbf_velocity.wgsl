@@ -42,29 +42,42 @@ fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
 fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step: u32) -> vec3<f32> {
     var dv = vec3<f32>(0.0);
     let n = list_kept(list_count[i], P);
-    for (var k = first; k < n; k += step) {
-        let j = list[list_word(i, k, P)];
-        let xj = pos[j].xyz;
-        let d = xi - xj;
-        let r2 = dot(d, d);
-        if r2 < P.h2 {
-            var vj: vec3<f32>;
-            var rhoj: f32;
-            if RAW {
-                let q = raw[j];
-                vj = q.xyz;
-                rhoj = q.w;
-            } else {
-                vj = (xj - prev[j].xyz) * inv_dt;
-                rhoj = density[j];
-            }
-            if rhoj > 0.0 {
-                let w = P.h2 - r2;
-                dv += (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
-            }
+    // Two entries a round, both neighbours loaded before either is added, added in order.
+    for (var k = first; k < n; k += 2u * step) {
+        let second = k + step < n;
+        let ja = list[list_word(i, k, P)];
+        let jb = list[list_word(i, select(k, k + step, second), P)];
+        let xa = pos[ja].xyz;
+        let xb = pos[jb].xyz;
+        dv += xsph_pair(xi, vi, inv_dt, ja, xa);
+        if second {
+            dv += xsph_pair(xi, vi, inv_dt, jb, xb);
         }
     }
     return dv;
+}
+
+// Neighbour j at x_j of particle i's XSPH sum: (m / rho_j) (v_j - v_i) W_poly6(r) within h.
+fn xsph_pair(xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, j: u32, xj: vec3<f32>) -> vec3<f32> {
+    let d = xi - xj;
+    let r2 = dot(d, d);
+    if r2 < P.h2 {
+        var vj: vec3<f32>;
+        var rhoj: f32;
+        if RAW {
+            let q = raw[j];
+            vj = q.xyz;
+            rhoj = q.w;
+        } else {
+            vj = (xj - prev[j].xyz) * inv_dt;
+            rhoj = density[j];
+        }
+        if rhoj > 0.0 {
+            let w = P.h2 - r2;
+            return (P.mass / rhoj * P.poly6 * w * w * w) * (vj - vi);
+        }
+    }
+    return vec3<f32>(0.0);
 }
 
 // The new velocity of particle i from its raw velocity vi and XSPH's sum dv: the caps, the
