@@ -95,16 +95,9 @@ fn pbf_density_listing(
                 if rr.x == rr.y {
                     continue;
                 }
-                // Two candidates a round, both loaded before either is tested (the loads of a
-                // round overlap), taken in order: the same pairs in the same order.
                 let b = cell_start[rr.y];
-                for (var j = cell_start[rr.x]; j < b; j += 2u) {
-                    let xa = pos[j].xyz;
-                    let xb = pos[min(j + 1u, b - 1u)].xyz;
-                    list_candidate(&s, &n, i, j, xi - xa);
-                    if j + 1u < b {
-                        list_candidate(&s, &n, i, j + 1u, xi - xb);
-                    }
+                for (var j = cell_start[rr.x]; j < b; j++) {
+                    list_candidate(&s, &n, i, j, xi - pos[j].xyz);
                 }
             }
         }
