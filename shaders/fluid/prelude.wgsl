@@ -241,10 +241,9 @@ fn slab_gap(g: f32, c: u32, d: i32) -> f32 {
 // Positions outside the grid count as on its border (as `cell_coords` clamps them). CPU
 // twin: `sph::grid::GridSpec::row_near`.
 fn row_near(x: vec3<f32>, c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2<u32> {
-    let y = i32(c.y) + dy;
-    let z = i32(c.z) + dz;
-    if y < 0 || z < 0 || y >= i32(sp.dims.y) || z >= i32(sp.dims.z) {
-        return vec2<u32>(0u, 0u);
+    let whole = row_cells(c, dy, dz, sp);
+    if whole.x == whole.y {
+        return whole;
     }
     let scale = vec3<f32>(sp.inv_cell_x, sp.inv_cell, sp.inv_cell);
     let g = clamp((x - sp.domain_min) * scale, vec3<f32>(0.0), vec3<f32>(sp.dims));
@@ -255,15 +254,15 @@ fn row_near(x: vec3<f32>, c: vec3<u32>, dy: i32, dz: i32, sp: SimParams) -> vec2
     if rest <= 0.0 {
         return vec2<u32>(0u, 0u);
     }
+    // The whole row trimmed to [x - r, x + r]; its first cell (x = 0) is a multiple of dims.x.
     let reach = sqrt(rest) * sp.inv_cell_x + slack;
-    let k = i32(sp.split_x);
-    let x0 = max(i32(floor(g.x - reach)), max(i32(c.x) - k, 0));
-    let x1 = min(i32(floor(g.x + reach)), min(i32(c.x) + k, i32(sp.dims.x) - 1));
-    if x1 < x0 {
+    let row = i32(whole.x - whole.x % sp.dims.x);
+    let first = max(i32(floor(g.x - reach)) + row, i32(whole.x));
+    let end = min(i32(floor(g.x + reach)) + row + 1, i32(whole.y));
+    if end <= first {
         return vec2<u32>(0u, 0u);
     }
-    let row = sp.dims.x * (u32(y) + sp.dims.y * u32(z));
-    return vec2<u32>(row + u32(x0), row + u32(x1) + 1u);
+    return vec2<u32>(u32(first), u32(end));
 }
 
 // Equation of state p = k (rho - rho0), negative part scaled (Pa).
