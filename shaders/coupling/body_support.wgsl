@@ -111,7 +111,7 @@ fn add_body_constraint(i: u32) {
     density[i] = rho;
     accel[i] = t;
     let lambda_i = pbf_lambda_of(rho, t, P);
-    lambda[i].w = lambda_i;
+    pos_lambda[i].w = lambda_i;
     if lambda_i == 0.0 {
         return;
     }

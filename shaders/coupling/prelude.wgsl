@@ -146,7 +146,7 @@ fn add_ground_constraint(i: u32) {
     let t = vec4<f32>(t0.xyz - share * boundary_slope(g.w, P) * g.xyz, t0.w);
     density[i] = rho;
     accel[i] = t;
-    lambda[i].w = pbf_lambda_of(rho, t, P);
+    pos_lambda[i].w = pbf_lambda_of(rho, t, P);
 }
 
 fn alive(i: u32) -> bool {

@@ -6,7 +6,7 @@
 //   in a substep the speed rule shortened, else 1) and g_b = grad_i - (m / rho0) sum_j
 //   grad W_spiky, the boundary's (walls', solids') gradient;
 // then x* + dx moved back inside the closed walls, in place: each invocation reads its own
-// particle's position and writes it, and takes its neighbours' x*_j and lambda_j from `lambda`
+// particle's position and writes it, and takes its neighbours' x*_j and lambda_j from `pos_lambda`
 // (one load; the density sweep wrote x*_j there beside lambda_j), so the correction needs no
 // second position array.
 // The sum runs over the substep's neighbour lists (written by pbf_density.wgsl's listing sweep).
@@ -24,7 +24,7 @@ override RAW: bool = false;
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(2) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> lambda: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> pos_lambda: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> terms: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> list: array<u32>;
 @group(0) @binding(6) var<storage, read> list_count: array<u32>;
@@ -66,8 +66,8 @@ fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Cor
         let second = k + step < n;
         let ja = list[list_word(i, k, P)];
         let jb = list[list_word(i, select(k, k + step, second), P)];
-        let xa = lambda[ja];
-        let xb = lambda[jb];
+        let xa = pos_lambda[ja];
+        let xb = pos_lambda[jb];
         add_correction(&c, i, xi, li, ja, xa);
         if second {
             add_correction(&c, i, xi, li, jb, xb);
@@ -102,7 +102,7 @@ fn pbf_correct(
         return;
     }
     let xi = pos[i].xyz;
-    let li = lambda[i].w;
+    let li = pos_lambda[i].w;
     store_corrected(i, xi, li, correction_sums(i, xi, li, 0u, 1u));
 }
 
@@ -125,7 +125,7 @@ fn pbf_correct_lanes(
     var li = 0.0;
     if valid {
         xi = pos[id.i].xyz;
-        li = lambda[id.i].w;
+        li = pos_lambda[id.i].w;
         c = correction_sums(id.i, xi, li, id.part, LANES);
     }
     part_dx[lid] = c.dx;

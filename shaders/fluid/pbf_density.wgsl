@@ -26,7 +26,7 @@
 @group(0) @binding(6) var<storage, read_write> list: array<u32>;
 @group(0) @binding(7) var<storage, read_write> list_count: array<u32>;
 @group(0) @binding(8) var<storage, read_write> state: SimState;
-@group(0) @binding(9) var<storage, read_write> lambda: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> pos_lambda: array<vec4<f32>>;
 
 // The sums of particle i: poly6 (without its factor), neighbours within h (itself included),
 // the constraint gradient over the neighbours and its squares.
@@ -59,7 +59,7 @@ fn store(i: u32, xi: vec3<f32>, s: Sums) {
     density[i] = rho;
     neighbours[i] = s.count;
     terms[i] = t;
-    lambda[i] = vec4<f32>(xi, pbf_lambda_of(rho, t, P));
+    pos_lambda[i] = vec4<f32>(xi, pbf_lambda_of(rho, t, P));
 }
 
 // Candidate j at d = x_i - x_j of the listing sweep: within h (and not i), it is entry n of

@@ -225,7 +225,7 @@ pub(crate) struct FluidBuffers {
     /// PBF: each particle's position x*_i (m) and, in w, its lambda_i of the current iteration
     /// (m^2, from `density` and `accel`), written by the density sweep, so that the
     /// correction takes a neighbour's position and multiplier in one load.
-    pub(crate) lambda: GpuArray<[f32; 4]>,
+    pub(crate) pos_lambda: GpuArray<[f32; 4]>,
     /// PBF: each particle's raw velocity (x* - x) / dt (m/s) and its density (kg/m^3, w) as
     /// the substep's last correction left them, for the velocity update's neighbour loads.
     pub(crate) raw: GpuArray<[f32; 4]>,
@@ -287,7 +287,7 @@ impl FluidBuffers {
             accel: vec4("accel"),
             prev: vec4("prev"),
             scratch: GpuArray::new(gpu, "scratch", pbf_len, none),
-            lambda: GpuArray::new(gpu, "lambda", pbf_len, none),
+            pos_lambda: GpuArray::new(gpu, "positions and lambdas", pbf_len, none),
             raw: GpuArray::new(gpu, "raw velocities", pbf_len, none),
             list: GpuArray::new(gpu, "neighbour lists", list_entries(p).max(1), none),
             list_count: GpuArray::new(gpu, "neighbour counts", pbf_len, none),
@@ -378,7 +378,7 @@ impl FluidGroups {
                     b.prev.raw(),
                     b.density.raw(),
                     b.accel.raw(),
-                    b.lambda.raw(),
+                    b.pos_lambda.raw(),
                 ],
             )
         });

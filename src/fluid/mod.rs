@@ -449,7 +449,13 @@ impl GpuFluid {
         let g = &self.gpu;
         let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
         if self.pbf.is_some() {
-            lambda = self.bufs.lambda.read(g, n)?.iter().map(|l| l[3]).collect();
+            lambda = self
+                .bufs
+                .pos_lambda
+                .read(g, n)?
+                .iter()
+                .map(|l| l[3])
+                .collect();
             let (len, stride) = (
                 crate::sph::pbf2013::list_len(&self.params) as usize,
                 self.params.capacity as usize,

@@ -116,7 +116,7 @@ impl PbfPasses {
                         b.list.raw(),
                         b.list_count.raw(),
                         b.state.raw(),
-                        b.lambda.raw(),
+                        b.pos_lambda.raw(),
                     ]
                 },
             )
@@ -138,7 +138,7 @@ impl PbfPasses {
                         b.params.raw(),
                         b.cells.raw(),
                         b.pos[c].raw(),
-                        b.lambda.raw(),
+                        b.pos_lambda.raw(),
                         b.accel.raw(),
                         b.list.raw(),
                         b.list_count.raw(),
