@@ -77,6 +77,7 @@ fn mirrors() -> Vec<Mirror> {
                 pbf_max_speed,
                 split_x,
                 inv_cell_x,
+                list_reach,
             ]
         ),
         mirror!(FrameGpu, "FrameParams", [dt, substeps, serial, mode]),

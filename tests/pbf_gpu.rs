@@ -70,14 +70,27 @@ fn pbf_passes_match_cpu() {
         };
         let dt = r.random_range(5e-4..2e-3);
         // Both spreads of the list sweeps: one invocation a particle, and LANES of them; the
-        // correction and the velocity update in frames of their own, and in one frame.
+        // correction and the velocity update in frames of their own, and in one frame; the
+        // lists packed in two of the four (a capacity past PACK_FROM, in chunks of 4 words or
+        // not; 1500 particles: every candidate lies within LIST_REACH) and in whole words in
+        // the other two (a capacity below PACK_FROM, or past it with no reach), so each reader
+        // runs both encodings.
         for rows in [Rows::Whole, Rows::Split] {
             for together in [false, true] {
+                let packed = together == (rows == Rows::Whole);
+                let large = [pbf2013::PACK_FROM, cascata::fluid::SPLIT_BELOW][r.random_range(0..2)];
+                let (capacity, reach) = match (packed, r.random_bool(0.5)) {
+                    (true, _) => (large, pbf2013::LIST_REACH),
+                    (false, true) => (0, pbf2013::LIST_REACH),
+                    (false, false) => (large, 0),
+                };
                 let (mut f, p, pos, vel) =
-                    common::random_fluid("pbf_passes_match_cpu", 1500, open, solver);
+                    common::random_fluid_in("pbf_passes_match_cpu", 1500, open, solver, capacity);
                 f.set_rows(Some(rows));
+                f.debug_set_list_reach(reach);
                 let s = pbf_of(&p);
-                check_chain(&mut f, &p, &s, dt, &pos, &vel, together);
+                let got = check_chain(&mut f, &p, &s, dt, &pos, &vel, together);
+                assert_eq!(got, packed, "lists packed");
             }
         }
     }
@@ -139,33 +152,40 @@ fn a_crowded_particle_keeps_its_first_neighbours() {
     // neighbours than its list holds, so the lists are cut; the count stays the full one.
     let gpu = common::gpu();
     let mut r = common::rng("a_crowded_particle_keeps_its_first_neighbours");
-    let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), 2000);
+    let mut p = common::box_params(Vec3::new(0.3, 0.25, 0.2), pbf2013::PACK_FROM);
     p.solver = Solver::Pbf(PbfParams::default());
     let s = p.spacing * r.random_range(0.55..0.65);
     let pos = common::jittered_block(&mut r, Vec3::splat(0.02), [12, 12, 12], s, 0.2);
-    let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
-    f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
-    f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
-        .unwrap();
-    let d = f.debug_read().unwrap();
-    let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
-    let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
-    let (most, cut) = check_lists(&d, &x, &grid, &p);
-    // The sweep summed the kept neighbours only, as the later ones do.
-    let terms = pbf2013::constraint_terms(&d.lists, &x, &p);
-    for (i, t) in terms.iter().enumerate() {
-        assert!((d.density[i] - t.rho).abs() <= 1e-4 * t.rho, "rho of {i}");
+    // Both encodings of the lists (a capacity where lists may pack; 1728 particles: all pack
+    // unless the reach is 0).
+    for reach in [0, pbf2013::LIST_REACH] {
+        let mut f = cascata::GpuFluid::new(&gpu, p).unwrap();
+        f.debug_set_list_reach(reach);
+        f.spawn(&pos, &vec![Vec3::ZERO; pos.len()]).unwrap();
+        f.debug_stages(1e-4, &[Stage::Grid, Stage::Density])
+            .unwrap();
+        let d = f.debug_read().unwrap();
+        assert!(d.list_packed.iter().all(|&q| q == (reach > 0)), "packed");
+        let x: Vec<Vec3> = d.pos.iter().map(v3).collect();
+        let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
+        let (most, cut) = check_lists(&d, &x, &grid, &p);
+        // The sweep summed the kept neighbours only, as the later ones do.
+        let terms = pbf2013::constraint_terms(&d.lists, &x, &p);
+        for (i, t) in terms.iter().enumerate() {
+            assert!((d.density[i] - t.rho).abs() <= 1e-4 * t.rho, "rho of {i}");
+        }
+        let len = pbf2013::list_len(&p);
+        assert!(
+            most > len && cut > 100,
+            "{cut} lists cut (most {most} of {len})"
+        );
+        assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
     }
-    let len = pbf2013::list_len(&p);
-    assert!(
-        most > len && cut > 100,
-        "{cut} lists cut (most {most} of {len})"
-    );
-    assert_eq!(f.stats_sync().unwrap().max_neighbours, most);
 }
 
 /// The chain predict, grid, density, correction, velocity against the CPU twins; with
-/// `together` the correction and the velocity update in one frame.
+/// `together` the correction and the velocity update in one frame. Returns whether the lists
+/// were packed.
 fn check_chain(
     f: &mut cascata::GpuFluid,
     p: &FluidParams,
@@ -174,7 +194,7 @@ fn check_chain(
     pos: &[Vec3],
     vel: &[Vec3],
     together: bool,
-) {
+) -> bool {
     // Predict and the grid: x* and v* per particle, the start carried into sorted order.
     f.debug_stages(dt, &[Stage::Predict, Stage::Grid]).unwrap();
     let d = f.debug_read().unwrap();
@@ -196,6 +216,12 @@ fn check_chain(
     // Density constraint terms, the first sweep after the grid writing the neighbour lists.
     f.debug_stages(dt, &[Stage::Density]).unwrap();
     let d = f.debug_read().unwrap();
+    // Every list in one encoding (returned): 1500 particles pack unless the reach is 0.
+    let packed = d.list_packed[0];
+    assert!(
+        d.list_packed.iter().all(|&q| q == packed),
+        "lists in two encodings"
+    );
     let most = check_lists(&d, &x, &grid, p).0;
     assert!(
         most > 20,
@@ -302,6 +328,7 @@ fn check_chain(
             want[i]
         );
     }
+    packed
 }
 
 /// The Jacobi iterations correct the positions in place, each reading its neighbours'

@@ -57,23 +57,38 @@ fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, 
     }
 }
 
-// Two list entries a round, both neighbours loaded before either is added (the loads of a
-// round overlap), added in order: the sums of one entry a round, bit for bit.
+// Two list entries a round (a packed list's word, or two words), both neighbours loaded
+// before either is added (the loads of a round overlap), added in order: the sums of one
+// entry a round, bit for bit.
 fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
     var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
-    let n = list_kept(list_count[i], P);
+    let cw = list_count[i];
+    let n = list_kept(cw, P);
+    if list_by_words(cw, step) {
+        for (var k = 0u; k < n; k += 2u) {
+            let j = packed_pair(i, list[list_word(i, k >> 1u, P)]);
+            correction_round(&c, i, xi, li, j.x, j.y, k + 1u < n);
+        }
+        return c;
+    }
     for (var k = first; k < n; k += 2u * step) {
         let second = k + step < n;
-        let ja = list[list_word(i, k, P)];
-        let jb = list[list_word(i, select(k, k + step, second), P)];
-        let xa = pos_lambda[ja];
-        let xb = pos_lambda[jb];
-        add_correction(&c, i, xi, li, ja, xa);
-        if second {
-            add_correction(&c, i, xi, li, jb, xb);
-        }
+        let kb = select(k, k + step, second);
+        let ja = list_entry(i, list[list_word(i, list_slot(k, cw), P)], k, cw);
+        let jb = list_entry(i, list[list_word(i, list_slot(kb, cw), P)], kb, cw);
+        correction_round(&c, i, xi, li, ja, jb, second);
     }
     return c;
+}
+
+// One round of `correction_sums`: neighbours ja and (if `second`) jb.
+fn correction_round(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, ja: u32, jb: u32, second: bool) {
+    let xa = pos_lambda[ja];
+    let xb = pos_lambda[jb];
+    add_correction(c, i, xi, li, ja, xa);
+    if second {
+        add_correction(c, i, xi, li, jb, xb);
+    }
 }
 
 // x* + dx of particle i from its sums, moved back inside the closed walls, in place.

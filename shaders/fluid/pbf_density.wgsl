@@ -11,7 +11,8 @@
 // body_support.wgsl) writes that particle's lambda again from them.
 // Two entry points: `pbf_density_listing`, the first sweep after the grid, visits the 27
 // cells' candidates and writes the substep's neighbour lists as it goes (the sorted j != i
-// with r < h, entry k of particle i at list[list_word(i, k)]; the first P.list_len kept,
+// with r < h, entry k of particle i at list[list_word(i, k)], or packed two to a word where
+// they fit (prelude `LIST_PACKED`); the first P.list_len kept,
 // the full count stored, the frame's largest in state.max_neighbours); `pbf_density`, every
 // later sweep, sums over those lists (pairs that left h since drop out by the r < h test), as
 // pbf_correct and pbf_velocity do. CPU twins: `sph::pbf2013::constraint_terms`,
@@ -62,16 +63,43 @@ fn store(i: u32, xi: vec3<f32>, s: Sums) {
     pos_lambda[i] = vec4<f32>(xi, pbf_lambda_of(rho, t, P));
 }
 
+// Whether particle i in cell c packs its list (prelude `LIST_PACKED`): every candidate of its
+// rows lies in the cells from (c.x - k, c.y - 1, c.z - 1) to (c.x + k, c.y + 1, c.z + 1),
+// which are consecutive in the sorted order, so within [lo, hi) of their starts.
+fn list_packs(i: u32, c: vec3<u32>) -> bool {
+    let k = P.split_x;
+    let low = vec3<u32>(max(c.x, k) - k, max(c.y, 1u) - 1u, max(c.z, 1u) - 1u);
+    let high = min(c + vec3<u32>(k, 1u, 1u), P.dims - vec3<u32>(1u));
+    let lo = cell_start[cell_index(low, P)];
+    let hi = cell_start[cell_index(high, P) + 1u];
+    // i outside [lo, hi) wraps to a large difference: whole words.
+    return i - lo <= P.list_reach && hi - i <= P.list_reach;
+}
+
+// The listing's state: the neighbours found, and a packed list's entry waiting for its word's
+// other half.
+struct Listing {
+    n: u32,
+    half: u32,
+}
+
 // Candidate j at d = x_i - x_j of the listing sweep: within h (and not i), it is entry n of
 // i's list (kept while n < P.list_len, as is its share of the sums) and n counts it.
-fn list_candidate(s: ptr<function, Sums>, n: ptr<function, u32>, i: u32, j: u32, d: vec3<f32>) {
+fn list_candidate(s: ptr<function, Sums>, l: ptr<function, Listing>, packed: bool, i: u32, j: u32, d: vec3<f32>) {
     let r2 = dot(d, d);
     if r2 < P.h2 && j != i {
-        if *n < P.list_len {
-            list[list_word(i, *n, P)] = j;
+        let n = (*l).n;
+        if n < P.list_len {
+            if !packed {
+                list[list_word(i, n, P)] = j;
+            } else if (n & 1u) == 0u {
+                (*l).half = (j - i) & 0xffffu;
+            } else {
+                list[list_word(i, n >> 1u, P)] = (*l).half | ((j - i) << 16u);
+            }
             add_pair(s, i, j, d, r2);
         }
-        *n += 1u;
+        (*l).n = n + 1u;
     }
 }
 
@@ -84,10 +112,11 @@ fn pbf_density_listing(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = linear_id(wid, nwg, lid);
-    var n = 0u;
+    var l = Listing(0u, 0u);
     if i < cell_start[P.num_cells] {
         let xi = pos[i].xyz;
         let c = cell_coords(xi, P);
+        let packed = LIST_PACK && list_packs(i, c);
         var s = own_sums();
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
@@ -97,13 +126,18 @@ fn pbf_density_listing(
                 }
                 let b = cell_start[rr.y];
                 for (var j = cell_start[rr.x]; j < b; j++) {
-                    list_candidate(&s, &n, i, j, xi - pos[j].xyz);
+                    list_candidate(&s, &l, packed, i, j, xi - pos[j].xyz);
                 }
             }
         }
-        list_count[i] = n;
+        let kept = min(l.n, P.list_len);
+        if packed && (kept & 1u) == 1u {
+            list[list_word(i, kept >> 1u, P)] = l.half;
+        }
+        list_count[i] = l.n | select(0u, LIST_PACKED, packed);
         store(i, xi, s);
     }
+    let n = l.n;
     atomicMax(&wg_most, n);
     workgroupBarrier();
     if lid == 0u {
@@ -126,26 +160,41 @@ fn pbf_density(
 }
 
 // `s` plus the pairs within h of particle i over list entries first, first + step, ...: two
-// entries a round, both neighbours loaded before either is added, added in order.
+// entries a round (a packed list's word, or two words), both neighbours loaded before either
+// is added, added in order.
 fn list_sums(s0: Sums, i: u32, xi: vec3<f32>, first: u32, step: u32) -> Sums {
     var s = s0;
-    let n = list_kept(list_count[i], P);
+    let cw = list_count[i];
+    let n = list_kept(cw, P);
+    if list_by_words(cw, step) {
+        for (var k = 0u; k < n; k += 2u) {
+            let j = packed_pair(i, list[list_word(i, k >> 1u, P)]);
+            list_round(&s, i, xi, j.x, j.y, k + 1u < n);
+        }
+        return s;
+    }
     for (var k = first; k < n; k += 2u * step) {
         let second = k + step < n;
-        let ja = list[list_word(i, k, P)];
-        let jb = list[list_word(i, select(k, k + step, second), P)];
-        let da = xi - pos[ja].xyz;
-        let db = xi - pos[jb].xyz;
-        let ra = dot(da, da);
-        if ra < P.h2 {
-            add_pair(&s, i, ja, da, ra);
-        }
-        let rb = dot(db, db);
-        if second && rb < P.h2 {
-            add_pair(&s, i, jb, db, rb);
-        }
+        let kb = select(k, k + step, second);
+        let ja = list_entry(i, list[list_word(i, list_slot(k, cw), P)], k, cw);
+        let jb = list_entry(i, list[list_word(i, list_slot(kb, cw), P)], kb, cw);
+        list_round(&s, i, xi, ja, jb, second);
     }
     return s;
+}
+
+// One round of `list_sums`: neighbours ja and (if `second`) jb.
+fn list_round(s: ptr<function, Sums>, i: u32, xi: vec3<f32>, ja: u32, jb: u32, second: bool) {
+    let da = xi - pos[ja].xyz;
+    let db = xi - pos[jb].xyz;
+    let ra = dot(da, da);
+    if ra < P.h2 {
+        add_pair(s, i, ja, da, ra);
+    }
+    let rb = dot(db, db);
+    if second && rb < P.h2 {
+        add_pair(s, i, jb, db, rb);
+    }
 }
 
 // The later sweeps with LANES invocations a particle, for small particle counts, where one

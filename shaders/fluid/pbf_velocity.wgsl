@@ -38,23 +38,38 @@ fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
 }
 
 // XSPH's sum over list entries first, first + step, ... of particle i:
-// sum_j (m / rho_j) (v_j - v_i) W_poly6(r) without the factor c (m/s).
+// sum_j (m / rho_j) (v_j - v_i) W_poly6(r) without the factor c (m/s). Two entries a round
+// (a packed list's word, or two words), both neighbours loaded before either is added, added
+// in order.
 fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step: u32) -> vec3<f32> {
     var dv = vec3<f32>(0.0);
-    let n = list_kept(list_count[i], P);
-    // Two entries a round, both neighbours loaded before either is added, added in order.
+    let cw = list_count[i];
+    let n = list_kept(cw, P);
+    if list_by_words(cw, step) {
+        for (var k = 0u; k < n; k += 2u) {
+            let j = packed_pair(i, list[list_word(i, k >> 1u, P)]);
+            xsph_round(&dv, xi, vi, inv_dt, j.x, j.y, k + 1u < n);
+        }
+        return dv;
+    }
     for (var k = first; k < n; k += 2u * step) {
         let second = k + step < n;
-        let ja = list[list_word(i, k, P)];
-        let jb = list[list_word(i, select(k, k + step, second), P)];
-        let xa = pos[ja].xyz;
-        let xb = pos[jb].xyz;
-        dv += xsph_pair(xi, vi, inv_dt, ja, xa);
-        if second {
-            dv += xsph_pair(xi, vi, inv_dt, jb, xb);
-        }
+        let kb = select(k, k + step, second);
+        let ja = list_entry(i, list[list_word(i, list_slot(k, cw), P)], k, cw);
+        let jb = list_entry(i, list[list_word(i, list_slot(kb, cw), P)], kb, cw);
+        xsph_round(&dv, xi, vi, inv_dt, ja, jb, second);
     }
     return dv;
+}
+
+// One round of `xsph_sum`: neighbours ja and (if `second`) jb.
+fn xsph_round(dv: ptr<function, vec3<f32>>, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, ja: u32, jb: u32, second: bool) {
+    let xa = pos[ja].xyz;
+    let xb = pos[jb].xyz;
+    *dv += xsph_pair(xi, vi, inv_dt, ja, xa);
+    if second {
+        *dv += xsph_pair(xi, vi, inv_dt, jb, xb);
+    }
 }
 
 // Neighbour j at x_j of particle i's XSPH sum: (m / rho_j) (v_j - v_i) W_poly6(r) within h.
@@ -128,7 +143,7 @@ fn finish_velocity(i: u32, xi: vec3<f32>, vi: vec3<f32>, dv: vec3<f32>) -> f32 {
 // move could break, and the contact search follows its whole segment), so that one fast
 // drop does not raise every particle's substeps for the frames of its flight.
 fn rule_speed(i: u32, speed: f32) -> f32 {
-    return select(0.0, speed, list_count[i] > 0u);
+    return select(0.0, speed, list_total(list_count[i]) > 0u);
 }
 
 // The workgroup's largest |v| into the substep's.

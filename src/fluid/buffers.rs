@@ -61,7 +61,10 @@ pub struct SimParamsGpu {
     pub split_x: u32,
     /// k / cell size (1/m): the x coordinate's scale.
     pub inv_cell_x: f32,
-    pub _pad: u32,
+    /// PBF: where the lists may pack ([`pbf2013::ListLayout`]), a particle packs its list
+    /// where its candidates lie this close to it in the sorted order ([`pbf2013::LIST_REACH`];
+    /// 0: never; [`pbf2013::list_entry`]).
+    pub list_reach: u32,
 }
 
 impl SimParamsGpu {
@@ -116,7 +119,7 @@ impl SimParamsGpu {
             pbf_max_speed: s.max_speed.unwrap_or(f32::MAX),
             split_x: grid.split_x,
             inv_cell_x: grid.inv_cell_x,
-            _pad: 0,
+            list_reach: pbf2013::LIST_REACH,
         }
     }
 }

@@ -19,6 +19,7 @@ use crate::error::{CascataError, Result};
 use crate::gpu::{Gpu, Profiler, ReadbackRing, Requirements, TimingTable};
 use crate::params::{FluidParams, Solver};
 use crate::particles::{FluidStats, Particles, block_positions, check_spawn};
+use crate::sph::pbf2013;
 use buffers::{FluidBuffers, StateGpu};
 use glam::Vec3;
 use passes::*;
@@ -43,6 +44,9 @@ pub struct DebugArrays {
     /// WCSPH.
     pub lists: Vec<Vec<u32>>,
     pub list_counts: Vec<u32>,
+    /// PBF: whether each particle's list was packed in 16-bit entries
+    /// ([`crate::sph::pbf2013::LIST_PACKED`]).
+    pub list_packed: Vec<bool>,
     /// PBF: each particle's lambda (empty under WCSPH).
     pub lambda: Vec<f32>,
 }
@@ -132,7 +136,7 @@ impl GpuFluid {
                     gpu,
                     &bufs,
                     s,
-                    crate::sph::pbf2013::list_shift(&params),
+                    pbf2013::ListLayout::new(&params),
                 )),
                 crate::params::Solver::Wcsph => None,
             },
@@ -440,6 +444,19 @@ impl GpuFluid {
         self.known.remaining = 0.0;
     }
 
+    /// Test hook: where lists may pack ([`pbf2013::PACK_FROM`] particles of capacity), they
+    /// pack where their candidates lie within `reach` of the particle in the sorted order
+    /// ([`pbf2013::LIST_REACH`] by default; 0: never), so that tests run both encodings in
+    /// one build of the passes.
+    #[doc(hidden)]
+    pub fn debug_set_list_reach(&mut self, reach: u32) {
+        self.gpu.write_buffer(
+            self.bufs.params.raw(),
+            std::mem::offset_of!(buffers::SimParamsGpu, list_reach) as u64,
+            bytemuck::bytes_of(&reach),
+        );
+    }
+
     /// Test hook: reads the raw sorted arrays.
     #[doc(hidden)]
     pub fn debug_read(&mut self) -> Result<DebugArrays> {
@@ -448,6 +465,7 @@ impl GpuFluid {
         let c = self.cur;
         let g = &self.gpu;
         let (mut lists, mut list_counts, mut lambda) = (Vec::new(), Vec::new(), Vec::new());
+        let mut list_packed = Vec::new();
         if self.pbf.is_some() {
             lambda = self
                 .bufs
@@ -457,19 +475,24 @@ impl GpuFluid {
                 .map(|l| l[3])
                 .collect();
             let (len, stride) = (
-                crate::sph::pbf2013::list_len(&self.params) as usize,
+                pbf2013::list_len(&self.params) as usize,
                 self.params.capacity as usize,
             );
-            let shift = crate::sph::pbf2013::list_shift(&self.params);
+            let shift = pbf2013::list_shift(&self.params);
             let all = self.bufs.list.read(g, self.bufs.list.len())?;
-            list_counts = self.bufs.list_count.read(g, n)?;
+            let words = self.bufs.list_count.read(g, n)?;
             lists = (0..n as usize)
                 .map(|i| {
-                    let kept = (list_counts[i] as usize).min(len);
+                    let kept = (pbf2013::list_total(words[i]) as usize).min(len);
                     (0..kept)
-                        .map(|k| all[crate::sph::pbf2013::list_word(i, k, stride, shift)])
+                        .map(|k| pbf2013::list_entry(&all, i, k, words[i], stride, shift) as u32)
                         .collect()
                 })
+                .collect();
+            list_counts = words.iter().map(|&w| pbf2013::list_total(w)).collect();
+            list_packed = words
+                .iter()
+                .map(|&w| w & pbf2013::LIST_PACKED != 0)
                 .collect();
         }
         Ok(DebugArrays {
@@ -485,6 +508,7 @@ impl GpuFluid {
             state: self.known,
             lists,
             list_counts,
+            list_packed,
             lambda,
         })
     }

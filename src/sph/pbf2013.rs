@@ -181,6 +181,63 @@ pub fn list_word(i: usize, k: usize, stride: usize, shift: u32) -> usize {
     ((k / c) * stride + i) * c + k % c
 }
 
+/// Flag of a list's count word (`list_count`): its entries are packed two to a word, as
+/// j - i in 16 bits (WGSL `LIST_PACKED`).
+pub const LIST_PACKED: u32 = 1 << 31;
+
+/// A particle packs its list where every candidate of its listing (the cells from
+/// (x - k, y - 1, z - 1) to (x + k, y + 1, z + 1) about its own) lies within this of its index
+/// in the sorted order: j - i then fits 16 bits.
+pub const LIST_REACH: u32 = 1 << 15;
+
+/// Capacity from which the lists pack: below it they fit the H100's L2 and the packing's
+/// arithmetic costs more than its bytes save (62k: 5 % slower; 262k: 4-6 % faster; 1M: 3 %
+/// faster, `BENCHMARKS.md` run 53).
+pub const PACK_FROM: u32 = 1 << 17;
+
+/// How the neighbour lists are laid out, compiled into the passes that read or write them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ListLayout {
+    /// Chunks of 2^shift words ([`list_shift`], [`list_word`]).
+    pub shift: u32,
+    /// Whether a particle's list may pack ([`PACK_FROM`] particles of capacity and more;
+    /// [`LIST_PACKED`]).
+    pub pack: bool,
+}
+
+impl ListLayout {
+    pub fn new(p: &FluidParams) -> Self {
+        Self {
+            shift: list_shift(p),
+            pack: p.capacity >= PACK_FROM,
+        }
+    }
+}
+
+/// The neighbours a list's count word names (WGSL `list_total`).
+pub fn list_total(count: u32) -> u32 {
+    count & !LIST_PACKED
+}
+
+/// Entry k of particle i's list from the lists' words and its count word (WGSL
+/// `list_entry`): j in word k, or packed, j - i in the low (k even) or high (k odd) 16 bits
+/// of word k / 2 (words placed by [`list_word`]).
+pub fn list_entry(
+    words: &[u32],
+    i: usize,
+    k: usize,
+    count: u32,
+    stride: usize,
+    shift: u32,
+) -> usize {
+    if count & LIST_PACKED == 0 {
+        return words[list_word(i, k, stride, shift)] as usize;
+    }
+    let w = words[list_word(i, k / 2, stride, shift)];
+    let half = if k % 2 == 1 { w >> 16 } else { w & 0xffff } as u16 as i16;
+    (i as i64 + half as i64) as usize
+}
+
 /// Entries of each particle's neighbour list: twice the neighbours a particle has within h
 /// at rest, rounded up to a multiple of 4, whole chunks ([`list_shift`]) (68 at h = 2 s: 272 bytes a particle). At rest
 /// means the larger of a cubic lattice's count and (4/3) pi h^3 / a^3 (about 34 at h = 2 s),

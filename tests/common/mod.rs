@@ -164,14 +164,28 @@ pub fn random_fluid(
     open: OpenSides,
     solver: Solver,
 ) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
+    // A capacity just over the particles, or past `pbf2013::PACK_FROM`, where the PBF
+    // neighbour lists may pack, or past `fluid::SPLIT_BELOW`, where they are kept in chunks
+    // of 4 words too (`pbf2013::ListLayout`).
+    let capacity = match rng(&format!("{test} capacity")).random_range(0..3) {
+        0 => n as u32 + 16,
+        1 => cascata::sph::pbf2013::PACK_FROM,
+        _ => cascata::fluid::SPLIT_BELOW,
+    };
+    random_fluid_in(test, n, open, solver, capacity)
+}
+
+/// [`random_fluid`] with a given capacity (at least n; a random few hundred more are added).
+pub fn random_fluid_in(
+    test: &str,
+    n: usize,
+    open: OpenSides,
+    solver: Solver,
+    capacity: u32,
+) -> (GpuFluid, FluidParams, Vec<Vec3>, Vec<Vec3>) {
     let gpu = gpu();
     let mut r = rng(test);
-    // A capacity just over the particles, or past `fluid::SPLIT_BELOW`, where the PBF
-    // neighbour lists are kept in chunks of 4 entries (`pbf2013::list_shift`).
-    let capacity = match r.random_bool(0.5) {
-        true => n as u32 + 16,
-        false => cascata::fluid::SPLIT_BELOW + r.random_range(0..1000),
-    };
+    let capacity = capacity.max(n as u32) + r.random_range(16..1000);
     let mut p = box_params(Vec3::new(0.3, 0.25, 0.2), capacity);
     p.open = open;
     p.solver = solver;

@@ -7,7 +7,7 @@
 use super::{Rows, shader, source};
 use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, Slot, WORKGROUP};
-use crate::sph::pbf2013::PbfParams;
+use crate::sph::pbf2013::{ListLayout, PbfParams};
 
 /// Invocations a particle of the list sweeps' `_lanes` entry points (WGSL `LANES`).
 pub const LANES: u32 = 4;
@@ -88,9 +88,10 @@ pub(crate) struct PbfPasses {
 }
 
 impl PbfPasses {
-    /// The passes for the settings `s` (the exponent of s_corr is compiled in).
-    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, s: &PbfParams, shift: u32) -> Self {
-        let shift = shift as f64;
+    /// The passes for the settings `s` and the lists' layout (the exponent of s_corr, the
+    /// chunks' shift and whether lists pack are compiled in).
+    pub(crate) fn new(gpu: &Gpu, b: &FluidBuffers, s: &PbfParams, lists: ListLayout) -> Self {
+        let (shift, pack) = (lists.shift as f64, lists.pack as u8 as f64);
         let uniform = Slot::uniform::<SimParamsGpu>();
         let state = Slot::read_write::<StateGpu>();
         let (r4, w4) = (Slot::read::<[f32; 4]>(), Slot::read_write::<[f32; 4]>());
@@ -104,7 +105,7 @@ impl PbfPasses {
                 "pbf_density",
                 entries,
                 &[uniform, ru, r4, wf, wu, w4, wu, wu, state, w4],
-                &[("LIST_SHIFT", shift)],
+                &[("LIST_SHIFT", shift), ("LIST_PACK", pack)],
                 |c| {
                     vec![
                         b.params.raw(),
@@ -132,6 +133,7 @@ impl PbfPasses {
                     ("SCORR_N", s.scorr_n as f64),
                     ("RAW", raw as u8 as f64),
                     ("LIST_SHIFT", shift),
+                    ("LIST_PACK", pack),
                 ],
                 |c| {
                     vec![
@@ -157,7 +159,11 @@ impl PbfPasses {
                 "pbf_velocity",
                 ("pbf_velocity", Some(("pbf_velocity_lanes", PER_LANE_GROUP))),
                 &[uniform, state, ru, w4, r4, rf, w4, ru, ru, r4],
-                &[("RAW", raw as u8 as f64), ("LIST_SHIFT", shift)],
+                &[
+                    ("RAW", raw as u8 as f64),
+                    ("LIST_SHIFT", shift),
+                    ("LIST_PACK", pack),
+                ],
                 |c| {
                     vec![
                         b.params.raw(),
