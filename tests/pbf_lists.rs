@@ -42,10 +42,11 @@ fn packed_lists_give_the_water_whole_words_give() {
         assert!(packed, "{rows:?}: every list packed");
         assert!(!whole, "{rows:?}: lists in whole words");
         assert_eq!(a.ids, b.ids);
-        // The same neighbours summed in the same order: the same water but for how a GPU's
-        // compiler fuses the multiply-adds of the passes' two loops (equal bits on lavapipe),
-        // which six frames of a splash grow to well under 1e-4 m; a neighbour taken for
-        // another moves particles by millimetres.
+        // The same neighbours summed: the same water but for rounding (one invocation a
+        // particle sums in the same order, so only a GPU compiler's fused multiply-adds
+        // differ; LANES of them split a packed list by words, so their partial sums group
+        // the entries otherwise), which six frames of a splash grow to well under 1e-4 m; a
+        // neighbour taken for another moves particles by millimetres.
         for k in 0..a.len() {
             let (dx, dv) = (
                 a.positions[k].distance(b.positions[k]),

@@ -45,18 +45,17 @@ fn xsph_sum(i: u32, xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, first: u32, step:
     var dv = vec3<f32>(0.0);
     let cw = list_count[i];
     let n = list_kept(cw, P);
-    if list_by_words(cw, step) {
-        for (var k = 0u; k < n; k += 2u) {
-            let j = packed_pair(i, list[list_word(i, k >> 1u, P)]);
-            xsph_round(&dv, xi, vi, inv_dt, j.x, j.y, k + 1u < n);
+    if list_by_words(cw) {
+        for (var w = first; 2u * w < n; w += step) {
+            let j = packed_pair(i, list[list_word(i, w, P)]);
+            xsph_round(&dv, xi, vi, inv_dt, j.x, j.y, 2u * w + 1u < n);
         }
         return dv;
     }
     for (var k = first; k < n; k += 2u * step) {
         let second = k + step < n;
-        let kb = select(k, k + step, second);
-        let ja = list_entry(i, list[list_word(i, list_slot(k, cw), P)], k, cw);
-        let jb = list_entry(i, list[list_word(i, list_slot(kb, cw), P)], kb, cw);
+        let ja = list[list_word(i, k, P)];
+        let jb = list[list_word(i, select(k, k + step, second), P)];
         xsph_round(&dv, xi, vi, inv_dt, ja, jb, second);
     }
     return dv;

@@ -394,11 +394,11 @@ fn list_word(i: u32, k: u32, sp: SimParams) -> u32 {
 // A particle's list is packed (LIST_PACKED set in its count word) where every candidate of
 // its listing lies within sp.list_reach of it in the sorted order: entry k is then j - i as a
 // 16-bit two's complement in the low (k even) or high (k odd) half of word k / 2, else j in
-// word k. The readers (six sweeps a substep) and the listing's writes then move half the
-// words. The candidates span about three z-slabs of the grid's cells (h thick), so lists
+// word k. The readers (six sweeps a substep) take a packed list a word, two entries, at a
+// time, and the listing writes half the words. The candidates span about three z-slabs of the grid's cells (h thick), so lists
 // pack where a slab holds up to about 32k particles (the 4M pool's 8.7 m x 0.4 m at h = 4 cm
 // holds 18k); a particle in a larger slab keeps whole words. CPU twin:
-// `sph::pbf2013::list_entry`.
+// `sph::pbf2013::list_entry`; `BENCHMARKS.md` run 53.
 const LIST_PACKED: u32 = 0x80000000u;
 // Whether lists may pack (`sph::pbf2013::ListLayout`): where they may not, the listing and the
 // readers compile to whole words alone.
@@ -413,15 +413,10 @@ fn list_kept(count: u32, sp: SimParams) -> u32 {
     return min(list_total(count), sp.list_len);
 }
 
-// The word (before `list_word`) holding entry k of a list with count word `count`.
-fn list_slot(k: u32, count: u32) -> u32 {
-    return select(k, k >> 1u, LIST_PACK && (count & LIST_PACKED) != 0u);
-}
-
-// Whether a reader over entries first, first + step, ... takes a list two entries a word: a
-// packed list read by one invocation a particle (step 1, first 0).
-fn list_by_words(count: u32, step: u32) -> bool {
-    return LIST_PACK && step == 1u && (count & LIST_PACKED) != 0u;
+// Whether the readers take a list two entries a word (a packed list): lane `first` of `step`
+// then takes words first, first + step, ..., entries 2 first and 2 first + 1, ...
+fn list_by_words(count: u32) -> bool {
+    return LIST_PACK && (count & LIST_PACKED) != 0u;
 }
 
 // The neighbours of particle i in a packed list's word: entries 2w and 2w + 1 (the second i
@@ -430,15 +425,6 @@ fn packed_pair(i: u32, word: u32) -> vec2<u32> {
     let lo = bitcast<i32>(word << 16u) >> 16u;
     let hi = bitcast<i32>(word) >> 16u;
     return vec2<u32>(u32(i32(i) + lo), u32(i32(i) + hi));
-}
-
-// Entry k of particle i's list from the word `list_slot` named.
-fn list_entry(i: u32, word: u32, k: u32, count: u32) -> u32 {
-    if !LIST_PACK || (count & LIST_PACKED) == 0u {
-        return word;
-    }
-    let half = select(word << 16u, word, (k & 1u) == 1u);
-    return u32(i32(i) + (bitcast<i32>(half) >> 16u));
 }
 
 // x moved back inside the closed faces of the domain (m).
