@@ -199,7 +199,8 @@ fn list_round(s: ptr<function, Sums>, i: u32, xi: vec3<f32>, ja: u32, jb: u32, s
 // The later sweeps with LANES invocations a particle, for small particle counts, where one
 // invocation a particle leaves the GPU mostly idle, each waiting on its own loads (as
 // density.wgsl's `density_split`): lane l (invocations l PER_LANE_GROUP ..) takes list entries
-// l, l + LANES, ..., so a subgroup reads consecutive particles' entries. The lanes' partial
+// l, l + LANES, ... (a packed list's words l, l + LANES, ...: entries 2l, 2l + 1, ...), so a
+// subgroup reads consecutive particles' entries. The lanes' partial
 // sums go through workgroup memory and the first lane adds them in lane order: deterministic,
 // and the sums of `pbf_density` up to rounding.
 var<workgroup> part_w: array<f32, 256>;

@@ -173,7 +173,7 @@ fn pbf_velocity(
 }
 
 // The same update with LANES invocations a particle (lane l takes list entries l, l + LANES,
-// ...; pbf_density.wgsl's `pbf_density_lanes`), for small particle counts; the first lane adds
+// ..., or a packed list's words; pbf_density.wgsl's `pbf_density_lanes`), for small particle counts; the first lane adds
 // the partial sums in lane order and finishes.
 var<workgroup> part_dv: array<vec3<f32>, 256>;
 

@@ -397,7 +397,7 @@ fn list_word(i: u32, k: u32, sp: SimParams) -> u32 {
 // word k. The readers (six sweeps a substep) take a packed list a word, two entries, at a
 // time, and the listing writes half the words. The candidates span about three z-slabs of the grid's cells (h thick), so lists
 // pack where a slab holds up to about 32k particles (the 4M pool's 8.7 m x 0.4 m at h = 4 cm
-// holds 18k); a particle in a larger slab keeps whole words. CPU twin:
+// holds 18k); a particle in a larger slab keeps whole words. CPU twin of the decoding:
 // `sph::pbf2013::list_entry`; `BENCHMARKS.md` run 53.
 const LIST_PACKED: u32 = 0x80000000u;
 // Whether lists may pack (`sph::pbf2013::ListLayout`): where they may not, the listing and the

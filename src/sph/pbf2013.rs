@@ -190,9 +190,9 @@ pub const LIST_PACKED: u32 = 1 << 31;
 /// in the sorted order: j - i then fits 16 bits.
 pub const LIST_REACH: u32 = 1 << 15;
 
-/// Capacity from which the lists pack: below it they fit the H100's L2 and the packing's
-/// arithmetic costs more than its bytes save (62k: 5 % slower; 262k: 4-6 % faster; 1M: 3 %
-/// faster, `BENCHMARKS.md` run 53).
+/// Capacity from which the lists may pack: below it they fit the H100's L2 and the packing's
+/// arithmetic costs more than its bytes save (62k packed: 4-5 % slower), past it packing saves
+/// 8 % of a 262k frame and 5 % of a 1M one (`BENCHMARKS.md` run 53).
 pub const PACK_FROM: u32 = 1 << 17;
 
 /// How the neighbour lists are laid out, compiled into the passes that read or write them.
@@ -206,6 +206,7 @@ pub struct ListLayout {
 }
 
 impl ListLayout {
+    /// The layout of a fluid's lists, from its capacity.
     pub fn new(p: &FluidParams) -> Self {
         Self {
             shift: list_shift(p),
@@ -219,9 +220,9 @@ pub fn list_total(count: u32) -> u32 {
     count & !LIST_PACKED
 }
 
-/// Entry k of particle i's list from the lists' words and its count word (WGSL
-/// `list_entry`): j in word k, or packed, j - i in the low (k even) or high (k odd) 16 bits
-/// of word k / 2 (words placed by [`list_word`]).
+/// Entry k of particle i's list from the lists' words and its count word: j in word k, or
+/// packed, j - i in the low (k even) or high (k odd) 16 bits of word k / 2 (WGSL
+/// `packed_pair`; words placed by [`list_word`]).
 pub fn list_entry(
     words: &[u32],
     i: usize,
