@@ -8,8 +8,8 @@ use cascata::{GpuFluid, Particles, Solver};
 use glam::Vec3;
 
 /// `frames` default frames of a jittered block thrown at a wall, with lists packed where they
-/// fit (`reach` LIST_REACH) or never (0): the particles, and whether every list was packed.
-fn run(rows: Rows, reach: u32, pos: &[Vec3], vel: &[Vec3], frames: u32) -> (Particles, bool) {
+/// fit (`reach` LIST_REACH) or never (0): the particles, and how many lists were packed.
+fn run(rows: Rows, reach: u32, pos: &[Vec3], vel: &[Vec3], frames: u32) -> (Particles, usize) {
     let gpu = common::gpu();
     let mut p = common::box_params(Vec3::new(0.4, 0.3, 0.3), pbf2013::PACK_FROM);
     p.solver = Solver::Pbf(PbfParams::default());
@@ -22,7 +22,10 @@ fn run(rows: Rows, reach: u32, pos: &[Vec3], vel: &[Vec3], frames: u32) -> (Part
     }
     let packed = f.debug_read().unwrap().list_packed;
     assert_eq!(packed.len(), pos.len());
-    (f.particles().unwrap(), packed.iter().all(|&q| q))
+    (
+        f.particles().unwrap(),
+        packed.iter().filter(|&&q| q).count(),
+    )
 }
 
 #[test]
@@ -39,8 +42,8 @@ fn packed_lists_give_the_water_whole_words_give() {
         let (a, packed) = run(rows, pbf2013::LIST_REACH, &pos, &vel, 6);
         let (b, whole) = run(rows, 0, &pos, &vel, 6);
         // 800 particles: every candidate lies within LIST_REACH of its particle.
-        assert!(packed, "{rows:?}: every list packed");
-        assert!(!whole, "{rows:?}: lists in whole words");
+        assert_eq!(packed, pos.len(), "{rows:?}: every list packed");
+        assert_eq!(whole, 0, "{rows:?}: every list in whole words");
         assert_eq!(a.ids, b.ids);
         // The same neighbours summed: the same water but for rounding (one invocation a
         // particle sums in the same order, so only a GPU compiler's fused multiply-adds
