@@ -183,6 +183,58 @@ fn a_crowded_particle_keeps_its_first_neighbours() {
     }
 }
 
+#[test]
+fn the_listing_packs_the_lists_its_cpu_twin_packs() {
+    // A reach at the median of the particles' candidate spans: about half the lists pack and
+    // the rest keep whole words in one dispatch. The listing's choice against
+    // `pbf2013::list_packs`, every list against the CPU's, and the later density sweep, which
+    // reads both kinds, against the listing's own sums.
+    let mut r = common::rng("the_listing_packs_the_lists_its_cpu_twin_packs");
+    let solver = random_settings(&mut r);
+    for rows in [Rows::Whole, Rows::Split] {
+        let test = "the_listing_packs_the_lists_its_cpu_twin_packs";
+        let (mut f, p, _, _) =
+            common::random_fluid_in(test, 1500, OpenSides::default(), solver, pbf2013::PACK_FROM);
+        f.set_rows(Some(rows));
+        f.debug_stages(1e-3, &[Stage::Predict, Stage::Grid])
+            .unwrap();
+        let x: Vec<Vec3> = f.debug_read().unwrap().pos.iter().map(v3).collect();
+        let grid = NeighbourGrid::build(GridSpec::new(&p), &x);
+        let mut spans: Vec<u32> = (0..x.len())
+            .map(|i| {
+                let (lo, hi) = grid.candidate_range(x[i]);
+                (i as u32 - lo).max(hi - i as u32)
+            })
+            .collect();
+        spans.sort_unstable();
+        let reach = spans[spans.len() / 2];
+        f.debug_set_list_reach(reach);
+        f.debug_stages(1e-3, &[Stage::Density]).unwrap();
+        let d = f.debug_read().unwrap();
+        let want: Vec<bool> = (0..x.len())
+            .map(|i| pbf2013::list_packs(&grid, i, x[i], reach))
+            .collect();
+        for (i, (&got, &want)) in d.list_packed.iter().zip(&want).enumerate() {
+            assert_eq!(got, want, "{rows:?}: list of {i} packed (reach {reach})");
+        }
+        // Every span up to the median packs: at least half the lists.
+        assert!(
+            2 * want.iter().filter(|&&q| q).count() > x.len(),
+            "{rows:?}"
+        );
+        check_lists(&d, &x, &grid, &p);
+        // The same pairs again from the lists (in another grouping with lanes): 1e-5.
+        f.debug_stages(1e-3, &[Stage::Density]).unwrap();
+        let again = f.debug_read().unwrap();
+        for (i, (a, b)) in d.density.iter().zip(&again.density).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-5 * a,
+                "{rows:?}: rho of {i}: {a} then {b}"
+            );
+        }
+    }
+}
+
 /// The chain predict, grid, density, correction, velocity against the CPU twins; with
 /// `together` the correction and the velocity update in one frame. Returns whether the lists
 /// were packed.

@@ -101,7 +101,11 @@ impl GridSpec {
 
     /// Linear cell index of `p`.
     pub fn index(&self, p: Vec3) -> u32 {
-        let c = self.coords(p);
+        self.cell_index(self.coords(p))
+    }
+
+    /// Linear index of cell coordinates c (x fastest, then y, then z).
+    pub fn cell_index(&self, c: [u32; 3]) -> u32 {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 }
@@ -149,6 +153,26 @@ impl NeighbourGrid {
             cell_start,
             order,
         }
+    }
+
+    /// The sorted indices [lo, hi) that hold every candidate of a point at p: the cells from
+    /// (x - k, y - 1, z - 1) to (x + k, y + 1, z + 1) about its cell, consecutive in the sorted
+    /// order (the rows [`NeighbourGrid::for_each_neighbour`] visits lie within them).
+    pub fn candidate_range(&self, p: Vec3) -> (u32, u32) {
+        let (s, c) = (&self.spec, self.spec.coords(p));
+        let k = s.split_x;
+        let low = [
+            c[0].saturating_sub(k),
+            c[1].saturating_sub(1),
+            c[2].saturating_sub(1),
+        ];
+        let high = [
+            (c[0] + k).min(s.dims[0] - 1),
+            (c[1] + 1).min(s.dims[1] - 1),
+            (c[2] + 1).min(s.dims[2] - 1),
+        ];
+        let (a, b) = (s.cell_index(low) as usize, s.cell_index(high) as usize);
+        (self.cell_start[a], self.cell_start[b + 1])
     }
 
     /// Calls `f(j, r_ij, r^2)` for every sorted index j with |p - x_j|^2 < h^2, where

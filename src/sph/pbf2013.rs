@@ -215,6 +215,13 @@ impl ListLayout {
     }
 }
 
+/// Whether sorted particle i at x packs its list: every candidate of its listing
+/// ([`NeighbourGrid::candidate_range`]) within `reach` of it (WGSL `list_packs`).
+pub fn list_packs(grid: &NeighbourGrid, i: usize, x: Vec3, reach: u32) -> bool {
+    let (lo, hi) = grid.candidate_range(x);
+    (i as u32).wrapping_sub(lo) <= reach && hi.wrapping_sub(i as u32) <= reach
+}
+
 /// The neighbours a list's count word names (WGSL `list_total`).
 pub fn list_total(count: u32) -> u32 {
     count & !LIST_PACKED
