@@ -237,6 +237,11 @@ fn modules() -> Vec<(String, String)> {
         "heightmap/clear".into(),
         crate::heightmap::clear::SOURCE.into(),
     ));
+    use crate::heightmap::occupancy::{GRID, SOURCE};
+    out.push((
+        "heightmap/occupancy".into(),
+        crate::gpu::shader_source(&[GRID, SOURCE]),
+    ));
     use crate::render::{PRELUDE, SOLID, WATER};
     out.push(("render/solid".into(), format!("{PRELUDE}\n{SOLID}")));
     out.push(("render/water".into(), format!("{PRELUDE}\n{WATER}")));
@@ -417,6 +422,7 @@ fn shared_constants_agree() {
         ("COINCIDENT_DIR", vec![d.x as f64, d.y as f64, d.z as f64]),
         ("MIN_NY", vec![crate::coupling::support::MIN_NY as f64]),
         ("MOVING_SLOTS", vec![crate::heightmap::MOVING_SLOTS as f64]),
+        ("GROUND_BIT", vec![crate::heightmap::GROUND_BIT as f64]),
         (
             "SQUEEZE_TEXELS",
             vec![crate::coupling::contact::SQUEEZE_TEXELS as f64],

@@ -198,6 +198,30 @@ fn compare(raster: &HeightmapRaster, spec: &HeightmapSpec, solids: &[Solid], lay
     compared
 }
 
+/// The occupancy the GPU built after the layer passes against its CPU twin over the layers
+/// read back, texel for texel (exact: both are bits of the same texels). Returns how many
+/// texels hold each slot's bit and the ground's.
+fn check_occupancy(raster: &HeightmapRaster) -> [usize; MOVING_SLOTS as usize + 1] {
+    let g = raster.read_layer(Layer::Ground).unwrap();
+    let top = raster.read_layer(Layer::MovingTop).unwrap();
+    let cpu = occupancy(&g, &top, raster.slots());
+    let gpu = raster.read_occupancy().unwrap();
+    assert_eq!(gpu.len(), cpu.len());
+    let wrong = gpu.iter().zip(&cpu).filter(|(a, b)| a != b).count();
+    assert_eq!(
+        wrong, 0,
+        "{wrong} texels' occupancy differ from the layers'"
+    );
+    std::array::from_fn(|k| {
+        let bit = if k == MOVING_SLOTS as usize {
+            GROUND_BIT
+        } else {
+            1 << k
+        };
+        gpu.iter().filter(|&&o| o & bit != 0).count()
+    })
+}
+
 #[test]
 fn gpu_heightmap_matches_ray_casts_for_every_shape() {
     let gpu = common::gpu();
@@ -232,6 +256,13 @@ fn gpu_heightmap_matches_ray_casts_for_every_shape() {
         // the 2-texel edge band are cut (about 520 texels); the ground has the tilted plane.
         assert!(compared > 400, "{layer:?}: only {compared} texels compared");
     }
+    // The same preconditions hold for the occupancy's bits: the ball's disc in slot 0, the
+    // tilted plane in the ground.
+    let held = check_occupancy(&raster);
+    assert!(
+        held[0] > 400 && held[MOVING_SLOTS as usize] > 400,
+        "occupancy {held:?}"
+    );
 }
 
 #[test]
@@ -471,6 +502,9 @@ fn bodies_over_one_another_keep_the_water_between_them() {
             "{layer:?}: only {compared} texels compared"
         );
     }
+    // Each slot of the pile holds its body's disc (at least the 30 texels compared above).
+    let held = check_occupancy(&raster);
+    assert!(held[..count].iter().all(|&n| n > 30), "occupancy {held:?}");
     let [g, top, bottom] = common::heightmap::read(&raster);
     let layers = Layers {
         spec: &spec,

@@ -47,7 +47,8 @@ fn body_constraint(
 ) {
     let i = linear_id(wid, nwg, lid);
     if alive(i) {
-        add_body_constraint(i);
+        let x = pos[i].xyz;
+        add_body_constraint(i, x, occupancy_of(x));
     }
 }
 
@@ -59,16 +60,22 @@ fn solids_constraint(
 ) {
     let i = linear_id(wid, nwg, lid);
     if alive(i) {
-        add_ground_constraint(i);
-        add_body_constraint(i);
+        let x = pos[i].xyz;
+        let occ = occupancy_of(x);
+        add_ground_constraint(i, x, occ);
+        add_body_constraint(i, x, occ);
     }
 }
 
-// The moving bodies' share of live particle i's terms, and their impulses.
-fn add_body_constraint(i: u32) {
-    let x = pos[i].xyz;
+// The moving bodies' share of live particle i (at x, occupancy `occ`) in its terms, and their
+// impulses.
+fn add_body_constraint(i: u32, x: vec3<f32>, occ: u32) {
+    if (occ & SLOT_BITS) == 0u {
+        return;
+    }
     // The walls' and the ground's share, the density and the terms: read at the first body
-    // face within h (most particles have none, and leave after one texel read a slot).
+    // face within h (most particles have none: they leave at the occupancy, or after one
+    // texel read for each slot with a body at their texel).
     var share = -1.0;
     var rho = 0.0;
     var t = vec4<f32>(0.0);
@@ -78,7 +85,7 @@ fn add_body_constraint(i: u32) {
     var near = false;
     for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
         owners[k] = 0u;
-        let m = moving_in(x, k);
+        let m = moving_in(x, k, occ);
         let face = body_face(x, m);
         if face.w >= P.h {
             continue;
@@ -87,7 +94,7 @@ fn add_body_constraint(i: u32) {
         let d = face.w;
         if share < 0.0 {
             share = 1.0 - wall_terms(x, P).w;
-            let g = ground_plane(x);
+            let g = ground_plane(x, occ);
             if g.w < P.h {
                 share *= 1.0 - boundary_fraction(g.w, P);
             }

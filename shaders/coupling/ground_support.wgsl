@@ -26,7 +26,7 @@ fn ground_density(
         return;
     }
     let x = pos[i].xyz;
-    let g = ground_plane(x);
+    let g = ground_plane(x, occupancy_of(x));
     if g.w >= P.h {
         return;
     }
@@ -44,7 +44,7 @@ fn ground_forces(
         return;
     }
     let x = pos[i].xyz;
-    let g = ground_plane(x);
+    let g = ground_plane(x, occupancy_of(x));
     if g.w >= P.h {
         return;
     }
@@ -65,6 +65,7 @@ fn ground_constraint(
 ) {
     let i = linear_id(wid, nwg, lid);
     if alive(i) {
-        add_ground_constraint(i);
+        let x = pos[i].xyz;
+        add_ground_constraint(i, x, occupancy_of(x));
     }
 }

@@ -73,12 +73,14 @@ struct Moving {
     off: vec3<f32>,     // the body's offset (texel_of(p - off) is the texel read)
 }
 
-fn moving_in(p: vec3<f32>, k: u32) -> Moving {
+// `occ`: the occupancy at p (`occupancy_of(p)`), whose bit k tells whether slot k has a body at
+// p's texel: where it has none the slot's layers are not read.
+fn moving_in(p: vec3<f32>, k: u32, occ: u32) -> Moving {
     var m = Moving(vec4<f32>(0.0), vec4<f32>(0.0), 0u, vec3<f32>(0.0));
-    let first = textureLoad(top_o, texel_of(p), k, 0).x;
-    if first == 0u {
+    if (occ & (1u << k)) == 0u {
         return m;
     }
+    let first = textureLoad(top_o, texel_of(p), k, 0).x;
     let off = bodies[first - 1u].offset.xyz;
     m.off = off;
     let t = texel_of(p - off);
@@ -89,8 +91,9 @@ fn moving_in(p: vec3<f32>, k: u32) -> Moving {
 }
 
 fn moving_at(p: vec3<f32>) -> Moving {
-    for (var k = 0u; k < H.slots; k++) {
-        let m = moving_in(p, k);
+    let occ = occupancy_of(p);
+    for (var k = 0u; k < H.slots && ((occ & SLOT_BITS) >> k) != 0u; k++) {
+        let m = moving_in(p, k, occ);
         if m.owner != 0u && p.y <= m.top.w && p.y >= m.bot.w {
             return m;
         }
@@ -100,10 +103,14 @@ fn moving_at(p: vec3<f32>) -> Moving {
 
 // 0: free, 1: below the ground, 2: inside a moving body.
 fn solid_at(p: vec3<f32>) -> u32 {
-    if p.y < textureLoad(ground_s, texel_of(p), 0).w {
+    let occ = occupancy_of(p);
+    if occ == 0u {
+        return 0u;
+    }
+    if (occ & GROUND_BIT) != 0u && p.y < textureLoad(ground_s, texel_of(p), 0).w {
         return 1u;
     }
-    if moving_at(p).owner != 0u {
+    if (occ & SLOT_BITS) != 0u && moving_at(p).owner != 0u {
         return 2u;
     }
     return 0u;
@@ -114,9 +121,13 @@ fn solid_at(p: vec3<f32>) -> u32 {
 const MIN_NY: f32 = 0.3;
 
 // The ground plane below x: unit normal into the water (xyz) and distance (w; BIG when none
-// counts).
-fn ground_plane(x: vec3<f32>) -> vec4<f32> {
+// counts). `occ`: the occupancy at x (`occupancy_of(x)`); without GROUND_BIT the texel has no
+// ground surface, and its layer is not read.
+fn ground_plane(x: vec3<f32>, occ: u32) -> vec4<f32> {
     let none = vec4<f32>(0.0, 1.0, 0.0, BIG);
+    if (occ & GROUND_BIT) == 0u {
+        return none;
+    }
     let g = textureLoad(ground_s, texel_of(x), 0);
     let floor_closed = (P.open_mask & 4u) == 0u;
     if g.w < NO_SURFACE_BELOW || x.y < g.w || (floor_closed && g.w <= P.domain_min.y + 1e-3 * P.h) {
@@ -134,9 +145,8 @@ fn ground_plane(x: vec3<f32>) -> vec4<f32> {
 // `ground_constraint` of ground_support.wgsl; also the first half of body_support.wgsl's
 // `solids_constraint`): rho += rho0 s Phi(d), grad += -s (-dPhi/dd) n, s = prod_walls (1 - Phi_w),
 // and lambda_i again from them (fluid prelude `pbf_lambda_of`).
-fn add_ground_constraint(i: u32) {
-    let x = pos[i].xyz;
-    let g = ground_plane(x);
+fn add_ground_constraint(i: u32, x: vec3<f32>, occ: u32) {
+    let g = ground_plane(x, occ);
     if g.w >= P.h {
         return;
     }
@@ -153,9 +163,6 @@ fn alive(i: u32) -> bool {
     return i < cell_start[P.num_cells] && pos[i].w == FLAG_ALIVE;
 }
 
-
-// Array layers of the moving layers (`heightmap::MOVING_SLOTS`); H.slots of them are in use.
-const MOVING_SLOTS: u32 = 4u;
 
 // x (N s) in the sums' fixed point, C.scale units (clamped to an i32).
 fn fixed_of(x: f32) -> i32 {
@@ -266,10 +273,14 @@ fn footprint_cover(q: vec3<f32>, k: u32, owner: u32) -> f32 {
 // contact.wgsl's `contact_friction`).
 fn add_body_friction(i: u32) {
     let x = pos[i].xyz;
+    let occ = occupancy_of(x);
+    if (occ & SLOT_BITS) == 0u {
+        return;
+    }
     let v0 = vel[i].xyz;
     var v = v0;
     for (var k = 0u; k < min(H.slots, MOVING_SLOTS); k++) {
-        let m = moving_in(x, k);
+        let m = moving_in(x, k, occ);
         let face = body_face(x, m);
         if face.w >= P.h {
             continue;

@@ -23,9 +23,10 @@ pub use world::{CouplingParams, Readback, WaterWorld};
 
 /// The coupling's WGSL preludes, after the gpu prelude: the fluid's prelude and read-write
 /// group (0), the heightmap's group (1), the coupling's structs and group (2).
-const PRELUDES: [&str; 4] = [
+const PRELUDES: [&str; 5] = [
     crate::fluid::passes::PRELUDE,
     include_str!("../../shaders/fluid/access.wgsl"),
+    crate::heightmap::occupancy::GRID,
     include_str!("../../shaders/heightmap/sample.wgsl"),
     include_str!("../../shaders/coupling/prelude.wgsl"),
 ];

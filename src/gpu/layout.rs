@@ -25,6 +25,8 @@ pub enum Slot {
     FloatTextureArray,
     /// `texture_2d_array<u32>`.
     UintTextureArray,
+    /// `texture_storage_2d<format, write>`.
+    WriteTexture(wgpu::TextureFormat),
 }
 
 impl Slot {
@@ -70,6 +72,11 @@ impl Slot {
             Self::UintTexture => texture(wgpu::TextureSampleType::Uint, d2),
             Self::FloatTextureArray => texture(float, array),
             Self::UintTextureArray => texture(wgpu::TextureSampleType::Uint, array),
+            Self::WriteTexture(format) => wgpu::BindingType::StorageTexture {
+                access: wgpu::StorageTextureAccess::WriteOnly,
+                format,
+                view_dimension: d2,
+            },
         };
         wgpu::BindGroupLayoutEntry {
             binding,

@@ -4,7 +4,7 @@
 //! draws or not, `benches/layers.rs`, `BENCHMARKS.md` run 21), while a storage write runs on
 //! every SM. The depth attachment is still cleared by its pass.
 
-use super::record::ClearJob;
+use super::record::ComputeJob;
 use super::{Layer, NO_BOTTOM, NO_SURFACE};
 use crate::gpu::{Gpu, GpuArray};
 
@@ -130,8 +130,8 @@ impl LayerClear {
     /// Clears slots `0..slots` of `layer` (none: nothing recorded), timed as
     /// `heightmap_clear` by `profiler` when one is given.
     /// The dispatch that clears `slots` slots of `layer` (none for 0).
-    pub(super) fn job(&self, layer: Layer, slots: u32) -> Option<ClearJob> {
-        (slots > 0).then(|| ClearJob {
+    pub(super) fn job(&self, layer: Layer, slots: u32) -> Option<ComputeJob> {
+        (slots > 0).then(|| ComputeJob {
             pipeline: self.pipeline.clone(),
             group: self.groups[layer as usize].clone(),
             workgroups: [

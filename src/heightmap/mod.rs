@@ -22,12 +22,14 @@
 #[doc(hidden)]
 pub mod clear;
 pub mod cpu;
+pub mod occupancy;
 pub mod passes;
 pub mod raster;
 pub mod record;
 pub mod shapes;
 
 pub use cpu::{Layers, Moving, cpu_heightmap};
+pub use occupancy::{GROUND_BIT, occupancy};
 pub use raster::HeightmapRaster;
 pub use record::FramePasses;
 pub use shapes::{ShapeMesh, tessellate};

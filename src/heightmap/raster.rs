@@ -3,6 +3,7 @@
 //! which compute passes read them (`shaders/heightmap/sample.wgsl`, group 1).
 
 use super::clear::LayerClear;
+use super::occupancy::{self, OccupancyPass};
 use super::passes::{PassOf, depth_band, plan_draws};
 use super::record::{FramePasses, LayerPass};
 use super::shapes::{ShapeMesh, tessellate};
@@ -89,6 +90,9 @@ pub struct HeightmapRaster {
     ground_drawn: Option<Vec<GroundSolid>>,
     ground_draws: u64,
     clear: LayerClear,
+    /// What each texel holds (`occupancy.rs`), built after the layer passes.
+    occupied: wgpu::Texture,
+    occupancy: OccupancyPass,
     sample_layout: GroupLayout,
     sample_group: wgpu::BindGroup,
     reader: TextureReader,
@@ -250,12 +254,26 @@ impl HeightmapRaster {
             }],
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
+        let occupied = tex(
+            "heightmap occupancy",
+            occupancy::FORMAT,
+            1,
+            wgpu::TextureUsages::STORAGE_BINDING,
+        );
+        let occupancy = OccupancyPass::new(
+            gpu,
+            grid.binding(),
+            &view(&surface[0]),
+            &array(&owner[1]),
+            &view(&occupied),
+            spec.resolution,
+        );
         let (ft, ut) = (Slot::FloatTexture, Slot::UintTexture);
         let (fa, ua) = (Slot::FloatTextureArray, Slot::UintTextureArray);
         let sample_layout = GroupLayout::new(
             gpu,
             "heightmap sample",
-            &[Slot::uniform::<HeightmapGrid>(), ft, fa, fa, ut, ua],
+            &[Slot::uniform::<HeightmapGrid>(), ft, fa, fa, ut, ua, ut],
         );
         let tv = wgpu::BindingResource::TextureView;
         let sampled = [
@@ -264,6 +282,7 @@ impl HeightmapRaster {
             array(&surface[2]),
             view(&owner[0]),
             array(&owner[1]),
+            view(&occupied),
         ];
         let mut entries = vec![grid.binding()];
         entries.extend(sampled.iter().map(tv));
@@ -287,6 +306,8 @@ impl HeightmapRaster {
             ground_drawn: None,
             ground_draws: 0,
             clear,
+            occupied,
+            occupancy,
             sample_layout,
             sample_group,
             reader: TextureReader::default(),
@@ -495,6 +516,7 @@ impl HeightmapRaster {
             resolution: self.spec.resolution,
             passes,
             draws,
+            occupancy: self.occupancy.job(),
         }
     }
 
@@ -516,5 +538,13 @@ impl HeightmapRaster {
             }));
         }
         Ok(out)
+    }
+
+    /// Reads the occupancy back (blocking; tests and debugging): row-major, as
+    /// [`super::occupancy()`] gives it.
+    pub fn read_occupancy(&self) -> Result<Vec<u32>> {
+        let [nx, nz] = self.spec.resolution;
+        self.reader
+            .read_layer(&self.gpu, &self.occupied, 0, nx, nz, 4)
     }
 }

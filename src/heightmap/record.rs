@@ -7,8 +7,8 @@
 use super::passes::{Draw, PassOf};
 use crate::gpu::{Profiler, compute_pass};
 
-/// One compute dispatch clearing a layer's slots.
-pub(super) struct ClearJob {
+/// One compute dispatch of the heightmap's: a layer's slots cleared, or the occupancy built.
+pub(super) struct ComputeJob {
     pub(super) pipeline: wgpu::ComputePipeline,
     pub(super) group: wgpu::BindGroup,
     pub(super) workgroups: [u32; 3],
@@ -26,7 +26,7 @@ pub(super) struct LayerPass {
 
 /// A frame's heightmap passes, ready to record.
 pub struct FramePasses {
-    pub(super) clears: Vec<ClearJob>,
+    pub(super) clears: Vec<ComputeJob>,
     pub(super) pipeline: wgpu::RenderPipeline,
     pub(super) groups: [wgpu::BindGroup; 3],
     pub(super) meshes: wgpu::BindGroup,
@@ -35,19 +35,17 @@ pub struct FramePasses {
     pub(super) resolution: [u32; 2],
     pub(super) passes: Vec<LayerPass>,
     pub(super) draws: Vec<Draw>,
+    /// What each texel holds, built after the passes (`occupancy.rs`).
+    pub(super) occupancy: ComputeJob,
 }
 
 impl FramePasses {
     /// Records the clears, then the layer passes in order (the first clears the depth
-    /// attachment, the last discards it), each timed as `heightmap_clear` / `heightmap` by
-    /// `profiler` when one is given.
+    /// attachment, the last discards it), then the occupancy, each timed as
+    /// `heightmap_clear` / `heightmap` / `heightmap_occupancy` by `profiler` when one is given.
     pub fn record(&self, enc: &mut wgpu::CommandEncoder, mut profiler: Option<&mut Profiler>) {
         for c in &self.clears {
-            let mut pass = compute_pass(enc, profiler.as_deref_mut(), "heightmap_clear");
-            pass.set_pipeline(&c.pipeline);
-            pass.set_bind_group(0, &c.group, &[]);
-            let [x, y, z] = c.workgroups;
-            pass.dispatch_workgroups(x, y, z);
+            c.record(enc, profiler.as_deref_mut(), "heightmap_clear");
         }
         let count = self.passes.len();
         let keep = |load| wgpu::Operations {
@@ -101,5 +99,22 @@ impl FramePasses {
                 rp.draw(0..d.vertices, d.instances.clone());
             }
         }
+        self.occupancy.record(enc, profiler, "heightmap_occupancy");
+    }
+}
+
+impl ComputeJob {
+    /// Records the dispatch in a compute pass of its own, timed as `name` by `profiler`.
+    fn record(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        profiler: Option<&mut Profiler>,
+        name: &'static str,
+    ) {
+        let mut pass = compute_pass(enc, profiler, name);
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.group, &[]);
+        let [x, y, z] = self.workgroups;
+        pass.dispatch_workgroups(x, y, z);
     }
 }
