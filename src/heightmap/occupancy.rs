@@ -3,8 +3,8 @@
 //! [`GROUND_BIT`] where the ground has a surface. The passes that sample the layers read it
 //! first (`sample.wgsl`'s `occupancy_of`) and skip the layers a texel has nothing in: most
 //! particles stand where no solid is, and read one 4-byte texel instead of the ground's
-//! 16-byte one and an owner texel a slot (at 1024^2 the layers are 164 MB, the occupancy
-//! 4 MB). CPU twin: [`occupancy`].
+//! 16-byte one and an owner texel a slot (at 1024^2 with four slots the sampled layers are
+//! 164 MiB, the occupancy 4 MiB). CPU twin: [`occupancy`].
 
 use super::record::ComputeJob;
 use super::{MOVING_SLOTS, NO_SURFACE, Texel};
