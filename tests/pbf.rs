@@ -117,11 +117,13 @@ fn xsph_keeps_a_uniform_flow_and_smooths_a_random_one() {
     let u = Vec3::new(r.random_range(-2.0..2.0), 0.5, r.random_range(-2.0..2.0));
     let uniform = vec![u; x.len()];
     let c = r.random_range(0.005..0.1);
-    for v in pbf2013::xsph(&g, &x, &uniform, &rho, &p, c) {
+    let seen =
+        |v: &[Vec3]| -> Vec<(Vec3, f32)> { v.iter().copied().zip(rho.iter().copied()).collect() };
+    for v in pbf2013::xsph(&g, &x, &uniform, &seen(&uniform), &p, c) {
         assert!((v - u).length() <= 1e-5 * u.length(), "{v} vs {u}");
     }
     let noisy = common::random_velocities(&mut r, x.len(), 1.0);
-    let smooth = pbf2013::xsph(&g, &x, &noisy, &rho, &p, c);
+    let smooth = pbf2013::xsph(&g, &x, &noisy, &seen(&noisy), &p, c);
     let spread = |v: &[Vec3]| {
         let m: Vec3 = v.iter().sum::<Vec3>() / v.len() as f32;
         v.iter().map(|x| (*x - m).length_squared()).sum::<f32>()

@@ -344,8 +344,11 @@ fn check_chain(
         d = f.debug_read().unwrap();
     }
     let v = pbf2013::velocities(&corrected, &start, dt);
-    let rho: Vec<f32> = terms.iter().map(|t| t.rho).collect();
-    let smooth = pbf2013::xsph(&lists, &corrected, &v, &rho, p, s.xsph);
+    // The neighbours as the velocity pass reads them: in half precision.
+    let seen: Vec<(Vec3, f32)> = (v.iter().zip(&terms))
+        .map(|(&v, t)| pbf2013::half_raw(v, t.rho))
+        .collect();
+    let smooth = pbf2013::xsph(&lists, &corrected, &v, &seen, p, s.xsph);
     let want: Vec<Vec3> = pbf2013::capped_velocities(
         &v,
         &predicted,
@@ -372,7 +375,9 @@ fn check_chain(
             assert!(!p.domain.contains(corrected[i]), "{i} flagged inside");
             continue;
         }
-        // Same subtraction on the same f32s; XSPH's sum: 1e-4 of the fastest.
+        // Same subtraction on the same f32s; XSPH's sum: 1e-4 of the fastest (its order, and
+        // the GPU's rounding of a neighbour to the half on either side: c 2^-11 of the
+        // fastest at most, 2.5e-5 at c = 0.05).
         assert!(
             (v3(&d.vel[i]) - want[i]).length() <= 1e-4 * vmax + 1e-5,
             "v of {i}: gpu {} cpu {}",

@@ -12,8 +12,8 @@
 // The sum runs over the substep's neighbour lists (written by pbf_density.wgsl's listing sweep).
 // A non-finite correction is dropped. The substep's last correction (RAW) also writes each
 // particle's raw velocity v_i = (x*_i - x_i) / dt (m/s) from its corrected position and its
-// start, and its density (kg/m^3), into `raw` for pbf_velocity.wgsl, whose neighbour loads
-// then take one array instead of three. CPU twin: `sph::pbf2013::corrections`,
+// start, and its density (kg/m^3), into `raw` in half precision (prelude `pack_raw`) for
+// pbf_velocity.wgsl, whose neighbour loads then take one array instead of three. CPU twin: `sph::pbf2013::corrections`,
 // `clamp_to_walls`, `velocities`.
 
 // The exponent n of s_corr (PbfParams::scorr_n), compiled into the pipeline.
@@ -31,7 +31,7 @@ override RAW: bool = false;
 @group(0) @binding(7) var<storage, read_write> state: SimState;
 @group(0) @binding(8) var<storage, read> prev: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read> density: array<f32>;
-@group(0) @binding(10) var<storage, read_write> raw: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> raw: array<vec2<u32>>;
 
 // The correction's sums over list entries first, first + step, ... of particle i (multiplier
 // li): sum_j (li + lambda_j + s_corr) grad W and sum_j grad W, both times m / rho0.
@@ -42,7 +42,7 @@ struct Correction {
 
 // Neighbour j of particle i (at xi, multiplier li) with x*_j and lambda_j in xl, added to
 // the sums when within h.
-fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, j: u32, xl: vec4<f32>) {
+fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, sk: f32, j: u32, xl: vec4<f32>) {
     let d = xi - xl.xyz;
     let r2 = dot(d, d);
     if r2 < P.h2 {
@@ -52,7 +52,7 @@ fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, 
         for (var e = 0u; e < SCORR_N; e++) {
             s *= q * q * q;
         }
-        (*c).dx += (li + xl.w - P.scorr_k * state.scorr_scale * s) * g;
+        (*c).dx += (li + xl.w - sk * s) * g;
         (*c).own += g;
     }
 }
@@ -62,12 +62,14 @@ fn add_correction(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, 
 // entry a round, bit for bit.
 fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Correction {
     var c = Correction(vec3<f32>(0.0), vec3<f32>(0.0));
+    // s_corr's factor k w, loaded once.
+    let sk = P.scorr_k * state.scorr_scale;
     let cw = list_count[i];
     let n = list_kept(cw, P);
     if list_by_words(cw) {
         for (var w = first; 2u * w < n; w += step) {
             let j = packed_pair(i, list[list_word(i, w, P)]);
-            correction_round(&c, i, xi, li, j.x, j.y, 2u * w + 1u < n);
+            correction_round(&c, i, xi, li, sk, j.x, j.y, 2u * w + 1u < n);
         }
         return c;
     }
@@ -75,18 +77,18 @@ fn correction_sums(i: u32, xi: vec3<f32>, li: f32, first: u32, step: u32) -> Cor
         let second = k + step < n;
         let ja = list[list_word(i, k, P)];
         let jb = list[list_word(i, select(k, k + step, second), P)];
-        correction_round(&c, i, xi, li, ja, jb, second);
+        correction_round(&c, i, xi, li, sk, ja, jb, second);
     }
     return c;
 }
 
 // One round of `correction_sums`: neighbours ja and (if `second`) jb.
-fn correction_round(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, ja: u32, jb: u32, second: bool) {
+fn correction_round(c: ptr<function, Correction>, i: u32, xi: vec3<f32>, li: f32, sk: f32, ja: u32, jb: u32, second: bool) {
     let xa = pos_lambda[ja];
     let xb = pos_lambda[jb];
-    add_correction(c, i, xi, li, ja, xa);
+    add_correction(c, i, xi, li, sk, ja, xa);
     if second {
-        add_correction(c, i, xi, li, jb, xb);
+        add_correction(c, i, xi, li, sk, jb, xb);
     }
 }
 
@@ -100,8 +102,8 @@ fn store_corrected(i: u32, xi: vec3<f32>, li: f32, c: Correction) {
     let xo = clamp_to_walls(x, P);
     pos[i] = vec4<f32>(xo, pos[i].w);
     if RAW {
-        // pbf_velocity.wgsl's `raw_velocity`, the same f32 operations.
-        raw[i] = vec4<f32>((xo - prev[i].xyz) * (1.0 / state.dt), density[i]);
+        // pbf_velocity.wgsl's `raw_velocity`, the same f32 operations, in half precision.
+        raw[i] = pack_raw((xo - prev[i].xyz) * (1.0 / state.dt), density[i]);
     }
 }
 

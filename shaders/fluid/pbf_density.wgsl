@@ -125,7 +125,20 @@ fn pbf_density_listing(
                     continue;
                 }
                 let b = cell_start[rr.y];
-                for (var j = cell_start[rr.x]; j < b; j++) {
+                var j = cell_start[rr.x];
+                // Four candidates a round, all loaded before any is listed (in order, so the
+                // lists and sums are those of one a round, bit for bit).
+                for (; j + 3u < b; j += 4u) {
+                    let xa = pos[j].xyz;
+                    let xb = pos[j + 1u].xyz;
+                    let xc = pos[j + 2u].xyz;
+                    let xd = pos[j + 3u].xyz;
+                    list_candidate(&s, &l, packed, i, j, xi - xa);
+                    list_candidate(&s, &l, packed, i, j + 1u, xi - xb);
+                    list_candidate(&s, &l, packed, i, j + 2u, xi - xc);
+                    list_candidate(&s, &l, packed, i, j + 3u, xi - xd);
+                }
+                for (; j < b; j++) {
                     list_candidate(&s, &l, packed, i, j, xi - pos[j].xyz);
                 }
             }

@@ -9,9 +9,13 @@
 // and non-finite ones; reduces the substep's max |v| over the particles with a neighbour
 // within h (`rule_speed`: what the speed rule follows). Last, the closed walls' friction
 // (prelude `wall_friction`), then the speed limit |v| <= P.pbf_max_speed. XSPH sums over the substep's neighbour lists
-// (written by pbf_density.wgsl's listing sweep). After the substep's last correction (RAW) the raw velocities and
-// densities come from `raw`, which that correction wrote (pbf_correct.wgsl), one load a
-// neighbour instead of three; else from the positions, the start and the densities. CPU twin: `sph::pbf2013::velocities`, `xsph`,
+// (written by pbf_density.wgsl's listing sweep). After the substep's last correction (RAW) a
+// neighbour's raw velocity and density come from `raw`, which that correction wrote
+// (pbf_correct.wgsl) in half precision (prelude `pack_raw`: 8 bytes, so a neighbour's loads
+// take 24 bytes instead of 32, a fifth less time), one load a neighbour instead of three;
+// else from the positions, the start and the densities. A particle's own raw velocity is
+// always taken from its position and start, in full precision. CPU twin:
+// `sph::pbf2013::velocities`, `xsph` (over `half_raw` neighbours),
 // `sph::walls::wall_friction`, `sph::pbf2013::clamp_speed`.
 
 @group(0) @binding(0) var<uniform> P: SimParams;
@@ -23,17 +27,15 @@
 @group(0) @binding(6) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read> list: array<u32>;
 @group(0) @binding(8) var<storage, read> list_count: array<u32>;
-@group(0) @binding(9) var<storage, read> raw: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> raw: array<vec2<u32>>;
 
 // Whether `raw` holds this substep's raw velocities (pbf_correct.wgsl), compiled in.
 override RAW: bool = false;
 var<workgroup> wg_vmax: atomic<u32>;
 
-// v_i = (x*_i - x_i) / dt of particle i (m/s).
+// v_i = (x*_i - x_i) / dt of particle i (m/s), in full precision (`raw` holds the
+// neighbours' in half).
 fn raw_velocity(i: u32, inv_dt: f32) -> vec3<f32> {
-    if RAW {
-        return raw[i].xyz;
-    }
     return (pos[i].xyz - prev[i].xyz) * inv_dt;
 }
 
@@ -79,7 +81,7 @@ fn xsph_pair(xi: vec3<f32>, vi: vec3<f32>, inv_dt: f32, j: u32, xj: vec3<f32>) -
         var vj: vec3<f32>;
         var rhoj: f32;
         if RAW {
-            let q = raw[j];
+            let q = unpack_raw(raw[j]);
             vj = q.xyz;
             rhoj = q.w;
         } else {

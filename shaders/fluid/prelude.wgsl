@@ -440,3 +440,16 @@ fn clamp_to_walls(x: vec3<f32>, sp: SimParams) -> vec3<f32> {
     }
     return y;
 }
+
+// A raw velocity v (m/s) and density rho (kg/m^3) in half precision, two to a word (the `raw`
+// array of pbf_correct.wgsl and pbf_velocity.wgsl): XSPH weighs its neighbours' velocity
+// differences by c m / rho_j W, so their relative error of 2^-11 moves v_i by about c 2^-11
+// |v_j - v_i|, while the neighbour loads shrink from 32 bytes to 24. CPU twin:
+// `sph::pbf2013::half_raw`.
+fn pack_raw(v: vec3<f32>, rho: f32) -> vec2<u32> {
+    return vec2<u32>(pack2x16float(v.xy), pack2x16float(vec2<f32>(v.z, rho)));
+}
+
+fn unpack_raw(q: vec2<u32>) -> vec4<f32> {
+    return vec4<f32>(unpack2x16float(q.x), unpack2x16float(q.y));
+}

@@ -229,9 +229,10 @@ pub(crate) struct FluidBuffers {
     /// (m^2, from `density` and `accel`), written by the density sweep, so that the
     /// correction takes a neighbour's position and multiplier in one load.
     pub(crate) pos_lambda: GpuArray<[f32; 4]>,
-    /// PBF: each particle's raw velocity (x* - x) / dt (m/s) and its density (kg/m^3, w) as
-    /// the substep's last correction left them, for the velocity update's neighbour loads.
-    pub(crate) raw: GpuArray<[f32; 4]>,
+    /// PBF: each particle's raw velocity (x* - x) / dt (m/s) and its density (kg/m^3) as the
+    /// substep's last correction left them, for the velocity update's neighbour loads, in
+    /// half precision: (v_x, v_y) and (v_z, rho) packed two to a word (WGSL `pack2x16float`).
+    pub(crate) raw: GpuArray<[u32; 2]>,
     /// PBF: each particle's neighbours within h at the substep's predicted positions (sorted
     /// indices, entry k of particle i at [`pbf2013::list_word`]; [`pbf2013::list_len`] entries
     /// each).
