@@ -444,8 +444,8 @@ fn clamp_to_walls(x: vec3<f32>, sp: SimParams) -> vec3<f32> {
 // A raw velocity v (m/s) and density rho (kg/m^3) in half precision, two to a word (the `raw`
 // array of pbf_correct.wgsl and pbf_velocity.wgsl): XSPH weighs its neighbours' velocity
 // differences by c m / rho_j W, so their relative error of 2^-11 moves v_i by about c 2^-11
-// |v_j - v_i|, while the neighbour loads shrink from 32 bytes to 24. CPU twin:
-// `sph::pbf2013::half_raw`.
+// |v_j - v_i|, while the neighbour loads shrink from 32 bytes to 24 (halves hold up to
+// 65504: m/s and kg/m^3 far past any water's). CPU twin: `sph::pbf2013::half_raw`.
 fn pack_raw(v: vec3<f32>, rho: f32) -> vec2<u32> {
     return vec2<u32>(pack2x16float(v.xy), pack2x16float(vec2<f32>(v.z, rho)));
 }
