@@ -91,7 +91,11 @@ fn moving_in(p: vec3<f32>, k: u32, occ: u32) -> Moving {
 }
 
 fn moving_at(p: vec3<f32>) -> Moving {
-    let occ = occupancy_of(p);
+    return moving_at_occ(p, occupancy_of(p));
+}
+
+// `moving_at` where the occupancy at p, `occ`, is read already.
+fn moving_at_occ(p: vec3<f32>, occ: u32) -> Moving {
     for (var k = 0u; k < H.slots && ((occ & SLOT_BITS) >> k) != 0u; k++) {
         let m = moving_in(p, k, occ);
         if m.owner != 0u && p.y <= m.top.w && p.y >= m.bot.w {
@@ -110,7 +114,7 @@ fn solid_at(p: vec3<f32>) -> u32 {
     if (occ & GROUND_BIT) != 0u && p.y < textureLoad(ground_s, texel_of(p), 0).w {
         return 1u;
     }
-    if (occ & SLOT_BITS) != 0u && moving_at(p).owner != 0u {
+    if (occ & SLOT_BITS) != 0u && moving_at_occ(p, occ).owner != 0u {
         return 2u;
     }
     return 0u;

@@ -8,7 +8,7 @@
 
 use super::record::ComputeJob;
 use super::{MOVING_SLOTS, NO_SURFACE, Texel};
-use crate::gpu::{GroupLayout, Slot};
+use crate::gpu::{ComputeKernel, Slot};
 
 /// The occupancy's bit for a ground texel with a surface; bit k < [`MOVING_SLOTS`] is slot k's.
 pub const GROUND_BIT: u32 = 1 << MOVING_SLOTS;
@@ -44,9 +44,11 @@ impl OccupancyPass {
         occupied: &wgpu::TextureView,
         size: [u32; 2],
     ) -> Self {
-        let layout = GroupLayout::new(
+        let module = crate::gpu::shader_module(gpu, "heightmap occupancy", &[GRID, SOURCE]);
+        let kernel = ComputeKernel::new(
             gpu,
-            "heightmap occupancy",
+            &module,
+            "heightmap_occupancy",
             &[
                 Slot::uniform::<super::raster::HeightmapGrid>(),
                 Slot::FloatTexture,
@@ -55,22 +57,8 @@ impl OccupancyPass {
             ],
         );
         let tv = wgpu::BindingResource::TextureView;
-        let group = layout.bind(gpu, vec![grid, tv(ground), tv(tops), tv(occupied)]);
-        let module = crate::gpu::shader_module(gpu, "heightmap occupancy", &[GRID, SOURCE]);
-        let d = &gpu.device;
-        let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("heightmap occupancy"),
-            bind_group_layouts: &[Some(layout.raw())],
-            immediate_size: 0,
-        });
-        let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("heightmap occupancy"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("heightmap_occupancy"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let group = kernel.bind_resources(gpu, vec![grid, tv(ground), tv(tops), tv(occupied)]);
+        let pipeline = kernel.pipeline;
         Self {
             pipeline,
             group,
