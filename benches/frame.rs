@@ -13,7 +13,8 @@
 //! `GPU ms/frame, timed whole`: PROFILED more frames with their stages in one compute pass
 //! timed as a whole, as unprofiled frames record them (`GPU ms/frame` is the sum of the
 //! per-stage passes, each with its pass boundary; the coupling's render passes are timed apart
-//! in both).
+//! in both), with their own substeps per frame (`substeps, timed whole`: GPU ms per substep
+//! compares across builds whose splash took another course).
 //! Columns: substeps x iterations per frame (mean over the 5 profiled frames; PBF iterations per
 //! substep, WCSPH none); GPU ms per frame, the sum of the per-pass timestamps of those 5 frames
 //! (the surface's passes included) where the device has timestamps, else wall time; wall ms
@@ -63,6 +64,7 @@ struct Row {
     iterations: u32,
     gpu_ms: f64,
     frame_ms: f64,
+    whole_substeps: f64,
     wall_ms: f64,
     timed_substeps: f64,
     cpu_us: f64,
@@ -122,6 +124,8 @@ struct Measured {
     /// GPU ms of PROFILED more frames timed whole: their stages in one compute pass, as
     /// unprofiled frames record them (0 without timestamps).
     frame_ms: f64,
+    /// Substeps a frame of those frames timed whole.
+    whole_substeps: f64,
     /// Fastest particle seen after a profiled frame (m/s), what the speed rule follows.
     v_max: f32,
     /// PBF: the most neighbours within h a particle had in those frames
@@ -169,7 +173,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
     let (s1, debt) = (st.substeps, st.time_debt);
     let (mut v_max, mut most_neighbours) = (st.v_max, st.max_neighbours);
     let timed = (s1 - s0) as f64 / frames as f64;
-    let (mut gpu, mut sub, mut frame) = (wall, timed, 0.0);
+    let (mut gpu, mut sub, mut frame, mut whole) = (wall, timed, 0.0, 0.0);
     if s.set_profiling(true) {
         s.reset_timings();
         for _ in 0..PROFILED {
@@ -188,6 +192,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         // the per-stage sum above holds each stage's pass boundary too.
         if s.fluid().set_profile_whole_frames(true) {
             s.reset_timings();
+            let s2 = s.fluid().stats_sync()?.substeps;
             for _ in 0..PROFILED {
                 s.frame()?;
                 s.fluid().stats_sync()?;
@@ -195,6 +200,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
             s.fluid().wait()?;
             let (text, total) = s.timings();
             frame = total / PROFILED as f64;
+            whole = (s.fluid().stats_sync()?.substeps - s2) as f64 / PROFILED as f64;
             println!("{PROFILED} frames timed whole:\n{text}");
             s.fluid().set_profile_whole_frames(false);
         }
@@ -210,6 +216,7 @@ fn measure(s: &mut dyn Scene) -> cascata::Result<Measured> {
         rapier_us: rapier * us,
         gpu_ms: gpu,
         frame_ms: frame,
+        whole_substeps: whole,
         v_max,
         most_neighbours,
         debt,
@@ -332,6 +339,7 @@ fn run(
         iterations: iterations(solver),
         gpu_ms: 0.0,
         frame_ms: 0.0,
+        whole_substeps: 0.0,
         wall_ms: 0.0,
         timed_substeps: 0.0,
         cpu_us: 0.0,
@@ -389,7 +397,7 @@ fn run(
     (row.substeps, row.timed_substeps, row.wall_ms) = (m.substeps, m.timed_substeps, m.wall_ms);
     (row.cpu_us, row.wait_us, row.rapier_us, row.gpu_ms) =
         (m.cpu_us, m.wait_us, m.rapier_us, m.gpu_ms);
-    row.frame_ms = m.frame_ms;
+    (row.frame_ms, row.whole_substeps) = (m.frame_ms, m.whole_substeps);
     (row.v_max, row.debt, row.most_neighbours) = (m.v_max, m.debt, m.most_neighbours);
     (row.err_mean, row.err_p95) = density_error(scene.fluid(), &params)?;
     let st = scene.fluid().stats_sync()?;
@@ -405,7 +413,7 @@ fn run(
 /// The row's line as it is measured.
 fn print_row(r: &Row) {
     println!(
-        "{} {} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms (timed whole {:.3}), wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
+        "{} {} {} N={} bodies={}: {:.1} x {} per frame, GPU {:.3} ms (timed whole {:.3} at {:.1} substeps), wall {:.3} ms ({:.1} substeps), CPU {:.0} us (+ {:.0} us waiting, {:.0} us rapier), density error {:.2} % / {:.2} %, v_max {:.1} m/s, time debt {:.4} s, most neighbours {}",
         r.solver,
         r.scene,
         r.setup,
@@ -415,6 +423,7 @@ fn print_row(r: &Row) {
         r.iterations,
         r.gpu_ms,
         r.frame_ms,
+        r.whole_substeps,
         r.wall_ms,
         r.timed_substeps,
         r.cpu_us,
@@ -462,12 +471,12 @@ fn main() {
     }
     println!("\nadapter: {}", gpu.adapter_name());
     println!(
-        "| solver | scene | setup | N | bodies | substeps x iterations | GPU ms/frame | GPU ms/frame, timed whole | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
+        "| solver | scene | setup | N | bodies | substeps x iterations | GPU ms/frame | GPU ms/frame, timed whole | substeps, timed whole | wall ms/frame | timed substeps | CPU us/frame | wait us | rapier us | density error mean % | density error p95 % |"
     );
-    println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {:.1} x {} | {:.3} | {:.3} | {:.1} | {:.3} | {:.1} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} |",
             r.solver,
             r.scene,
             r.setup,
@@ -477,6 +486,7 @@ fn main() {
             r.iterations,
             r.gpu_ms,
             r.frame_ms,
+            r.whole_substeps,
             r.wall_ms,
             r.timed_substeps,
             r.cpu_us,
@@ -488,7 +498,7 @@ fn main() {
     }
     for r in &rows {
         println!(
-            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"scene\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"frame_ms\":{:.4},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
+            "{{\"adapter\":\"{}\",\"solver\":\"{}\",\"scene\":\"{}\",\"setup\":\"{}\",\"particles\":{},\"bodies\":{},\"substeps\":{:.2},\"iterations\":{},\"gpu_ms\":{:.4},\"frame_ms\":{:.4},\"whole_substeps\":{:.2},\"wall_ms\":{:.4},\"timed_substeps\":{:.2},\"cpu_us\":{:.1},\"wait_us\":{:.1},\"rapier_us\":{:.1},\"density_error_mean\":{:.3},\"density_error_p95\":{:.3},\"v_max\":{:.2},\"time_debt\":{:.5},\"most_neighbours\":{}}}",
             gpu.adapter_name(),
             r.solver,
             r.scene,
@@ -499,6 +509,7 @@ fn main() {
             r.iterations,
             r.gpu_ms,
             r.frame_ms,
+            r.whole_substeps,
             r.wall_ms,
             r.timed_substeps,
             r.cpu_us,
