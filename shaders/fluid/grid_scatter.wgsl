@@ -1,16 +1,14 @@
-// Reorders particle data into cell order: dst = cell_start[cell] + rank, and origin[dst] = i,
-// the particle's index before (grid_rank_carry follows it). Skipped entries (removed, or past
-// the count) are dropped. Then grid_rank orders each cell by id and stores the new count.
+// The counting sort's scatter, of indices only: scattered slot dst = cell_start[cell] + rank
+// gets origin[dst] = i, the particle's index before the sort, and keys[dst] = its id. The
+// particles themselves stay where they are: grid_rank orders each cell by id and moves each
+// particle once, from its origin to its final slot. Skipped entries (removed, or past the
+// count) are dropped.
 
 @group(0) @binding(0) var<storage, read> cellrank: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(2) var<storage, read> pos_in: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> vel_in: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> id_in: array<u32>;
-@group(0) @binding(5) var<storage, read_write> pos_out: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> vel_out: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> id_out: array<u32>;
-@group(0) @binding(8) var<storage, read_write> origin: array<u32>;
+@group(0) @binding(2) var<storage, read> id_in: array<u32>;
+@group(0) @binding(3) var<storage, read_write> keys: array<u32>;
+@group(0) @binding(4) var<storage, read_write> origin: array<u32>;
 
 @compute @workgroup_size(256)
 fn grid_scatter(
@@ -27,8 +25,6 @@ fn grid_scatter(
         return;
     }
     let dst = cell_start[cr.x] + cr.y;
-    pos_out[dst] = pos_in[i];
-    vel_out[dst] = vel_in[i];
-    id_out[dst] = id_in[i];
+    keys[dst] = id_in[i];
     origin[dst] = i;
 }

@@ -203,8 +203,8 @@ impl StateGpu {
 /// Byte offset of [`StateGpu::remaining`], for clearing the time debt in place.
 pub(crate) const REMAINING_OFFSET: u64 = std::mem::offset_of!(StateGpu, remaining) as u64;
 
-/// Every buffer of one fluid. Particle arrays are double-buffered: the grid pass scatters
-/// `[cur]` into `[1 - cur]` in cell order. Only the fluid's own passes bind these directly;
+/// Every buffer of one fluid. Particle arrays are double-buffered: the grid pass moves
+/// `[cur]` into `[1 - cur]` in cell order, and the two swap. Only the fluid's own passes bind these directly;
 /// other modules go through [`FluidGroups`].
 pub(crate) struct FluidBuffers {
     pub(crate) params: GpuArray<SimParamsGpu>,
@@ -246,6 +246,8 @@ pub(crate) struct FluidBuffers {
     pub(crate) cellrank: GpuArray<[u32; 2]>,
     /// Index before the scatter of each scattered particle (`grid_scatter.wgsl`).
     pub(crate) origin: GpuArray<u32>,
+    /// Id of each scattered particle (`grid_scatter.wgsl`), the key of the rank's order.
+    pub(crate) keys: GpuArray<u32>,
     /// Cell counts of the grid being built (num_cells + 1 entries), zero between builds: the
     /// scan into `cells` zeroes them.
     pub(crate) counts: GpuArray<u32>,
@@ -297,6 +299,7 @@ impl FluidBuffers {
             list_count: GpuArray::new(gpu, "neighbour counts", pbf_len, none),
             cellrank: GpuArray::new(gpu, "cellrank", cap, none),
             origin: GpuArray::new(gpu, "origin", cap, none),
+            keys: GpuArray::new(gpu, "scattered ids", cap, none),
             counts: GpuArray::new(gpu, "cell counts", sp.num_cells as u64 + 1, none),
             cells: GpuArray::new(gpu, "cells", sp.num_cells as u64 + 1, none),
         }

@@ -216,7 +216,8 @@ impl GpuFluid {
     }
 
     /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by
-    /// cell, then id: the same input gives the same order, run after run). Under PBF the next
+    /// cell, then id: the same input gives the same order, run after run), moved once from
+    /// the particle arrays `[cur]` into `[1 - cur]`, which then become the current ones. Under PBF the next
     /// density sweep writes the substep's neighbour lists, which the later sweeps, the
     /// correction and the velocity update read.
     ///
@@ -237,6 +238,9 @@ impl GpuFluid {
         frame
             .rec
             .stage("grid_stable", |p| self.grid.encode_stable(p, cur, upper));
+        // The sorted particles are in the other arrays now: the stages recorded from here on
+        // (this module's and the coupling's, through the groups of `[cur]`) read those.
+        self.cur = 1 - cur;
         if self.pbf.is_some() {
             self.lists_stale = true;
         }

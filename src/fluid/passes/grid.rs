@@ -5,10 +5,10 @@ use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 /// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl` and `fluid/grid_rank.wgsl`:
 /// the neighbour grid by counting sort, stable within cells (by id), in four stages: count
 /// (under PBF done by the predict instead), scan (two dispatches up to 4096 blocks of cells;
-/// it leaves the counts zeroed for the next build), scatter, rank. Reads particles `[cur]`, scatters them into
-/// `[1 - cur]` and moves them back into `[cur]` sorted by (cell, id); under PBF the rank
-/// carries the substep's start positions (the scratch array, in the order before the sort)
-/// into `prev` as well.
+/// it leaves the counts zeroed for the next build), scatter (of the particles' indices and
+/// ids only), rank. Reads particles `[cur]` and moves each once, into `[1 - cur]` sorted by
+/// (cell, id): the caller then swaps the arrays. Under PBF the rank carries the substep's start
+/// positions (the scratch array, in the order before the sort) into `prev` as well.
 pub(crate) struct GridPass {
     count: ComputeKernel,
     scan: PrefixScan,
@@ -54,7 +54,7 @@ impl GridPass {
             gpu,
             &m,
             "grid_scatter",
-            &[Slot::read::<[u32; 2]>(), ru, r4, r4, ru, w4, w4, wu, wu],
+            &[Slot::read::<[u32; 2]>(), ru, ru, wu, wu],
         );
         let scatter_groups = [0, 1].map(|c| {
             scatter.bind(
@@ -62,41 +62,51 @@ impl GridPass {
                 &[
                     b.cellrank.raw(),
                     b.cells.raw(),
-                    b.pos[c].raw(),
-                    b.vel[c].raw(),
                     b.ids[c].raw(),
-                    b.pos[1 - c].raw(),
-                    b.vel[1 - c].raw(),
-                    b.ids[1 - c].raw(),
+                    b.keys.raw(),
                     b.origin.raw(),
                 ],
             )
         });
         let m = shader(gpu, "grid_rank", source("grid_rank"));
-        let mut slots = vec![params, ru, r4, r4, ru, w4, w4, wu, state];
+        let mut slots = vec![
+            params,
+            ru,
+            Slot::read::<[u32; 2]>(),
+            ru,
+            ru,
+            r4,
+            r4,
+            w4,
+            w4,
+            wu,
+            state,
+        ];
         let entry = match carry {
             false => "grid_rank",
             true => {
-                slots.extend([ru, r4, w4]);
+                slots.extend([r4, w4]);
                 "grid_rank_carry"
             }
         };
         let rank = ComputeKernel::new(gpu, &m, entry, &slots);
-        // After the scatter from `[c]` the particles are in `[1 - c]`.
+        // From `[c]`, where the particles are before the sort, into `[1 - c]`.
         let rank_groups = [0, 1].map(|c| {
             let mut buffers = vec![
                 b.params.raw(),
                 b.cells.raw(),
+                b.cellrank.raw(),
+                b.origin.raw(),
+                b.keys.raw(),
+                b.pos[c].raw(),
+                b.vel[c].raw(),
                 b.pos[1 - c].raw(),
                 b.vel[1 - c].raw(),
                 b.ids[1 - c].raw(),
-                b.pos[c].raw(),
-                b.vel[c].raw(),
-                b.ids[c].raw(),
                 b.state.raw(),
             ];
             if carry {
-                buffers.extend([b.origin.raw(), b.scratch.raw(), b.prev.raw()]);
+                buffers.extend([b.scratch.raw(), b.prev.raw()]);
             }
             rank.bind(gpu, &buffers)
         });
@@ -121,13 +131,13 @@ impl GridPass {
         self.scan.encode(pass);
     }
 
-    /// Reorder into `[1 - cur]`.
+    /// The scattered order of the particles' indices and ids.
     pub(crate) fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
         self.scatter
             .dispatch(pass, &self.scatter_groups[cur], upper);
     }
 
-    /// The stable order within cells: from `[1 - cur]` back into `[cur]` sorted by (cell, id),
+    /// The stable order within cells: from `[cur]` into `[1 - cur]` sorted by (cell, id),
     /// the new count stored (by the first invocation: at least one runs), and under PBF the
     /// start positions carried.
     pub(crate) fn encode_stable(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
