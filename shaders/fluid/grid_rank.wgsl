@@ -11,20 +11,20 @@
 
 @group(0) @binding(0) var<uniform> P: SimParams;
 @group(0) @binding(1) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(2) var<storage, read> cellrank: array<vec2<u32>>;
-@group(0) @binding(3) var<storage, read> origin: array<u32>;
-@group(0) @binding(4) var<storage, read> keys: array<u32>;
-@group(0) @binding(5) var<storage, read> pos_in: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> vel_in: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> pos_out: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> vel_out: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> id_out: array<u32>;
-@group(0) @binding(10) var<storage, read_write> state: SimState;
+@group(0) @binding(2) var<storage, read> origin: array<u32>;
+@group(0) @binding(3) var<storage, read> keys: array<u32>;
+@group(0) @binding(4) var<storage, read> pos_in: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> vel_in: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> pos_out: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> vel_out: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> id_out: array<u32>;
+@group(0) @binding(9) var<storage, read_write> state: SimState;
 
 // The stable slot of scattered entry k (k < the count), after its particle (at index o before
 // the sort) has moved there.
 fn place(k: u32, o: u32) -> u32 {
-    let c = cellrank[o].x;
+    let x = pos_in[o];
+    let c = cell_index(cell_coords(x.xyz, P), P);
     let a = cell_start[c];
     let me = keys[k];
     var r = 0u;
@@ -32,7 +32,7 @@ fn place(k: u32, o: u32) -> u32 {
         r += select(0u, 1u, keys[j] < me);
     }
     let d = a + r;
-    pos_out[d] = pos_in[o];
+    pos_out[d] = x;
     vel_out[d] = vel_in[o];
     id_out[d] = me;
     return d;
@@ -60,8 +60,8 @@ fn grid_rank(
     }
 }
 
-@group(0) @binding(11) var<storage, read> carry_in: array<vec4<f32>>;
-@group(0) @binding(12) var<storage, read_write> carry_out: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read> carry_in: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> carry_out: array<vec4<f32>>;
 
 @compute @workgroup_size(256)
 fn grid_rank_carry(

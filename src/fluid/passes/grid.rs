@@ -72,7 +72,6 @@ impl GridPass {
         let mut slots = vec![
             params,
             ru,
-            Slot::read::<[u32; 2]>(),
             ru,
             ru,
             r4,
@@ -95,7 +94,6 @@ impl GridPass {
             let mut buffers = vec![
                 b.params.raw(),
                 b.cells.raw(),
-                b.cellrank.raw(),
                 b.origin.raw(),
                 b.keys.raw(),
                 b.pos[c].raw(),
