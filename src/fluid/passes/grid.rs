@@ -69,18 +69,7 @@ impl GridPass {
             )
         });
         let m = shader(gpu, "grid_rank", source("grid_rank"));
-        let mut slots = vec![
-            params,
-            ru,
-            ru,
-            ru,
-            r4,
-            r4,
-            w4,
-            w4,
-            wu,
-            state,
-        ];
+        let mut slots = vec![params, ru, ru, ru, r4, r4, w4, w4, wu, state];
         let entry = match carry {
             false => "grid_rank",
             true => {
