@@ -62,6 +62,7 @@ fn grid_rank(
 
 @group(0) @binding(10) var<storage, read> carry_in: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> carry_out: array<vec4<f32>>;
+@group(0) @binding(12) var<uniform> F: FrameParams;
 
 @compute @workgroup_size(256)
 fn grid_rank_carry(
@@ -70,6 +71,10 @@ fn grid_rank_carry(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let k = linear_id(wid, nwg, lid);
+    if k == 0u {
+        // Under PBF the substep's plan (plan_rule.wgsl): pbf_predict took its dt.
+        commit_plan();
+    }
     if counted(k) {
         let o = origin[k];
         carry_out[place(k, o)] = carry_in[o];

@@ -12,6 +12,12 @@
 @group(0) @binding(4) var<storage, read_write> start: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> cell_count: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> cellrank: array<vec2<u32>>;
+@group(0) @binding(7) var<uniform> F: FrameParams;
+
+// The substep's dt by the plan's rule (plan_rule.wgsl: the grid's rank commits it) and the
+// particle count, read from the state once a workgroup.
+var<workgroup> wg_dt: f32;
+var<workgroup> wg_count: u32;
 
 @compute @workgroup_size(256)
 fn pbf_predict(
@@ -19,13 +25,18 @@ fn pbf_predict(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
+    if lid == 0u {
+        wg_dt = planned_dt();
+        wg_count = atomicLoad(&state.count);
+    }
+    let dt = workgroupUniformLoad(&wg_dt);
+    let count = workgroupUniformLoad(&wg_count);
     let i = linear_id(wid, nwg, lid);
     if i >= arrayLength(&cellrank) {
         return;
     }
     var c = SKIP;
-    if i < atomicLoad(&state.count) && pos[i].w == FLAG_ALIVE {
-        let dt = state.dt;
+    if i < count && pos[i].w == FLAG_ALIVE {
         let x = pos[i].xyz;
         let v = vel[i].xyz + dt * P.gravity;
         let xs = vec4<f32>(x + dt * v, FLAG_ALIVE);

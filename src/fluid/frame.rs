@@ -210,9 +210,14 @@ impl GpuFluid {
         }
     }
 
-    /// Stage: the substep's dt, on the GPU.
+    /// Stage: the substep's dt, on the GPU. Under PBF no dispatch of its own: the predict
+    /// takes the dt by the plan's rule and the grid's rank commits the plan
+    /// (`shaders/fluid/plan_rule.wgsl`), so [`GpuFluid::predict_positions`] and
+    /// [`GpuFluid::build_grid`] must follow it in the substep.
     pub fn plan_substep(&self, frame: &mut Frame) {
-        frame.rec.stage("plan", |p| self.plan.encode(p));
+        if self.pbf.is_none() {
+            frame.rec.stage("plan", |p| self.plan.encode(p));
+        }
     }
 
     /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by

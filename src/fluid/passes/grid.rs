@@ -1,5 +1,5 @@
 use super::{shader, source};
-use crate::fluid::buffers::{FluidBuffers, SimParamsGpu, StateGpu};
+use crate::fluid::buffers::{FluidBuffers, FrameGpu, SimParamsGpu, StateGpu};
 use crate::gpu::{ComputeKernel, Gpu, PrefixScan, Slot};
 
 /// `fluid/grid.wgsl`, `gpu/scan.wgsl`, `fluid/grid_scatter.wgsl` and `fluid/grid_rank.wgsl`:
@@ -73,7 +73,7 @@ impl GridPass {
         let entry = match carry {
             false => "grid_rank",
             true => {
-                slots.extend([r4, w4]);
+                slots.extend([r4, w4, Slot::uniform::<FrameGpu>()]);
                 "grid_rank_carry"
             }
         };
@@ -93,7 +93,7 @@ impl GridPass {
                 b.state.raw(),
             ];
             if carry {
-                buffers.extend([b.scratch.raw(), b.prev.raw()]);
+                buffers.extend([b.scratch.raw(), b.prev.raw(), b.frame.raw()]);
             }
             rank.bind(gpu, &buffers)
         });

@@ -51,7 +51,13 @@ pub(crate) const SOURCES: [(&str, &str); 16] = [
     ),
     ("emit", include_str!("../../../shaders/fluid/emit.wgsl")),
     ("drain", include_str!("../../../shaders/fluid/drain.wgsl")),
-    ("plan", include_str!("../../../shaders/fluid/plan.wgsl")),
+    (
+        "plan",
+        concat!(
+            include_str!("../../../shaders/fluid/plan_rule.wgsl"),
+            include_str!("../../../shaders/fluid/plan.wgsl")
+        ),
+    ),
     ("grid", include_str!("../../../shaders/fluid/grid.wgsl")),
     (
         "grid_scatter",
@@ -69,11 +75,17 @@ pub(crate) const SOURCES: [(&str, &str); 16] = [
     ("spawn", include_str!("../../../shaders/fluid/spawn.wgsl")),
     (
         "pbf_predict",
-        include_str!("../../../shaders/fluid/pbf_predict.wgsl"),
+        concat!(
+            include_str!("../../../shaders/fluid/plan_rule.wgsl"),
+            include_str!("../../../shaders/fluid/pbf_predict.wgsl")
+        ),
     ),
     (
         "grid_rank",
-        include_str!("../../../shaders/fluid/grid_rank.wgsl"),
+        concat!(
+            include_str!("../../../shaders/fluid/plan_rule.wgsl"),
+            include_str!("../../../shaders/fluid/grid_rank.wgsl")
+        ),
     ),
     (
         "pbf_density",

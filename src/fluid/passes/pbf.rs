@@ -215,6 +215,7 @@ impl PbfPasses {
                     w4,
                     wu,
                     Slot::read_write::<[u32; 2]>(),
+                    Slot::uniform::<crate::fluid::buffers::FrameGpu>(),
                 ],
                 |c| {
                     vec![
@@ -225,6 +226,7 @@ impl PbfPasses {
                         b.scratch.raw(),
                         b.counts.raw(),
                         b.cellrank.raw(),
+                        b.frame.raw(),
                     ]
                 },
             ),
