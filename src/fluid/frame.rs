@@ -222,9 +222,9 @@ impl GpuFluid {
 
     /// Stage: the neighbour grid by counting sort, stable within cells (particles sorted by
     /// cell, then id: the same input gives the same order, run after run), moved once from
-    /// the particle arrays `[cur]` into `[1 - cur]`, which then become the current ones. Under PBF the next
-    /// density sweep writes the substep's neighbour lists, which the later sweeps, the
-    /// correction and the velocity update read.
+    /// the particle arrays `[cur]` into `[1 - cur]`, which then become the current ones.
+    /// Under PBF the next density sweep writes the substep's neighbour lists, which the later
+    /// sweeps, the correction and the velocity update read.
     ///
     /// Under PBF [`GpuFluid::predict_positions`] has counted the particles into the cells
     /// already, and the grid starts from the scan: stages recorded between the two must not
