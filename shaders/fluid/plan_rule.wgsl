@@ -3,7 +3,7 @@
 // Each declares P (SimParams), F (FrameParams) and state (SimState, read-write) itself.
 
 // The substep's dt from the state the last substep left (nothing written): what `commit_plan`
-// stores as state.dt. Under PBF every invocation of pbf_predict.wgsl takes it, and the grid's
+// stores as state.dt. Under PBF each workgroup of pbf_predict.wgsl takes it, and the grid's
 // rank (grid_rank.wgsl, `grid_rank_carry`) commits the plan: the one-invocation dispatch of
 // `plan` is left out of the substep. Reads the P, F and state of the shader it is part of.
 fn planned_dt() -> f32 {
@@ -12,11 +12,19 @@ fn planned_dt() -> f32 {
     var left = state.substeps_left;
     if F.serial != state.serial {
         left = F.substeps;
-        if F.mode == 0u {
-            remaining = min(remaining, P.max_debt) + F.dt;
-        }
+        remaining = frame_owed(remaining);
     }
     return plan_dt(v, bitcast<f32>(atomicLoad(&state.a_max)), remaining, left);
+}
+
+// The time owed at a frame's start (s): the debt carried in, at most P.max_debt of it (a hitch
+// is dropped, not paid back over seconds), plus the frame's dt (adaptive); `remaining` as it is
+// under fixed steps.
+fn frame_owed(remaining: f32) -> f32 {
+    if F.mode == 0u {
+        return min(remaining, P.max_debt) + F.dt;
+    }
+    return remaining;
 }
 
 // dt of a substep with v_max v, a_max a, `remaining` time owed and `left` substeps left.
@@ -50,9 +58,7 @@ fn commit_plan() {
         state.substeps_left = F.substeps;
         atomicStore(&state.penetration, 0u);
         atomicStore(&state.max_neighbours, 0u);
-        if F.mode == 0u {
-            state.remaining = min(state.remaining, P.max_debt) + F.dt;
-        }
+        state.remaining = frame_owed(state.remaining);
     }
     let dt = plan_dt(v, a, state.remaining, state.substeps_left);
     if F.mode == 0u {

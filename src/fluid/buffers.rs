@@ -204,8 +204,8 @@ impl StateGpu {
 pub(crate) const REMAINING_OFFSET: u64 = std::mem::offset_of!(StateGpu, remaining) as u64;
 
 /// Every buffer of one fluid. Particle arrays are double-buffered: the grid pass moves
-/// `[cur]` into `[1 - cur]` in cell order, and the two swap. Only the fluid's own passes bind these directly;
-/// other modules go through [`FluidGroups`].
+/// `[cur]` into `[1 - cur]` in cell order, and the two swap. Only the fluid's own passes bind
+/// these directly; other modules go through [`FluidGroups`].
 pub(crate) struct FluidBuffers {
     pub(crate) params: GpuArray<SimParamsGpu>,
     pub(crate) frame: GpuArray<FrameGpu>,
