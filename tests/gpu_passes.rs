@@ -2,7 +2,7 @@
 
 mod common;
 use cascata::fluid::{Rows, Stage};
-use cascata::gpu::{GpuArray, PrefixScan, ReadbackRing, compute_pass};
+use cascata::gpu::{GpuArray, PassCommands, PrefixScan, ReadbackRing};
 use cascata::sph::grid::{GridSpec, NeighbourGrid, exclusive_scan};
 use cascata::sph::muller2003::{self, flag};
 use cascata::{FluidParams, GpuFluid, OpenSides, Solver};
@@ -28,7 +28,9 @@ fn prefix_scan_matches_cpu() {
         let buf = GpuArray::from_slice(&gpu, "scan test", &data, wgpu::BufferUsages::empty());
         let scan = PrefixScan::new(&gpu, buf.raw(), n);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
-        scan.encode(&mut compute_pass(&mut enc, None, "scan"));
+        let mut pass = PassCommands::default();
+        scan.encode(&mut pass);
+        pass.record(&mut enc, None, "scan");
         gpu.submit([enc.finish()]);
         let got = buf.read(&gpu, n as u64).unwrap();
         let mut want = data.clone();
@@ -44,7 +46,9 @@ fn prefix_scan_matches_cpu() {
         let to = GpuArray::from_slice(&gpu, "scan dst", &junk, wgpu::BufferUsages::empty());
         let scan = PrefixScan::consuming(&gpu, from.raw(), to.raw(), n);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
-        scan.encode(&mut compute_pass(&mut enc, None, "scan"));
+        let mut pass = PassCommands::default();
+        scan.encode(&mut pass);
+        pass.record(&mut enc, None, "scan");
         gpu.submit([enc.finish()]);
         let got = to.read(&gpu, n as u64 + 1).unwrap();
         assert_eq!(got[..n as usize], want[..], "consuming, n = {n}");

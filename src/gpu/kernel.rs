@@ -139,7 +139,7 @@ impl ComputeKernel {
     /// a 2-D grid when more than 65535 groups are needed) with `group` as group 0.
     pub fn dispatch(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         group: &wgpu::BindGroup,
         threads: u32,
     ) {
@@ -149,7 +149,7 @@ impl ComputeKernel {
     /// [`ComputeKernel::dispatch`] with groups `0..n` (`None`: not set).
     pub fn dispatch_groups(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         groups: &[Option<&wgpu::BindGroup>],
         threads: u32,
     ) {
@@ -162,14 +162,14 @@ impl ComputeKernel {
     }
 
     /// Records a single workgroup of the kernel with `group` as group 0.
-    pub fn dispatch_one(&self, pass: &mut wgpu::ComputePass<'_>, group: &wgpu::BindGroup) {
+    pub fn dispatch_one(&self, pass: &mut crate::gpu::PassCommands, group: &wgpu::BindGroup) {
         self.dispatch_groups_one(pass, &[Some(group)]);
     }
 
     /// Records a single workgroup of the kernel with groups `0..n`.
     pub fn dispatch_groups_one(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         groups: &[Option<&wgpu::BindGroup>],
     ) {
         self.set(pass, groups);
@@ -179,7 +179,7 @@ impl ComputeKernel {
     /// Records an indirect dispatch (arguments at `offset` of `args`) with groups `0..n`.
     pub fn dispatch_indirect(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         groups: &[Option<&wgpu::BindGroup>],
         args: &wgpu::Buffer,
         offset: u64,
@@ -188,11 +188,11 @@ impl ComputeKernel {
         pass.dispatch_workgroups_indirect(args, offset);
     }
 
-    fn set(&self, pass: &mut wgpu::ComputePass<'_>, groups: &[Option<&wgpu::BindGroup>]) {
+    fn set(&self, pass: &mut crate::gpu::PassCommands, groups: &[Option<&wgpu::BindGroup>]) {
         pass.set_pipeline(&self.pipeline);
         for (i, g) in groups.iter().enumerate() {
             if let Some(g) = g {
-                pass.set_bind_group(i as u32, *g, &[]);
+                pass.set_bind_group(i as u32, g);
             }
         }
     }

@@ -4,6 +4,7 @@
 mod buffer;
 mod kernel;
 mod layout;
+mod pass;
 mod readback;
 mod recorder;
 pub(crate) mod scan;
@@ -13,6 +14,7 @@ mod timer;
 pub use buffer::{GpuArray, TextureReader, Upload, read_buffer};
 pub use kernel::{ComputeKernel, PRELUDE, dispatch_grid, shader_module, shader_source};
 pub use layout::{GroupLayout, Slot};
+pub use pass::PassCommands;
 pub use readback::ReadbackRing;
 pub use recorder::Recorder;
 pub use scan::PrefixScan;

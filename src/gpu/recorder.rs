@@ -1,13 +1,14 @@
 //! Records a frame's stages into one command encoder: every stage into one compute pass (pass
 //! boundaries cost about 15 us each on an H100; wgpu still puts a barrier between dependent
 //! dispatches), or, while profiling, each stage into a timed pass of its own (or, profiling
-//! whole frames, the one pass timed). The frame's
-//! read-back copies go into a second encoder, the tail, submitted after the first: so the
-//! compute pass stays open to the end of the frame and is ended, with the commands it holds
-//! encoded for the driver (wgpu does that work when a pass ends), on the submit thread
-//! ([`Gpu::submit_later`]).
+//! whole frames, the one pass timed). The stages' commands are kept as owned data
+//! ([`PassCommands`]) and go into that compute pass only when the encoder is next needed
+//! (a copy between stages) or when the frame is finished: on the submit thread for a frame
+//! handed over ([`Gpu::submit_later`]), which also ends the pass, with the commands it holds
+//! encoded for the driver (wgpu does that work when a pass ends). The frame's read-back
+//! copies go into a second encoder, the tail, submitted after the first.
 
-use super::{Gpu, Profiler, compute_pass};
+use super::{Gpu, PassCommands, Profiler};
 use crate::error::Result;
 
 /// One frame's command encoder and the compute pass open in it.
@@ -16,7 +17,11 @@ pub struct Recorder {
     /// Where the encoders come from (made ahead on the submit thread when it has some).
     submitter: std::sync::Arc<super::submit::Submitter>,
     enc: wgpu::CommandEncoder,
-    pass: Option<wgpu::ComputePass<'static>>,
+    /// The commands of the frame's open compute pass, not yet in `enc`.
+    pass: PassCommands,
+    /// Whether a stage opened that pass (it is recorded even when it holds no dispatch, as a
+    /// timed pass must be).
+    open: bool,
     /// Copies that run after every command of `enc` (the frame's read-backs).
     tail: Option<wgpu::CommandEncoder>,
     /// Passes recorded into an encoder of their own submitted before `enc`, when the frame is
@@ -36,7 +41,8 @@ impl Recorder {
             device: gpu.device.clone(),
             submitter: gpu.submitter.clone(),
             enc,
-            pass: None,
+            pass: PassCommands::default(),
+            open: false,
             tail: None,
             head: Vec::new(),
             writes: Vec::new(),
@@ -51,27 +57,35 @@ impl Recorder {
 
     /// Records stage `name`: `f` dispatches into the open compute pass, or, while profiling,
     /// into a timed pass of its own.
-    pub fn stage(&mut self, name: &'static str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) {
+    pub fn stage(&mut self, name: &'static str, f: impl FnOnce(&mut PassCommands)) {
         match self.profiler.as_mut() {
             Some(p) if !p.whole_frames() => {
-                self.pass = None;
-                let mut pass = compute_pass(&mut self.enc, Some(p), name);
-                f(&mut pass);
+                self.end_pass();
+                let mut commands = PassCommands::default();
+                f(&mut commands);
+                let p = self.profiler.as_mut();
+                commands.record(&mut self.enc, p, name);
             }
             // One pass for the frame's stages, timed as a whole while profiling whole frames.
-            prof => {
-                let enc = &mut self.enc;
-                let pass = self
-                    .pass
-                    .get_or_insert_with(|| compute_pass(enc, prof, "frame").forget_lifetime());
-                f(pass);
+            _ => {
+                self.open = true;
+                f(&mut self.pass);
             }
+        }
+    }
+
+    /// Records the open compute pass's commands into the encoder, as one pass ("frame", timed
+    /// as a whole while profiling whole frames).
+    fn end_pass(&mut self) {
+        if std::mem::take(&mut self.open) {
+            let prof = self.profiler.as_mut();
+            self.pass.record(&mut self.enc, prof, "frame");
         }
     }
 
     /// The encoder, for copies and render passes (the open compute pass is ended first).
     pub fn encoder(&mut self) -> &mut wgpu::CommandEncoder {
-        self.pass = None;
+        self.end_pass();
         &mut self.enc
     }
 
@@ -103,14 +117,14 @@ impl Recorder {
     /// The encoder and, while profiling, the profiler, for render passes that are timed too
     /// ([`Profiler::render_writes`]; the open compute pass is ended first).
     pub fn render_parts(&mut self) -> (&mut wgpu::CommandEncoder, Option<&mut Profiler>) {
-        self.pass = None;
+        self.end_pass();
         (&mut self.enc, self.profiler.as_mut())
     }
 
     /// Ends the frame: resolves the timestamps and returns the commands (the tail's last) and
     /// the profiler.
     fn finish(mut self) -> (Vec<wgpu::CommandBuffer>, Option<Profiler>) {
-        self.pass = None;
+        self.end_pass();
         if let Some(p) = &self.profiler {
             p.resolve(&mut self.enc);
         }
@@ -154,7 +168,7 @@ impl Recorder {
             super::Commands {
                 writes: self.writes,
                 head: self.head,
-                pass: self.pass,
+                pass: self.open.then_some(self.pass),
                 encoder: self.enc,
                 tail: self.tail,
             },

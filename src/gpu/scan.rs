@@ -132,7 +132,7 @@ impl PrefixScan {
     }
 
     /// Records the scan into `pass`.
-    pub fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
+    pub fn encode(&self, pass: &mut crate::gpu::PassCommands) {
         let threads = |n: u32| (n as u64).div_ceil(BLOCK) as u32 * WORKGROUP;
         for l in &self.levels {
             let k = match (&self.consume, l.first) {

@@ -47,15 +47,17 @@ impl Write {
     }
 }
 
-/// A frame's commands as recorded: the compute pass still open in its encoder (ended on the
-/// submit thread, where wgpu encodes what it holds), and the tail encoder submitted after it.
+/// A frame's commands as recorded: the commands of its last compute pass, not yet in its
+/// encoder (recorded into a pass and the pass ended on the submit thread, where wgpu encodes
+/// what it holds), and the tail encoder submitted after it.
 pub struct Commands {
     /// Buffer writes that land before every command of the frame.
     pub writes: Vec<Write>,
     /// Passes recorded first, into an encoder submitted before `encoder`.
     pub head: Vec<Head>,
-    /// The open compute pass, if any.
-    pub pass: Option<wgpu::ComputePass<'static>>,
+    /// The commands of the open compute pass, if a stage opened one: recorded last into
+    /// `encoder`.
+    pub pass: Option<super::PassCommands>,
     /// The frame's encoder.
     pub encoder: wgpu::CommandEncoder,
     /// Copies that run after the encoder's commands.
@@ -234,7 +236,10 @@ fn run(
         w.apply(queue);
     }
     let mut buffers: Vec<_> = record_heads(device, head).into_iter().collect();
-    drop(pass);
+    let mut encoder = encoder;
+    if let Some(mut pass) = pass {
+        pass.record(&mut encoder, None, "frame");
+    }
     buffers.push(encoder.finish());
     buffers.extend(tail.map(|t| t.finish()));
     {

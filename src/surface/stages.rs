@@ -328,7 +328,7 @@ impl SizedBuffers {
         k: &Pipelines,
         f: &Fixed,
         fluid: &GpuFluid,
-        p: &mut wgpu::ComputePass<'_>,
+        p: &mut crate::gpu::PassCommands,
     ) {
         let view = Some(fluid.read_group());
         let own = |i: usize| Some(&self.groups[i]);

@@ -109,17 +109,22 @@ impl GridPass {
     }
 
     /// The cell of each particle with per-cell atomic counts (zero since the last scan).
-    pub(crate) fn encode_count(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode_count(&self, pass: &mut crate::gpu::PassCommands, cur: usize, upper: u32) {
         self.count.dispatch(pass, &self.count_groups[cur], upper);
     }
 
     /// Cell counts into cell starts, the counts zeroed.
-    pub(crate) fn encode_scan(&self, pass: &mut wgpu::ComputePass<'_>) {
+    pub(crate) fn encode_scan(&self, pass: &mut crate::gpu::PassCommands) {
         self.scan.encode(pass);
     }
 
     /// The scattered order of the particles' indices and ids.
-    pub(crate) fn encode_scatter(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode_scatter(
+        &self,
+        pass: &mut crate::gpu::PassCommands,
+        cur: usize,
+        upper: u32,
+    ) {
         self.scatter
             .dispatch(pass, &self.scatter_groups[cur], upper);
     }
@@ -127,7 +132,12 @@ impl GridPass {
     /// The stable order within cells: from `[cur]` into `[1 - cur]` sorted by (cell, id),
     /// the new count stored (by the first invocation: at least one runs), and under PBF the
     /// start positions carried.
-    pub(crate) fn encode_stable(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode_stable(
+        &self,
+        pass: &mut crate::gpu::PassCommands,
+        cur: usize,
+        upper: u32,
+    ) {
         self.rank
             .dispatch(pass, &self.rank_groups[cur], upper.max(1));
     }

@@ -43,7 +43,7 @@ impl IntegratePass {
         Self { kernel, groups }
     }
 
-    pub(crate) fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode(&self, pass: &mut crate::gpu::PassCommands, cur: usize, upper: u32) {
         self.kernel.dispatch(pass, &self.groups[cur], upper);
     }
 }

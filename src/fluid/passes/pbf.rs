@@ -57,13 +57,13 @@ impl ParticlePass {
         }
     }
 
-    fn encode(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    fn encode(&self, pass: &mut crate::gpu::PassCommands, cur: usize, upper: u32) {
         self.encode_over(pass, cur, upper, Rows::Whole);
     }
 
     /// [`ParticlePass::encode`] through the spread kernel under [`Rows::Split`] where the pass
     /// has one.
-    fn encode_over(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32, rows: Rows) {
+    fn encode_over(&self, pass: &mut crate::gpu::PassCommands, cur: usize, upper: u32, rows: Rows) {
         let groups = &self.groups[cur];
         match (&self.spread, rows) {
             (Some((k, per_group)), Rows::Split) => {
@@ -241,7 +241,12 @@ impl PbfPasses {
 
     /// x* = x + dt (v + dt g) of particles `[cur]`, the start kept aside, and the grid's count
     /// at x* (the grid then starts from its scan: [`super::grid::GridPass::encode_scan`]).
-    pub(crate) fn encode_predict(&self, pass: &mut wgpu::ComputePass<'_>, cur: usize, upper: u32) {
+    pub(crate) fn encode_predict(
+        &self,
+        pass: &mut crate::gpu::PassCommands,
+        cur: usize,
+        upper: u32,
+    ) {
         self.predict.encode(pass, cur, upper);
     }
 
@@ -249,7 +254,7 @@ impl PbfPasses {
     /// writing the neighbour lists (the first sweep after the grid); else over the lists.
     pub(crate) fn encode_density(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         cur: usize,
         upper: u32,
         listing: bool,
@@ -267,7 +272,7 @@ impl PbfPasses {
     /// correction) the raw velocities and densities too.
     pub(crate) fn encode_correct(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         cur: usize,
         upper: u32,
         last: bool,
@@ -285,7 +290,7 @@ impl PbfPasses {
     /// velocities the substep's last correction wrote.
     pub(crate) fn encode_velocity(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         cur: usize,
         upper: u32,
         raw: bool,

@@ -25,7 +25,7 @@ impl PlanPass {
         Self { kernel, group }
     }
 
-    pub(crate) fn encode(&self, pass: &mut wgpu::ComputePass<'_>) {
+    pub(crate) fn encode(&self, pass: &mut crate::gpu::PassCommands) {
         self.kernel.dispatch_one(pass, &self.group);
     }
 }

@@ -38,7 +38,7 @@ impl RowPass {
     /// Records the pass over particles `[cur]`, `upper` at most.
     pub(crate) fn encode(
         &self,
-        pass: &mut wgpu::ComputePass<'_>,
+        pass: &mut crate::gpu::PassCommands,
         cur: usize,
         upper: u32,
         rows: Rows,

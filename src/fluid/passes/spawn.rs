@@ -90,11 +90,9 @@ impl SpawnPass {
         u.pos.write(gpu, 0, &batch.pos);
         u.vel.write(gpu, 0, &batch.vel);
         u.ids.write(gpu, 0, &batch.ids);
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("spawn"),
-            timestamp_writes: None,
-        });
+        let mut pass = crate::gpu::PassCommands::default();
         self.kernel.dispatch(&mut pass, &u.groups[cur], n as u32);
+        pass.record(enc, None, "spawn");
     }
 
     fn allocate(&self, gpu: &Gpu, b: &FluidBuffers, capacity: u64) -> Uploads {
