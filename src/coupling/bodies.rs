@@ -128,10 +128,73 @@ pub fn visible_colliders(
     out
 }
 
-/// Key of a collider's shape for the heightmap's tessellation cache (the shared shape's
-/// address: a shape replaced by `set_shape` gets a new key).
+/// Key of a collider's shape for the heightmap's tessellation cache and the submerged
+/// fraction's lattices ([`crate::coupling::WaterWorld::body_water`]). A ball, cuboid,
+/// capsule, cylinder or cone (round or not) is keyed by its kind and dimensions, so the
+/// identical props of a game (a hundred crates) share one mesh and one lattice: a 63-bit hash
+/// of them with the top bit set. Any other shape is keyed by its shared shape's address (a
+/// shape replaced by `set_shape` gets a new key), which never has the top bit set.
 pub fn shape_key(c: &Collider) -> u64 {
-    std::sync::Arc::as_ptr(&c.shared_shape().0) as *const () as usize as u64
+    primitive_key(c.shape())
+        .unwrap_or(std::sync::Arc::as_ptr(&c.shared_shape().0) as *const () as usize as u64)
+}
+
+/// The key of a primitive shape from its kind and dimensions ([`shape_key`]); `None` for
+/// other shapes.
+pub fn primitive_key(s: &dyn rapier3d::parry::shape::Shape) -> Option<u64> {
+    use std::hash::BuildHasher;
+    let v = |x: Vec3| [x.x, x.y, x.z];
+    let (kind, p): (u8, [f32; 8]) = if let Some(b) = s.as_ball() {
+        (1, [b.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    } else if let Some(c) = s.as_cuboid() {
+        let [x, y, z] = v(c.half_extents);
+        (2, [x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0])
+    } else if let Some(c) = s.as_round_cuboid() {
+        let [x, y, z] = v(c.inner_shape.half_extents);
+        (3, [x, y, z, c.border_radius, 0.0, 0.0, 0.0, 0.0])
+    } else if let Some(c) = s.as_capsule() {
+        let ([ax, ay, az], [bx, by, bz]) = (v(c.segment.a), v(c.segment.b));
+        (4, [ax, ay, az, bx, by, bz, c.radius, 0.0])
+    } else if let Some(c) = s.as_cylinder() {
+        (5, [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    } else if let Some(c) = s.as_round_cylinder() {
+        let i = &c.inner_shape;
+        (
+            6,
+            [
+                i.half_height,
+                i.radius,
+                c.border_radius,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        )
+    } else if let Some(c) = s.as_cone() {
+        (7, [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    } else if let Some(c) = s.as_round_cone() {
+        let i = &c.inner_shape;
+        (
+            8,
+            [
+                i.half_height,
+                i.radius,
+                c.border_radius,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        )
+    } else {
+        return None;
+    };
+    let h = foldhash::fast::FixedState::with_seed(0x0063_6173_6361_7461)
+        .hash_one((kind, p.map(f32::to_bits)));
+    Some(h | 1 << 63)
 }
 
 /// The heightmap's plain-data view of the visible colliders.
@@ -226,12 +289,22 @@ pub struct Batch {
 ///   too deep and be thrown out).
 #[derive(Debug, Default)]
 pub struct ImpulseApplier {
-    /// The last four impulses that came back for each body (newest first).
-    latest: HashMap<RigidBodyHandle, [Impulse; 4]>,
-    /// The force and torque (N, N m) this applier keeps on each body for rapier's next step.
-    forces: HashMap<RigidBodyHandle, (Vec3, Vec3)>,
+    /// What is kept of each body, by its [`BodyTable`] id (ids are kept for a body's life, so
+    /// a record is its body's for good): read in id order, as the batches list the bodies.
+    kept: Vec<Kept>,
     /// Batches applied so far.
     pub applied: u64,
+}
+
+/// What [`ImpulseApplier`] keeps of one body.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kept {
+    /// The last four impulses that came back (newest first); all zero until one came.
+    latest: [Impulse; 4],
+    /// Whether an impulse came back for it.
+    touched: bool,
+    /// The force and torque (N, N m) kept on it for rapier's next step.
+    force: (Vec3, Vec3),
 }
 
 impl ImpulseApplier {
@@ -251,8 +324,9 @@ impl ImpulseApplier {
             if !j.iter().all(|x| x.is_finite()) {
                 continue;
             }
-            let last = self.latest.entry(h).or_default();
-            *last = [j, last[0], last[1], last[2]];
+            let k = self.kept_mut(id);
+            k.latest = [j, k.latest[0], k.latest[1], k.latest[2]];
+            k.touched = true;
             let Some(rb) = bodies.get_mut(h) else {
                 continue;
             };
@@ -276,10 +350,10 @@ impl ImpulseApplier {
     /// Makes the force (and torque) this applier keeps on `rb` be `j / dt` for rapier's next
     /// step, changing the body's user force by the difference from what it kept before, so
     /// the game's own forces on the body stay as they are.
-    fn set_force(&mut self, rb: &mut RigidBody, h: RigidBodyHandle, j: Impulse, dt: f32) {
+    fn set_force(&mut self, rb: &mut RigidBody, id: usize, j: Impulse, dt: f32) {
         let f = Vec3::new(j[0], j[1], j[2]) / dt;
         let t = Vec3::new(j[3], j[4], j[5]) / dt;
-        let (of, ot) = self.forces.insert(h, (f, t)).unwrap_or_default();
+        let (of, ot) = std::mem::replace(&mut self.kept_mut(id).force, (f, t));
         if f != of || t != ot {
             rb.add_force(f - of, true);
             rb.add_torque(t - ot, true);
@@ -302,8 +376,13 @@ impl ImpulseApplier {
         let up = (-gravity).normalize_or_zero();
         handles
             .iter()
-            .map(|h| {
-                let (Some(last), Some(rb)) = (self.latest.get(h), bodies.get(*h)) else {
+            .enumerate()
+            .map(|(id, h)| {
+                let last = match self.kept.get(id) {
+                    Some(k) if k.touched => &k.latest,
+                    _ => return Impulse::default(),
+                };
+                let Some(rb) = bodies.get(*h) else {
                     return Impulse::default();
                 };
                 let hold = rb.mass() * (gravity * rb.gravity_scale()).length() * dt;
@@ -327,20 +406,22 @@ impl ImpulseApplier {
         p: &[Impulse],
         dt: f32,
     ) {
-        for (&h, imp) in handles.iter().zip(p) {
+        for (id, (&h, imp)) in handles.iter().zip(p).enumerate() {
             if let Some(rb) = bodies.get_mut(h)
                 && rb.is_dynamic()
                 && body_is_sound(rb)
             {
-                self.set_force(rb, h, *imp, dt);
+                self.set_force(rb, id, *imp, dt);
             }
         }
     }
 
-    /// Forgets bodies that are gone.
-    pub fn retain(&mut self, bodies: &RigidBodySet) {
-        self.latest.retain(|h, _| bodies.contains(*h));
-        self.forces.retain(|h, _| bodies.contains(*h));
+    /// The record of id `id`, made (zeroed) if new.
+    fn kept_mut(&mut self, id: usize) -> &mut Kept {
+        if id >= self.kept.len() {
+            self.kept.resize(id + 1, Kept::default());
+        }
+        &mut self.kept[id]
     }
 }
 
@@ -393,5 +474,56 @@ impl Quarantine {
     /// This frame's quarantined bodies.
     pub fn bodies(&self) -> &[RigidBodyHandle] {
         &self.now
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    use rapier3d::prelude::SharedShape;
+
+    /// Shapes of one kind and size share a key (made apart, so their `Arc`s differ); any other
+    /// size, or another kind of the same dimensions, gets another; a shape that is no
+    /// primitive is keyed by its address, which never has the top bit of a primitive's key.
+    #[test]
+    fn primitive_shapes_of_one_size_share_a_key() {
+        let mut r = rand::rng();
+        for _ in 0..200 {
+            let (a, b, c) = (
+                r.random_range(0.01..1.0f32),
+                r.random_range(0.01..1.0f32),
+                r.random_range(0.001..0.01f32),
+            );
+            let make = |k: u32, a: f32, b: f32| match k {
+                0 => SharedShape::ball(a),
+                1 => SharedShape::cuboid(a, b, a),
+                2 => SharedShape::round_cuboid(a, b, a, c),
+                3 => SharedShape::capsule_y(a, b),
+                4 => SharedShape::cylinder(a, b),
+                5 => SharedShape::round_cylinder(a, b, c),
+                6 => SharedShape::cone(a, b),
+                _ => SharedShape::round_cone(a, b, c),
+            };
+            let key = |s: &SharedShape| primitive_key(s.as_ref()).expect("a primitive");
+            let k = r.random_range(0..8u32);
+            let (one, two) = (make(k, a, b), make(k, a, b));
+            assert_eq!(key(&one), key(&two), "kind {k}, {a} x {b}");
+            assert_ne!(
+                key(&one),
+                key(&make(k, a * 1.01, b)),
+                "kind {k}, another size"
+            );
+            assert_ne!(
+                key(&one),
+                key(&make((k + 1) % 8, a, b)),
+                "kind {k} and the next"
+            );
+            assert!(key(&one) >> 63 == 1);
+        }
+        let hull = SharedShape::convex_hull(&[Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z]).unwrap();
+        assert!(primitive_key(hull.as_ref()).is_none());
+        let c = rapier3d::prelude::ColliderBuilder::new(hull).build();
+        assert!(shape_key(&c) >> 63 == 0, "an address keys a convex hull");
     }
 }

@@ -10,6 +10,7 @@
 //! extent below the level: exact for an upright box). A stream falling onto a probe counts as
 //! water up to the stream's top.
 
+use super::bodies::primitive_key;
 use crate::queries::{WaterAnswer, WaterQuery};
 use foldhash::HashMap;
 use glam::Vec3;
@@ -36,6 +37,14 @@ pub enum WaterEvent {
     Left(RigidBodyHandle),
 }
 
+/// Whose interior lattice: a primitive shape's kind and size ([`primitive_key`]: every
+/// collider of it shares one), or one collider's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum LatticeOf {
+    Shape(u64),
+    Collider(ColliderHandle),
+}
+
 /// Probes per body.
 pub const PROBES: usize = 4;
 const LATTICE: u32 = 6;
@@ -44,8 +53,9 @@ const LATTICE: u32 = 6;
 pub(crate) struct WaterData {
     bodies: HashMap<RigidBodyHandle, BodyWater>,
     events: Vec<WaterEvent>,
-    /// Interior sample points of each collider (local frame, m) and the cell size (m).
-    lattices: HashMap<ColliderHandle, (Vec<Vec3>, Vec3)>,
+    /// Interior sample points (local frame, m) and the cell size (m) of each primitive
+    /// shape's kind and size, and of each other collider.
+    lattices: HashMap<LatticeOf, (Vec<Vec3>, Vec3)>,
     /// Bodies probed by each frame still in flight, by fluid frame serial.
     layouts: VecDeque<(u32, Vec<RigidBodyHandle>)>,
     /// The user's own queries (they come first in the fluid's list).
@@ -180,6 +190,10 @@ impl WaterData {
             }
         }
         self.bodies.retain(|h, _| bodies.get(*h).is_some());
+        // Lattices of shapes and colliders gone are made again when needed.
+        if self.lattices.len() > 2 * colliders.len() + 64 {
+            self.lattices.clear();
+        }
     }
 
     /// Share of the body's volume below height `level`.
@@ -194,9 +208,10 @@ impl WaterData {
             let Some(c) = colliders.get(ch) else {
                 continue;
             };
+            let of = primitive_key(c.shape()).map_or(LatticeOf::Collider(ch), LatticeOf::Shape);
             let (pts, step) = self
                 .lattices
-                .entry(ch)
+                .entry(of)
                 .or_insert_with(|| interior_lattice(c.shape()));
             let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
             // Each cell counts by the share of its vertical extent below the level.

@@ -356,7 +356,6 @@ impl WaterWorld {
             data.set_impulses(&batch.handles, &impulses, dt);
             applier.correct(bodies, &batch, &impulses, late);
         });
-        self.impulses.retain(bodies);
         Ok(())
     }
 
