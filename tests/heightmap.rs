@@ -1,7 +1,8 @@
 //! GPU heightmap against parry ray casts, for every shape type, rotated.
 
 mod common;
-use cascata::coupling::bodies::{BodyTable, solids, visible_colliders};
+use cascata::coupling::bodies::{solids, visible_colliders};
+use cascata::coupling::table::BodyTable;
 use cascata::heightmap::*;
 use cascata::params::Domain;
 use glam::{Quat, Vec3};

@@ -4,54 +4,14 @@
 //! uploaded), and the water's impulses applied back ([`ImpulseApplier`]).
 
 use super::gpu_bodies::BodyGpu;
+use super::table::BodyTable;
 use crate::heightmap::Solid;
-use foldhash::{HashMap, HashSet};
+use foldhash::HashSet;
 use glam::Vec3;
 use rapier3d::prelude::{
     Collider, ColliderHandle, ColliderSet, InteractionGroups, RigidBody, RigidBodyHandle,
     RigidBodySet,
 };
-
-/// Compact ids of the bodies the water sees; texel owners are id + 1. Ids are kept for a
-/// body's life (a removed body's id draws nothing and gets a zero [`BodyGpu`]).
-#[derive(Debug, Clone, Default)]
-pub struct BodyTable {
-    handles: Vec<RigidBodyHandle>,
-    index: HashMap<RigidBodyHandle, u32>,
-}
-
-impl BodyTable {
-    /// Id of `h`, adding it if new.
-    pub fn id(&mut self, h: RigidBodyHandle) -> u32 {
-        if let Some(&i) = self.index.get(&h) {
-            return i;
-        }
-        let i = self.handles.len() as u32;
-        self.handles.push(h);
-        self.index.insert(h, i);
-        i
-    }
-
-    /// Id of `h` if present.
-    pub fn get(&self, h: RigidBodyHandle) -> Option<u32> {
-        self.index.get(&h).copied()
-    }
-
-    /// Body of each id.
-    pub fn handles(&self) -> &[RigidBodyHandle] {
-        &self.handles
-    }
-
-    /// Ids handed out.
-    pub fn len(&self) -> usize {
-        self.handles.len()
-    }
-
-    /// True when no body has an id.
-    pub fn is_empty(&self) -> bool {
-        self.handles.is_empty()
-    }
-}
 
 /// A collider the water sees this frame: its layer, owner and world pose.
 #[derive(Debug, Clone, Copy)]
@@ -112,7 +72,8 @@ pub fn visible_colliders(
                 let local = c.position_wrt_parent().copied().unwrap_or_default();
                 (!rb.is_fixed(), table.id(b) + 1, *rb.position() * local)
             }
-            (Some(b), None) => (false, table.id(b) + 1, *c.position()),
+            // A collider whose body is gone: no body to take impulses, no id.
+            (Some(_), None) => (false, 0, *c.position()),
             (None, _) => (false, 0, *c.position()),
         };
         if !(pose.translation.is_finite() && pose.rotation.is_finite()) {
@@ -297,8 +258,10 @@ pub struct ImpulseApplier {
 }
 
 /// What [`ImpulseApplier`] keeps of one body.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct Kept {
+    /// The body the record is of (an id handed to another body starts a new record).
+    owner: RigidBodyHandle,
     /// The last four impulses that came back (newest first); all zero until one came.
     latest: [Impulse; 4],
     /// Whether an impulse came back for it.
@@ -324,7 +287,10 @@ impl ImpulseApplier {
             if !j.iter().all(|x| x.is_finite()) {
                 continue;
             }
-            let k = self.kept_mut(id);
+            if h == RigidBodyHandle::invalid() {
+                continue;
+            }
+            let k = self.kept_mut(id, h);
             k.latest = [j, k.latest[0], k.latest[1], k.latest[2]];
             k.touched = true;
             let Some(rb) = bodies.get_mut(h) else {
@@ -350,10 +316,16 @@ impl ImpulseApplier {
     /// Makes the force (and torque) this applier keeps on `rb` be `j / dt` for rapier's next
     /// step, changing the body's user force by the difference from what it kept before, so
     /// the game's own forces on the body stay as they are.
-    fn set_force(&mut self, rb: &mut RigidBody, id: usize, j: Impulse, dt: f32) {
+    fn set_force(
+        &mut self,
+        rb: &mut RigidBody,
+        (id, h): (usize, RigidBodyHandle),
+        j: Impulse,
+        dt: f32,
+    ) {
         let f = Vec3::new(j[0], j[1], j[2]) / dt;
         let t = Vec3::new(j[3], j[4], j[5]) / dt;
-        let (of, ot) = std::mem::replace(&mut self.kept_mut(id).force, (f, t));
+        let (of, ot) = std::mem::replace(&mut self.kept_mut(id, h).force, (f, t));
         if f != of || t != ot {
             rb.add_force(f - of, true);
             rb.add_torque(t - ot, true);
@@ -379,7 +351,7 @@ impl ImpulseApplier {
             .enumerate()
             .map(|(id, h)| {
                 let last = match self.kept.get(id) {
-                    Some(k) if k.touched => &k.latest,
+                    Some(k) if k.touched && k.owner == *h => &k.latest,
                     _ => return Impulse::default(),
                 };
                 let Some(rb) = bodies.get(*h) else {
@@ -411,17 +383,27 @@ impl ImpulseApplier {
                 && rb.is_dynamic()
                 && body_is_sound(rb)
             {
-                self.set_force(rb, id, *imp, dt);
+                self.set_force(rb, (id, h), *imp, dt);
             }
         }
     }
 
-    /// The record of id `id`, made (zeroed) if new.
-    fn kept_mut(&mut self, id: usize) -> &mut Kept {
+    /// The record of id `id`, begun (zeroed) if new or another body's.
+    fn kept_mut(&mut self, id: usize, owner: RigidBodyHandle) -> &mut Kept {
+        let fresh = Kept {
+            owner,
+            latest: [Impulse::default(); 4],
+            touched: false,
+            force: (Vec3::ZERO, Vec3::ZERO),
+        };
         if id >= self.kept.len() {
-            self.kept.resize(id + 1, Kept::default());
+            self.kept.resize(id + 1, fresh);
         }
-        &mut self.kept[id]
+        let k = &mut self.kept[id];
+        if k.owner != owner {
+            *k = fresh;
+        }
+        k
     }
 }
 

@@ -1,6 +1,7 @@
 //! Two-way coupling of the water with a rapier3d world through a GPU heightmap.
 //!
 //! - [`bodies`]: the rapier glue (visible colliders, body packing, quarantine, impulses back);
+//! - [`table`]: the bodies' compact ids;
 //! - [`gpu_bodies`]: the bodies on the GPU (group 2) and the per-substep body update;
 //! - [`support`]: fixed solids (and, under PBF, moving bodies) as a virtual fluid;
 //! - [`contact`]: the contact search against the heightmap;
@@ -12,6 +13,7 @@ pub mod contact;
 pub mod friction;
 pub mod gpu_bodies;
 pub mod support;
+pub mod table;
 pub mod timings;
 pub mod water_data;
 pub mod world;

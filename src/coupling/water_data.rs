@@ -78,7 +78,8 @@ impl WaterData {
         impulses: &[[f64; 6]],
         dt: f32,
     ) {
-        for (h, j) in handles.iter().zip(impulses) {
+        let gone = RigidBodyHandle::invalid();
+        for (h, j) in handles.iter().zip(impulses).filter(|(h, _)| **h != gone) {
             let e = self.bodies.entry(*h).or_default();
             e.force = Vec3::new(j[0] as f32, j[1] as f32, j[2] as f32) / dt;
             e.torque = Vec3::new(j[3] as f32, j[4] as f32, j[5] as f32) / dt;

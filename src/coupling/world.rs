@@ -2,11 +2,12 @@
 //! flat list of named stages recorded into one GPU submission.
 
 use super::bodies::{
-    Batch, BodyTable, ImpulseApplier, Quarantine, Visible, pack_body, solids, visible_colliders,
+    Batch, ImpulseApplier, Quarantine, Visible, pack_body, solids, visible_colliders,
 };
 use super::contact::{ContactPass, ContactSettings};
 use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
+use super::table::BodyTable;
 use super::timings::{Lap, StepTimings};
 use super::water_data::{BodyWater, WaterData, WaterEvent};
 use crate::error::Result;
@@ -284,6 +285,7 @@ impl WaterWorld {
         let used = batch.handles.len() as u64 * WORDS_PER_BODY * 4;
         if self.ring.record_prefix(f.gpu(), enc, b.sums(), used, batch) {
             b.clear_sums(enc);
+            self.table.sums_cleared(self.frame);
         }
         frame.after_submit(self.ring.map_after_submit());
         if let Err(e) = f.end_frame(frame) {
@@ -434,6 +436,7 @@ impl WaterWorld {
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
     ) -> Result<(Vec<Visible>, Vec<BodyGpu>)> {
+        self.table.begin(self.frame);
         let quarantined = self.quarantine.begin();
         let visible = visible_colliders(
             bodies,
@@ -442,6 +445,7 @@ impl WaterWorld {
             &mut self.table,
             quarantined,
         );
+        self.table.release_gone(bodies);
         self.quarantine.report();
         if self.table.len() as u32 > self.bodies.capacity() && !self.ring.in_flight() {
             self.grow()?;

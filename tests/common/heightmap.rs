@@ -2,7 +2,8 @@
 //! compare the coupling passes with their CPU twins.
 
 use cascata::Domain;
-use cascata::coupling::bodies::{BodyTable, solids, visible_colliders};
+use cascata::coupling::bodies::{solids, visible_colliders};
+use cascata::coupling::table::BodyTable;
 use cascata::gpu::Gpu;
 use cascata::heightmap::*;
 use rapier3d::prelude::*;
