@@ -164,13 +164,7 @@ pub fn solids<'a>(colliders: &'a ColliderSet, visible: &[Visible]) -> Vec<Solid<
         .iter()
         .map(|v| {
             let c = &colliders[v.handle];
-            Solid {
-                key: shape_key(c),
-                shape: c.shape(),
-                pose: v.pose,
-                owner: v.owner,
-                moving: v.moving,
-            }
+            Solid::new(shape_key(c), c.shape(), v.pose, v.owner, v.moving)
         })
         .collect()
 }

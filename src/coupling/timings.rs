@@ -5,7 +5,8 @@
 use std::time::{Duration, Instant};
 
 /// The CPU time of the last [`crate::coupling::WaterWorld::step`] by stage, in the order the
-/// call runs them (wall-clock time on the calling thread).
+/// call runs them but for `bodies_to_gpu`, which runs before and after `answers_in`
+/// (wall-clock time on the calling thread).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepTimings {
     /// The impulse sums that came back decoded and applied to the bodies (any wait for them
@@ -13,8 +14,8 @@ pub struct StepTimings {
     pub impulses_in: Duration,
     /// The bodies' water data read from the query answers that came back.
     pub answers_in: Duration,
-    /// The visible colliders packed into the GPU's body table and uploaded, and the frame's
-    /// read-back batch.
+    /// The visible colliders packed into the GPU's body table and the heightmap's solids,
+    /// and the frame's read-back batch.
     pub bodies_to_gpu: Duration,
     /// The frame opened, the queries and the probes beside the bodies set, sinks and faucets.
     pub begin: Duration,

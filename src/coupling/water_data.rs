@@ -5,16 +5,18 @@
 //! The submerged fraction: four column queries ([`WaterQuery::Column`]) probe the water just
 //! outside the corners of the body's box (h beyond it in x and z); the water level beside the
 //! body is the median of the wet probes' surfaces; the fraction is the share of the body's
-//! volume below that level, from a lattice of 6 x 6 x 6 cells over each collider's local box
-//! (the cells whose centres are inside the shape, each counted by the share of its vertical
-//! extent below the level: exact for an upright box). A stream falling onto a probe counts as
-//! water up to the stream's top.
+//! volume below that level, from a lattice of 6 x 6 x 6 cells over the local box of each of
+//! its colliders the water sees (the cells whose centres are inside the shape, each counted by
+//! the share of its vertical extent below the level: exact for an upright box). A stream
+//! falling onto a probe counts as water up to the stream's top.
 
-use super::bodies::primitive_key;
+use super::bodies::Visible;
+use super::table::BodyTable;
+use crate::heightmap::Solid;
 use crate::queries::{WaterAnswer, WaterQuery};
 use foldhash::HashMap;
 use glam::Vec3;
-use rapier3d::prelude::{ColliderHandle, ColliderSet, RigidBodyHandle, RigidBodySet};
+use rapier3d::prelude::{ColliderHandle, RigidBodyHandle, RigidBodySet};
 use std::collections::VecDeque;
 
 /// The water's effect on one body.
@@ -37,12 +39,51 @@ pub enum WaterEvent {
     Left(RigidBodyHandle),
 }
 
-/// Whose interior lattice: a primitive shape's kind and size ([`primitive_key`]: every
-/// collider of it shares one), or one collider's.
+/// Whose interior lattice: a primitive shape's kind and size
+/// ([`super::bodies::primitive_key`]: every collider of it shares one), or one collider's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum LatticeOf {
     Shape(u64),
     Collider(ColliderHandle),
+}
+
+/// The solids of each body id (owner - 1), as lists through the frame's solids, in their
+/// order.
+pub(crate) struct ByOwner {
+    first: Vec<u32>,
+    next: Vec<u32>,
+}
+
+impl ByOwner {
+    const END: u32 = u32::MAX;
+
+    /// The lists of `solids` for `ids` body ids (owners 0, no body, and past `ids` left out).
+    pub(crate) fn new(solids: &[Solid], ids: usize) -> Self {
+        let mut first = vec![Self::END; ids];
+        let mut next = vec![Self::END; solids.len()];
+        for (k, s) in solids.iter().enumerate().rev() {
+            if let Some(f) = (s.owner as usize)
+                .checked_sub(1)
+                .and_then(|i| first.get_mut(i))
+            {
+                next[k] = *f;
+                *f = k as u32;
+            }
+        }
+        Self { first, next }
+    }
+
+    /// The indices of body id `id`'s solids.
+    pub(crate) fn of(&self, id: usize) -> impl Iterator<Item = usize> + '_ {
+        let mut k = self.first.get(id).copied().unwrap_or(Self::END);
+        std::iter::from_fn(move || {
+            (k != Self::END).then(|| {
+                let at = k as usize;
+                k = self.next[at];
+                at
+            })
+        })
+    }
 }
 
 /// Probes per body.
@@ -86,33 +127,30 @@ impl WaterData {
         }
     }
 
-    /// The query list for the frame `serial`: the user's, then four probes per moving body.
+    /// The query list for the frame `serial`: the user's, then four probes per moving body
+    /// the water sees (each body id's solids this frame; `handles` by id).
     pub(crate) fn queries(
         &mut self,
         serial: u32,
-        bodies: &RigidBodySet,
-        colliders: &ColliderSet,
+        (solids, owners): (&[Solid], &ByOwner),
+        handles: &[RigidBodyHandle],
         h: f32,
         probe: bool,
     ) -> Vec<WaterQuery> {
         // Sized once: the list is rebuilt every frame.
-        let most = (self.user.len() + PROBES * bodies.len()).min(crate::queries::MAX_QUERIES);
+        let most = (self.user.len() + PROBES * handles.len()).min(crate::queries::MAX_QUERIES);
         let mut list = Vec::with_capacity(most.max(self.user.len()));
         list.extend_from_slice(&self.user);
-        let mut probed = Vec::with_capacity(bodies.len());
-        for (bh, rb) in bodies.iter() {
-            if !probe || rb.is_fixed() || list.len() + PROBES > crate::queries::MAX_QUERIES {
-                continue;
+        let mut probed = Vec::with_capacity(handles.len());
+        for (id, &bh) in handles.iter().enumerate() {
+            if !probe || list.len() + PROBES > crate::queries::MAX_QUERIES {
+                break;
             }
             let mut lo = Vec3::splat(f32::MAX);
             let mut hi = Vec3::splat(f32::MIN);
-            for &ch in rb.colliders() {
-                if let Some(c) = colliders.get(ch) {
-                    let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
-                    let b = c.shape().compute_aabb(&pose);
-                    lo = lo.min(b.mins);
-                    hi = hi.max(b.maxs);
-                }
+            for s in owners.of(id).map(|k| &solids[k]).filter(|s| s.moving) {
+                lo = lo.min(s.aabb.mins);
+                hi = hi.max(s.aabb.maxs);
             }
             if !(lo.is_finite() && hi.is_finite()) {
                 continue;
@@ -134,14 +172,15 @@ impl WaterData {
         list
     }
 
-    /// Takes the answers of frame `serial` (from the fluid's ring): levels and fractions, and
-    /// the events of bodies whose wetness changed.
+    /// Takes the answers of frame `serial` (from the fluid's ring): levels and fractions (of
+    /// the volume of each body's solids this frame, `visible` beside them), and the events of
+    /// bodies whose wetness changed.
     pub(crate) fn take_answers(
         &mut self,
-        serial: u32,
-        answers: &[WaterAnswer],
+        (serial, answers): (u32, &[WaterAnswer]),
+        (solids, visible, owners): (&[Solid], &[Visible], &ByOwner),
+        table: &BodyTable,
         bodies: &RigidBodySet,
-        colliders: &ColliderSet,
     ) {
         let Some(k) = self.layouts.iter().position(|(s, _)| *s == serial) else {
             return;
@@ -154,7 +193,7 @@ impl WaterData {
             .unwrap_or_default();
         let probes = answers.get(self.user.len()..).unwrap_or(&[]);
         for (i, bh) in probed.iter().enumerate() {
-            let Some(rb) = bodies.get(*bh) else {
+            let Some(id) = table.get(*bh) else {
                 continue;
             };
             // The wet probes' surface heights, in a fixed array (this runs for every body,
@@ -177,7 +216,10 @@ impl WaterData {
                 }
             });
             let submerged = match level {
-                Some(l) => self.fraction_below(rb, colliders, l),
+                Some(l) => {
+                    let mine = owners.of(id as usize).map(|k| (&solids[k], &visible[k]));
+                    self.fraction_below(mine, l)
+                }
                 None => 0.0,
             };
             let e = self.bodies.entry(*bh).or_default();
@@ -192,29 +234,29 @@ impl WaterData {
         }
         self.bodies.retain(|h, _| bodies.get(*h).is_some());
         // Lattices of shapes and colliders gone are made again when needed.
-        if self.lattices.len() > 2 * colliders.len() + 64 {
+        if self.lattices.len() > 2 * solids.len() + 64 {
             self.lattices.clear();
         }
     }
 
-    /// Share of the body's volume below height `level`.
-    fn fraction_below(
+    /// Share of the volume of a body's solids below height `level`.
+    fn fraction_below<'s>(
         &mut self,
-        rb: &rapier3d::prelude::RigidBody,
-        colliders: &ColliderSet,
+        solids: impl Iterator<Item = (&'s Solid<'s>, &'s Visible)>,
         level: f32,
     ) -> f32 {
         let (mut below, mut all) = (0.0f64, 0.0f64);
-        for &ch in rb.colliders() {
-            let Some(c) = colliders.get(ch) else {
-                continue;
+        for (s, v) in solids {
+            // Primitives' keys have the top bit set (`bodies::shape_key`).
+            let of = match s.key >> 63 {
+                1 => LatticeOf::Shape(s.key),
+                _ => LatticeOf::Collider(v.handle),
             };
-            let of = primitive_key(c.shape()).map_or(LatticeOf::Collider(ch), LatticeOf::Shape);
             let (pts, step) = self
                 .lattices
                 .entry(of)
-                .or_insert_with(|| interior_lattice(c.shape()));
-            let pose = rb.position() * c.position_wrt_parent().copied().unwrap_or_default();
+                .or_insert_with(|| interior_lattice(s.shape));
+            let pose = s.pose;
             // Each cell counts by the share of its vertical extent below the level.
             // Only heights matter: y = (R p).y + t.y, the rotation's second row dotted with p.
             let r = glam::Mat3::from_quat(pose.rotation);
@@ -225,7 +267,7 @@ impl WaterData {
             let ty = pose.translation.y;
             // Every cell centre lies in the shape's box: a level half a cell clear of it
             // leaves each share at 0 or 1 (what the sum gives, to rounding, without the loop).
-            let b = c.shape().compute_aabb(&pose);
+            let b = &s.aabb;
             let share = if level - b.maxs.y >= 0.5 * dy {
                 pts.len() as f32
             } else if b.mins.y - level >= 0.5 * dy {
@@ -276,6 +318,31 @@ mod tests {
     use super::*;
     use rand::Rng;
     use rapier3d::parry::shape::{Ball, Capsule, Cuboid, Shape};
+
+    /// Each body id lists exactly its solids, in the solids' order; solids of no body (owner
+    /// 0) and owners past the ids are in no list. Random owners.
+    #[test]
+    fn each_id_lists_its_solids() {
+        let mut r = rand::rng();
+        let ball = Ball::new(0.1);
+        for _ in 0..50 {
+            let ids = r.random_range(0..20usize);
+            let owners: Vec<u32> = (0..r.random_range(0..60))
+                .map(|_| r.random_range(0..ids as u32 + 3))
+                .collect();
+            let solids: Vec<Solid> = owners
+                .iter()
+                .map(|&o| Solid::new(0, &ball, Default::default(), o, true))
+                .collect();
+            let by = ByOwner::new(&solids, ids);
+            for id in 0..ids + 3 {
+                let want: Vec<usize> = (0..owners.len())
+                    .filter(|&k| id < ids && owners[k] as usize == id + 1)
+                    .collect();
+                assert_eq!(by.of(id).collect::<Vec<_>>(), want, "id {id} of {owners:?}");
+            }
+        }
+    }
 
     /// A level half a cell above a collider's box (or below it) gives every cell its whole
     /// share (or none), as the loop `fraction_below` skips there would: random shapes, sizes,

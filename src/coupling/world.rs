@@ -9,12 +9,12 @@ use super::gpu_bodies::{BodyBuffers, BodyGpu, WORDS_PER_BODY, decode_impulses};
 use super::support::SupportPass;
 use super::table::BodyTable;
 use super::timings::{Lap, StepTimings};
-use super::water_data::{BodyWater, WaterData, WaterEvent};
+use super::water_data::{BodyWater, ByOwner, WaterData, WaterEvent};
 use crate::error::Result;
 use crate::fluid::Answers;
 use crate::fluid::GpuFluid;
 use crate::gpu::{Gpu, ReadbackRing, Requirements};
-use crate::heightmap::{HeightmapRaster, HeightmapSpec};
+use crate::heightmap::{HeightmapRaster, HeightmapSpec, Solid};
 use crate::params::{FluidParams, Solver};
 use crate::queries::WaterQuery;
 use rapier3d::prelude::{
@@ -48,7 +48,8 @@ pub struct CouplingParams {
     pub max_bodies: u32,
     /// Impulse read-back mode.
     pub readback: Readback,
-    /// Probe the water beside every moving body for its submerged fraction and enter/leave
+    /// Probe the water beside every moving body the water sees (its colliders that are not
+    /// sensors, enabled and in `groups`) for its submerged fraction and enter/leave
     /// events ([`WaterWorld::body_water`]): 4 column queries per body on the GPU, about 0.2 us
     /// per body of CPU time. Forces are reported either way.
     pub probe_bodies: bool,
@@ -183,14 +184,18 @@ impl WaterWorld {
         let mut t = StepTimings::default();
         let polled = self.fluid.gpu().poll_time();
         let mut lap = Lap::start();
-        // Impulses in: the sums that came back, applied to the bodies; the answers that came
-        // back, read into the bodies' water data.
+        // Impulses in: the sums that came back, applied to the bodies.
         self.impulses_in(bodies, ip.dt)?;
         lap.lap(&mut t.impulses_in);
-        self.answers_in(bodies, colliders)?;
-        lap.lap(&mut t.answers_in);
-        // The bodies the water sees this frame, as plain data.
+        // The bodies the water sees this frame, as plain data: the colliders, the heightmap's
+        // solids (each body id's listed), the bodies' GPU state.
         let (visible, packed) = self.visible_bodies(bodies, colliders)?;
+        let solids = solids(colliders, &visible);
+        let owners = ByOwner::new(&solids, self.table.len());
+        lap.lap(&mut t.bodies_to_gpu);
+        // The answers that came back, read into the bodies' water data.
+        self.answers_in(bodies, (&solids, &visible, &owners))?;
+        lap.lap(&mut t.answers_in);
         let batch = self.batch(bodies, ip.dt);
         lap.lap(&mut t.bodies_to_gpu);
         let mut frame = match self.fluid.begin_frame(ip.dt) {
@@ -206,8 +211,8 @@ impl WaterWorld {
         let h = self.fluid.params().h;
         let queries = self.water_data.queries(
             self.fluid.frame_serial(),
-            bodies,
-            colliders,
+            (&solids, &owners),
+            self.table.handles(),
             h,
             self.params.probe_bodies,
         );
@@ -217,7 +222,6 @@ impl WaterWorld {
         lap.lap(&mut t.begin);
         // Rasterize the world: planned here, recorded first in the frame (on the submit thread
         // unless the frame is timed).
-        let solids = solids(colliders, &visible);
         let passes = self.raster.plan(&solids, frame.recorder());
         let rec = frame.recorder();
         if rec.profiling() {
@@ -361,11 +365,16 @@ impl WaterWorld {
         Ok(())
     }
 
-    /// Takes the newest query answers that came back: the bodies' water levels and fractions.
-    fn answers_in(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet) -> Result<()> {
+    /// Takes the newest query answers that came back: the bodies' water levels and fractions
+    /// (of this frame's solids).
+    fn answers_in(
+        &mut self,
+        bodies: &RigidBodySet,
+        solids: (&[Solid], &[Visible], &ByOwner),
+    ) -> Result<()> {
         if let Some(a) = self.fluid.answers()? {
             self.water_data
-                .take_answers(a.frame, &a.answers, bodies, colliders);
+                .take_answers((a.frame, &a.answers), solids, &self.table, bodies);
         }
         Ok(())
     }

@@ -38,6 +38,7 @@ use crate::error::{CascataError, Result};
 use crate::params::Domain;
 use glam::Vec3;
 use rapier3d::math::Pose;
+use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::shape::Shape;
 
 /// One solid the water sees this frame.
@@ -54,6 +55,22 @@ pub struct Solid<'a> {
     pub owner: u32,
     /// Drawn into the moving layers (dynamic and kinematic bodies) instead of the ground.
     pub moving: bool,
+    /// The shape's world bounding box at `pose` (m).
+    pub aabb: Aabb,
+}
+
+impl<'a> Solid<'a> {
+    /// A solid, its bounding box computed from `shape` at `pose`.
+    pub fn new(key: u64, shape: &'a dyn Shape, pose: Pose, owner: u32, moving: bool) -> Self {
+        Self {
+            key,
+            shape,
+            pose,
+            owner,
+            moving,
+            aabb: shape.compute_aabb(&pose),
+        }
+    }
 }
 
 impl std::fmt::Debug for Solid<'_> {
@@ -110,7 +127,7 @@ pub fn moving_slots(spec: &HeightmapSpec, solids: &[Solid]) -> (Vec<u32>, u32) {
 
 /// A solid's footprint: its bounding box in x and z, widened by `pad` (m).
 fn footprint(s: &Solid, pad: f32) -> (glam::Vec2, glam::Vec2) {
-    let b = s.shape.compute_aabb(&s.pose);
+    let b = &s.aabb;
     let lo = glam::Vec2::new(b.mins.x, b.mins.z) - pad;
     let hi = glam::Vec2::new(b.maxs.x, b.maxs.z) + pad;
     (lo, hi)
@@ -312,13 +329,13 @@ mod tests {
                         r.random_range(0.0..6.3),
                     );
                     let at = Vec3::new(r.random(), r.random(), r.random()) * spread;
-                    Solid {
-                        key: k as u64,
-                        shape: shape.as_ref(),
-                        pose: Pose::from_parts(at, turn),
-                        owner: k as u32 + 1,
-                        moving: r.random_bool(0.9),
-                    }
+                    Solid::new(
+                        k as u64,
+                        shape.as_ref(),
+                        Pose::from_parts(at, turn),
+                        k as u32 + 1,
+                        r.random_bool(0.9),
+                    )
                 })
                 .collect();
             assert_eq!(
