@@ -103,58 +103,53 @@ pub fn shape_key(c: &Collider) -> u64 {
 /// The key of a primitive shape from its kind and dimensions ([`shape_key`]); `None` for
 /// other shapes.
 pub fn primitive_key(s: &dyn rapier3d::parry::shape::Shape) -> Option<u64> {
-    use std::hash::BuildHasher;
+    use std::hash::{BuildHasher, Hasher};
     let v = |x: Vec3| [x.x, x.y, x.z];
-    let (kind, p): (u8, [f32; 8]) = if let Some(b) = s.as_ball() {
-        (1, [b.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    } else if let Some(c) = s.as_cuboid() {
-        let [x, y, z] = v(c.half_extents);
-        (2, [x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0])
-    } else if let Some(c) = s.as_round_cuboid() {
-        let [x, y, z] = v(c.inner_shape.half_extents);
-        (3, [x, y, z, c.border_radius, 0.0, 0.0, 0.0, 0.0])
-    } else if let Some(c) = s.as_capsule() {
-        let ([ax, ay, az], [bx, by, bz]) = (v(c.segment.a), v(c.segment.b));
-        (4, [ax, ay, az, bx, by, bz, c.radius, 0.0])
-    } else if let Some(c) = s.as_cylinder() {
-        (5, [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    } else if let Some(c) = s.as_round_cylinder() {
-        let i = &c.inner_shape;
-        (
-            6,
-            [
-                i.half_height,
-                i.radius,
-                c.border_radius,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-            ],
-        )
-    } else if let Some(c) = s.as_cone() {
-        (7, [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    } else if let Some(c) = s.as_round_cone() {
-        let i = &c.inner_shape;
-        (
-            8,
-            [
-                i.half_height,
-                i.radius,
-                c.border_radius,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-            ],
-        )
-    } else {
-        return None;
+    use rapier3d::parry::shape::ShapeType as T;
+    // The kind first (one call), then one downcast: this runs for every collider every frame.
+    let kind = s.shape_type();
+    let p: [f32; 7] = match kind {
+        T::Ball => [s.as_ball()?.radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        T::Cuboid => {
+            let [x, y, z] = v(s.as_cuboid()?.half_extents);
+            [x, y, z, 0.0, 0.0, 0.0, 0.0]
+        }
+        T::RoundCuboid => {
+            let c = s.as_round_cuboid()?;
+            let [x, y, z] = v(c.inner_shape.half_extents);
+            [x, y, z, c.border_radius, 0.0, 0.0, 0.0]
+        }
+        T::Capsule => {
+            let c = s.as_capsule()?;
+            let ([ax, ay, az], [bx, by, bz]) = (v(c.segment.a), v(c.segment.b));
+            [ax, ay, az, bx, by, bz, c.radius]
+        }
+        T::Cylinder => {
+            let c = s.as_cylinder()?;
+            [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0]
+        }
+        T::RoundCylinder => {
+            let c = s.as_round_cylinder()?;
+            let i = &c.inner_shape;
+            [i.half_height, i.radius, c.border_radius, 0.0, 0.0, 0.0, 0.0]
+        }
+        T::Cone => {
+            let c = s.as_cone()?;
+            [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0]
+        }
+        T::RoundCone => {
+            let c = s.as_round_cone()?;
+            let i = &c.inner_shape;
+            [i.half_height, i.radius, c.border_radius, 0.0, 0.0, 0.0, 0.0]
+        }
+        _ => return None,
     };
-    let h = foldhash::fast::FixedState::with_seed(0x0063_6173_6361_7461)
-        .hash_one((kind, p.map(f32::to_bits)));
+    let mut h = foldhash::fast::FixedState::with_seed(0x0063_6173_6361_7461).build_hasher();
+    h.write_u32(kind as u32);
+    for x in p {
+        h.write_u32(x.to_bits());
+    }
+    let h = h.finish();
     Some(h | 1 << 63)
 }
 

@@ -139,6 +139,8 @@ fn footprint(s: &Solid, pad: f32) -> (glam::Vec2, glam::Vec2) {
 struct Footprints {
     boxes: Vec<(glam::Vec2, glam::Vec2)>,
     by_x: Vec<u32>,
+    /// The low x of each footprint in `by_x`'s order (searched without going through `boxes`).
+    xs: Vec<f32>,
     widest: f32,
 }
 
@@ -147,6 +149,7 @@ impl Footprints {
         Self {
             boxes: Vec::with_capacity(capacity),
             by_x: Vec::with_capacity(capacity),
+            xs: Vec::with_capacity(capacity),
             widest: 0.0,
         }
     }
@@ -162,10 +165,9 @@ impl Footprints {
     /// at or after hi.x. The lower end is widened past rounding (a wider search only looks at
     /// more footprints), so the answer is the full scan's.
     fn meets(&self, lo: glam::Vec2, hi: glam::Vec2) -> bool {
-        let x = |i: &u32| self.boxes[*i as usize].0.x;
         let reach = self.widest * 1.001 + 1e-4 * (1.0 + lo.x.abs());
-        let from = self.by_x.partition_point(|i| x(i) < lo.x - reach);
-        let to = self.by_x.partition_point(|i| x(i) < hi.x);
+        let from = self.xs.partition_point(|&x| x < lo.x - reach);
+        let to = self.xs.partition_point(|&x| x < hi.x);
         self.by_x[from..to.max(from)]
             .iter()
             .any(|&i| Self::overlap(lo, hi, self.boxes[i as usize]) > 0.0)
@@ -177,10 +179,9 @@ impl Footprints {
     }
 
     fn place(&mut self, lo: glam::Vec2, hi: glam::Vec2) {
-        let at = self
-            .by_x
-            .partition_point(|&i| self.boxes[i as usize].0.x <= lo.x);
+        let at = self.xs.partition_point(|&x| x <= lo.x);
         self.by_x.insert(at, self.boxes.len() as u32);
+        self.xs.insert(at, lo.x);
         self.boxes.push((lo, hi));
         self.widest = self.widest.max(hi.x - lo.x);
     }
