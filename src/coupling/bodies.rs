@@ -105,6 +105,8 @@ pub fn shape_key(c: &Collider) -> u64 {
 pub fn primitive_key(s: &dyn rapier3d::parry::shape::Shape) -> Option<u64> {
     use std::hash::{BuildHasher, Hasher};
     let v = |x: Vec3| [x.x, x.y, x.z];
+    // Half height, radius and border of a shape about an axis.
+    let axial = |hh: f32, r: f32, border: f32| [hh, r, border, 0.0, 0.0, 0.0, 0.0];
     use rapier3d::parry::shape::ShapeType as T;
     // The kind first (one call), then one downcast: this runs for every collider every frame.
     let kind = s.shape_type();
@@ -124,24 +126,18 @@ pub fn primitive_key(s: &dyn rapier3d::parry::shape::Shape) -> Option<u64> {
             let ([ax, ay, az], [bx, by, bz]) = (v(c.segment.a), v(c.segment.b));
             [ax, ay, az, bx, by, bz, c.radius]
         }
-        T::Cylinder => {
-            let c = s.as_cylinder()?;
-            [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0]
-        }
-        T::RoundCylinder => {
-            let c = s.as_round_cylinder()?;
+        T::Cylinder => s
+            .as_cylinder()
+            .map(|c| axial(c.half_height, c.radius, 0.0))?,
+        T::Cone => s.as_cone().map(|c| axial(c.half_height, c.radius, 0.0))?,
+        T::RoundCylinder => s.as_round_cylinder().map(|c| {
             let i = &c.inner_shape;
-            [i.half_height, i.radius, c.border_radius, 0.0, 0.0, 0.0, 0.0]
-        }
-        T::Cone => {
-            let c = s.as_cone()?;
-            [c.half_height, c.radius, 0.0, 0.0, 0.0, 0.0, 0.0]
-        }
-        T::RoundCone => {
-            let c = s.as_round_cone()?;
+            axial(i.half_height, i.radius, c.border_radius)
+        })?,
+        T::RoundCone => s.as_round_cone().map(|c| {
             let i = &c.inner_shape;
-            [i.half_height, i.radius, c.border_radius, 0.0, 0.0, 0.0, 0.0]
-        }
+            axial(i.half_height, i.radius, c.border_radius)
+        })?,
         _ => return None,
     };
     let mut h = foldhash::fast::FixedState::with_seed(0x0063_6173_6361_7461).build_hasher();
