@@ -13,4 +13,3 @@
 fn plan() {
     commit_plan();
 }
-

@@ -97,7 +97,7 @@ pub fn visible_colliders(
 /// shape replaced by `set_shape` gets a new key), which never has the top bit set.
 pub fn shape_key(c: &Collider) -> u64 {
     primitive_key(c.shape())
-        .unwrap_or(std::sync::Arc::as_ptr(&c.shared_shape().0) as *const () as usize as u64)
+        .unwrap_or_else(|| std::sync::Arc::as_ptr(&c.shared_shape().0) as *const () as usize as u64)
 }
 
 /// The key of a primitive shape from its kind and dimensions ([`shape_key`]); `None` for
@@ -235,8 +235,8 @@ pub struct Batch {
 ///   too deep and be thrown out).
 #[derive(Debug, Default)]
 pub struct ImpulseApplier {
-    /// What is kept of each body, by its [`BodyTable`] id (ids are kept for a body's life, so
-    /// a record is its body's for good): read in id order, as the batches list the bodies.
+    /// What is kept of each body, by its [`BodyTable`] id, read in id order as the batches
+    /// list the bodies; a record names its body, and starts over when its id is another's.
     kept: Vec<Kept>,
     /// Batches applied so far.
     pub applied: u64,

@@ -432,6 +432,14 @@ impl BodyBuffers {
         self.bodies.upload(up, 0, bodies);
     }
 
+    /// Starts the water's shares of bodies `ids` over ([`WaterShare::FULL`], nothing owed)
+    /// through `up`: ids handed to new bodies, whose old bodies' shares must not carry over.
+    pub fn start_shares(&self, up: &mut impl Upload, ids: &[u32]) {
+        for &id in ids.iter().filter(|&&id| (id as u64) < self.shares.len()) {
+            self.shares.upload(up, id as u64, &[WaterShare::FULL]);
+        }
+    }
+
     /// Writes the water's shares of bodies 0..n now (tests and tools; the body update keeps
     /// them, [`WaterShare`]).
     pub fn upload_shares(&self, gpu: &Gpu, shares: &[WaterShare]) {

@@ -18,6 +18,9 @@ pub struct BodyTable {
     gone: Vec<(u32, u64)>,
     /// Ids free for another body.
     free: Vec<u32>,
+    /// Ids handed from `free` to new bodies since [`BodyTable::take_reused`]: their GPU state
+    /// that lasts from frame to frame (the water's shares) must start over.
+    reused: Vec<u32>,
     /// The frame each id was last asked for ([`BodyTable::id`]), and the frame now.
     seen: Vec<u64>,
     frame: u64,
@@ -37,6 +40,7 @@ impl BodyTable {
                 let i = match self.free.pop() {
                     Some(i) => {
                         self.handles[i as usize] = h;
+                        self.reused.push(i);
                         i
                     }
                     None => {
@@ -68,6 +72,11 @@ impl BodyTable {
                 self.gone.push((i as u32, self.frame));
             }
         }
+    }
+
+    /// The ids handed to new bodies since the last call that another body had before.
+    pub fn take_reused(&mut self) -> Vec<u32> {
+        std::mem::take(&mut self.reused)
     }
 
     /// The GPU's impulse sums were copied out and cleared in frame `frame`: the ids found gone
@@ -110,8 +119,8 @@ mod tests {
     use rand::Rng;
 
     /// An id comes back only after its body is gone from the set and not asked for, and is
-    /// handed out again only after a frame from then on cleared the sums; live bodies keep
-    /// theirs. Random removals and additions over frames, against a model of the rule.
+    /// handed out again only after a frame from then on cleared the sums, and reported then;
+    /// live bodies keep theirs. Random removals and additions over frames, against a model of the rule.
     #[test]
     fn ids_of_bodies_gone_are_reused_after_the_sums_clear() {
         let mut r = rand::rng();
@@ -145,11 +154,21 @@ mod tests {
                 );
             }
             t.begin(frame);
+            let free_before = t.free.clone();
+            let mut handed = Vec::new();
             for &h in &live {
                 let i = t.id(h);
+                if !ids.contains_key(&h) && free_before.contains(&i) {
+                    handed.push(i);
+                }
                 // A live body keeps its id, and no two live bodies share one.
                 assert_eq!(*ids.entry(h).or_insert(i), i, "frame {frame}");
             }
+            // The ids another body had are reported once, for their shares to start over.
+            let mut reused = t.take_reused();
+            reused.sort_unstable();
+            handed.sort_unstable();
+            assert_eq!(reused, handed, "frame {frame}");
             t.release_gone(&bodies);
             let mut taken: Vec<u32> = live.iter().map(|h| ids[h]).collect();
             taken.sort_unstable();

@@ -207,6 +207,8 @@ impl WaterWorld {
             }
         };
         self.bodies.upload(frame.recorder(), &packed);
+        let reused = self.table.take_reused();
+        self.bodies.start_shares(frame.recorder(), &reused);
         // The queries this frame answers: the game's, then probes beside the moving bodies.
         let h = self.fluid.params().h;
         let queries = self.water_data.queries(
@@ -435,6 +437,8 @@ impl WaterWorld {
     ) -> Result<Vec<Visible>> {
         let (visible, packed) = self.visible_bodies(bodies, colliders)?;
         self.bodies.upload(&mut self.fluid.gpu(), &packed);
+        let reused = self.table.take_reused();
+        self.bodies.start_shares(&mut self.fluid.gpu(), &reused);
         Ok(visible)
     }
 

@@ -22,6 +22,13 @@ pub struct PassCommands {
 }
 
 impl PassCommands {
+    /// Room for `n` commands (a frame's: it is recorded anew each frame).
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            commands: Vec::with_capacity(n),
+        }
+    }
+
     /// Sets the pipeline of the dispatches that follow.
     pub fn set_pipeline(&mut self, pipeline: &wgpu::ComputePipeline) {
         self.commands.push(Command::Pipeline(pipeline.clone()));
@@ -40,11 +47,6 @@ impl PassCommands {
     /// A dispatch whose workgroup counts are the three u32 at byte `offset` of `args`.
     pub fn dispatch_workgroups_indirect(&mut self, args: &wgpu::Buffer, offset: u64) {
         self.commands.push(Command::Indirect(args.clone(), offset));
-    }
-
-    /// True when nothing is recorded.
-    pub fn is_empty(&self) -> bool {
-        self.commands.is_empty()
     }
 
     /// Records every command into `pass`, in order, and forgets them.

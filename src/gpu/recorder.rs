@@ -41,7 +41,8 @@ impl Recorder {
             device: gpu.device.clone(),
             submitter: gpu.submitter.clone(),
             enc,
-            pass: PassCommands::default(),
+            // A coupled PBF frame records about 200 commands.
+            pass: PassCommands::with_capacity(256),
             open: false,
             tail: None,
             head: Vec::new(),
